@@ -1,0 +1,106 @@
+"""Input checks shared by every module: one clear ``ValueError`` naming the field.
+
+A learner who passes ``dt=-0.1`` or a 2x3 covariance should read *what* is wrong
+in one line, not a traceback from deep inside numpy, and never get a silent NaN.
+Every public function that takes a parameter from a user calls one of these.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = [
+    "check_covariance",
+    "check_finite",
+    "check_nonnegative",
+    "check_positive",
+    "check_probability",
+    "check_vector",
+]
+
+
+def _as_float(name: str, value) -> float:
+    if isinstance(value, bool):
+        raise ValueError(f"{name} must be a number, got a bool ({value!r})")
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {value!r}") from None
+    return out
+
+
+def check_finite(name: str, value) -> float:
+    """Return ``value`` as a float; raise ``ValueError`` naming ``name`` if NaN/inf."""
+    out = _as_float(name, value)
+    if not math.isfinite(out):
+        raise ValueError(f"{name} must be finite, got {out!r}")
+    return out
+
+
+def check_positive(name: str, value) -> float:
+    """Return ``value`` as a float; it must be finite and > 0."""
+    out = check_finite(name, value)
+    if out <= 0.0:
+        raise ValueError(f"{name} must be > 0, got {out!r}")
+    return out
+
+
+def check_nonnegative(name: str, value) -> float:
+    """Return ``value`` as a float; it must be finite and >= 0."""
+    out = check_finite(name, value)
+    if out < 0.0:
+        raise ValueError(f"{name} must be >= 0, got {out!r}")
+    return out
+
+
+def check_probability(name: str, value) -> float:
+    """Return ``value`` as a float in [0, 1]."""
+    out = check_finite(name, value)
+    if not 0.0 <= out <= 1.0:
+        raise ValueError(f"{name} must be a probability in [0, 1], got {out!r}")
+    return out
+
+
+def check_vector(name: str, value, size: int | None = None, *, finite: bool = True) -> np.ndarray:
+    """Return ``value`` as a float array whose last axis has ``size`` entries."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be an array of numbers, got {value!r}") from None
+    if arr.ndim == 0:
+        raise ValueError(f"{name} must be a vector, got the scalar {value!r}")
+    if size is not None and arr.shape[-1] != size:
+        raise ValueError(f"{name} must have {size} entries on its last axis, got shape {arr.shape}")
+    if finite and not np.isfinite(arr).all():
+        raise ValueError(f"{name} must be finite, got {arr.tolist()!r}")
+    return arr
+
+
+def check_covariance(
+    name: str, value, n: int | None = None, *, positive_definite: bool = True
+) -> np.ndarray:
+    """Return ``value`` as a float array ``(..., n, n)``: finite, symmetric, and PD or PSD.
+
+    Symmetry is checked to a relative tolerance of 1e-9. With
+    ``positive_definite=False`` the matrix may be singular (a process noise
+    ``Q`` with a zero block), but no eigenvalue may be negative.
+    """
+    arr = np.asarray(value, dtype=float) if not isinstance(value, np.ndarray) else value
+    if arr.ndim < 2 or arr.shape[-1] != arr.shape[-2]:
+        raise ValueError(f"{name} must be a square matrix, got shape {np.shape(value)}")
+    if n is not None and arr.shape[-1] != n:
+        raise ValueError(f"{name} must be {n}x{n}, got shape {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise ValueError(f"{name} must be finite")
+    scale = max(float(np.abs(arr).max(initial=0.0)), 1e-300)
+    if np.abs(arr - np.swapaxes(arr, -1, -2)).max(initial=0.0) > 1e-9 * scale:
+        raise ValueError(f"{name} must be symmetric")
+    eig = np.linalg.eigvalsh(arr)
+    if positive_definite:
+        if (eig <= 0.0).any():
+            raise ValueError(f"{name} must be positive definite (smallest eigenvalue {eig.min():.3g})")
+    elif (eig < -1e-12 * scale).any():
+        raise ValueError(f"{name} must be positive semi-definite (smallest eigenvalue {eig.min():.3g})")
+    return arr
