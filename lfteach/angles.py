@@ -9,6 +9,8 @@ angles are wrapped to the half-open interval ``[-pi, pi)``.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 __all__ = ["angle_diff", "wrap_angle"]
@@ -19,8 +21,7 @@ _TWO_PI = 2.0 * np.pi
 def wrap_angle(angle):
     """Wrap an angle to ``[-pi, pi)``.
 
-    Used after the heading step of Eq. (2) and in every angular residual
-    (erratum 4 for Eq. 21).
+    Implements the heading wrap of Eq. (2) and of the bearing in Eq. (14) (erratum 4).
 
     Parameters
     ----------
@@ -42,22 +43,29 @@ def wrap_angle(angle):
     >>> wrap_angle([0.5, -7.0]).round(4)
     array([ 0.5   , -0.7168])
     """
+    if isinstance(angle, (float, int, np.floating, np.integer)) or np.ndim(angle) == 0:
+        # One angle: plain float arithmetic (Python's % is already non-negative).
+        a = float(angle)
+        if not math.isfinite(a):
+            return math.nan
+        out = (a + math.pi) % _TWO_PI - math.pi
+        # a tiny negative a + pi rounds up to exactly 2 pi; fold that edge back
+        return out - _TWO_PI if out >= math.pi else out
     a = np.asarray(angle, dtype=float)
-    with np.errstate(invalid="ignore"):
-        out = np.mod(a + np.pi, _TWO_PI) - np.pi
-        # np.mod can round a tiny negative number up to exactly 2*pi, which would
-        # give +pi: fold that edge back so the interval really is [-pi, pi).
-        out = np.where(out >= np.pi, out - _TWO_PI, out)
-    if out.ndim == 0:
-        return float(out)
+    if not np.isfinite(a).all():
+        a = np.where(np.isfinite(a), a, np.nan)  # NaN passes through np.mod quietly
+    out = np.mod(a + np.pi, _TWO_PI) - np.pi
+    out[out >= np.pi] -= _TWO_PI
     return out
 
 
 def angle_diff(a, b):
     """Signed smallest difference ``a - b`` between two angles, in ``[-pi, pi)``.
 
+    Implements the wrapped bearing innovation of Eq. (21) (erratum 4).
+
     This is the residual for any angular quantity: a heading error, a bearing
-    innovation ``z_alpha - h_alpha(x)`` (Eq. 21, wrapped: erratum 4).
+    innovation ``z_alpha - h_alpha(x)``.
 
     Parameters
     ----------

@@ -20,6 +20,8 @@ velocities, ``[x, y, theta, v, omega]``, modelled as a random walk;
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from lfteach._validate import check_positive
@@ -43,8 +45,17 @@ def _check_dt(dt) -> float:
     return check_positive("dt", dt)
 
 
+def _batch_shape(x: np.ndarray, u: np.ndarray) -> tuple:
+    """Common leading (batch) shape of a state and an input."""
+    if x.shape[:-1] == u.shape[:-1]:
+        return x.shape[:-1]
+    return np.broadcast_shapes(x.shape[:-1], u.shape[:-1])
+
+
 def unicycle_derivative(x, u) -> np.ndarray:
     """Time derivative of the pose, Eq. (1): ``[v cos(theta), v sin(theta), omega]``.
+
+    Implements Eq. (1).
 
     Parameters
     ----------
@@ -73,7 +84,7 @@ def unicycle_derivative(x, u) -> np.ndarray:
 def unicycle_step(x, u, dt: float) -> np.ndarray:
     """One forward-Euler step of the unicycle, Eq. (2), with the heading wrapped.
 
-    This is the motion model ``f(x, u)`` of the EKF prediction, Eq. (3).
+    Implements Eq. (2); it is the motion model ``f(x, u)`` of the prediction, Eq. (3).
 
     Parameters
     ----------
@@ -97,9 +108,15 @@ def unicycle_step(x, u, dt: float) -> np.ndarray:
     dt = _check_dt(dt)
     x = np.asarray(x, dtype=float)
     u = np.asarray(u, dtype=float)
+    if x.ndim == 1 and u.ndim == 1:
+        # One robot: the same formulas on Python floats, several times faster than 0-d arrays.
+        px, py, th = x[:3].tolist()
+        v, w = u[:2].tolist()
+        return np.array([px + v * math.cos(th) * dt, py + v * math.sin(th) * dt,
+                         wrap_angle(th + w * dt)])
     th = x[..., 2]
     v = u[..., 0]
-    out = np.empty(np.broadcast_shapes(x.shape[:-1], u.shape[:-1]) + (3,))
+    out = np.empty(_batch_shape(x, u) + (3,))
     out[..., 0] = x[..., 0] + v * np.cos(th) * dt
     out[..., 1] = x[..., 1] + v * np.sin(th) * dt
     out[..., 2] = wrap_angle(th + u[..., 1] * dt)
@@ -108,6 +125,8 @@ def unicycle_step(x, u, dt: float) -> np.ndarray:
 
 def unicycle_exact_step(x, u, dt: float) -> np.ndarray:
     """Exact solution of Eq. (1) over ``dt`` for constant ``v`` and ``omega``.
+
+    Implements the exact integral of Eq. (1).
 
     The robot drives an arc of radius ``v / omega`` (a straight line when
     ``omega`` is 0). Comparing this with :func:`unicycle_step` shows the Euler
@@ -142,7 +161,7 @@ def unicycle_exact_step(x, u, dt: float) -> np.ndarray:
     # is smooth at 0, so the straight-line case needs no special branch.
     chord = v * dt * np.sinc(dth / (2.0 * np.pi))
     mid = th + dth / 2.0
-    out = np.empty(np.broadcast_shapes(x.shape[:-1], u.shape[:-1]) + (3,))
+    out = np.empty(_batch_shape(x, u) + (3,))
     out[..., 0] = x[..., 0] + chord * np.cos(mid)
     out[..., 1] = x[..., 1] + chord * np.sin(mid)
     out[..., 2] = wrap_angle(th + dth)
@@ -151,6 +170,8 @@ def unicycle_exact_step(x, u, dt: float) -> np.ndarray:
 
 def unicycle_jacobian_x(x, u, dt: float) -> np.ndarray:
     """Jacobian ``F = df/dx`` of Eq. (2), used in the covariance prediction Eq. (4).
+
+    Implements the matrix F of Eq. (4).
 
         F = [[1, 0, -v sin(theta) dt],
              [0, 1,  v cos(theta) dt],
@@ -179,9 +200,13 @@ def unicycle_jacobian_x(x, u, dt: float) -> np.ndarray:
     dt = _check_dt(dt)
     x = np.asarray(x, dtype=float)
     u = np.asarray(u, dtype=float)
+    if x.ndim == 1 and u.ndim == 1:  # one robot: the same matrix from Python floats
+        th, vdt = float(x[2]), float(u[0]) * dt
+        return np.array([[1.0, 0.0, -vdt * math.sin(th)], [0.0, 1.0, vdt * math.cos(th)],
+                         [0.0, 0.0, 1.0]])
     th = x[..., 2]
     vdt = u[..., 0] * dt
-    F = np.zeros(np.broadcast_shapes(x.shape[:-1], u.shape[:-1]) + (3, 3))
+    F = np.zeros(_batch_shape(x, u) + (3, 3))
     F[..., 0, 0] = F[..., 1, 1] = F[..., 2, 2] = 1.0
     F[..., 0, 2] = -vdt * np.sin(th)
     F[..., 1, 2] = vdt * np.cos(th)
@@ -190,6 +215,8 @@ def unicycle_jacobian_x(x, u, dt: float) -> np.ndarray:
 
 def unicycle_jacobian_u(x, u, dt: float) -> np.ndarray:
     """Jacobian ``G = df/du`` of Eq. (2) with respect to ``u = [v, omega]``.
+
+    Implements the input Jacobian of Eq. (2), used by erratum 2 (design a).
 
         G = [[cos(theta) dt, 0 ],
              [sin(theta) dt, 0 ],
@@ -224,7 +251,7 @@ def unicycle_jacobian_u(x, u, dt: float) -> np.ndarray:
     x = np.asarray(x, dtype=float)
     u = np.asarray(u, dtype=float)
     th = x[..., 2]
-    G = np.zeros(np.broadcast_shapes(x.shape[:-1], u.shape[:-1]) + (3, 2))
+    G = np.zeros(_batch_shape(x, u) + (3, 2))
     G[..., 0, 0] = np.cos(th) * dt
     G[..., 1, 0] = np.sin(th) * dt
     G[..., 2, 1] = dt
@@ -233,6 +260,8 @@ def unicycle_jacobian_u(x, u, dt: float) -> np.ndarray:
 
 def wheel_to_body(omega_l, omega_r, wheel_radius: float, wheel_base: float):
     """Wheel angular speeds to body velocities (the differential drive behind Eq. 1).
+
+    Implements the body velocities of Eq. (1) from the wheel speeds of Eq. (6).
 
         v     = r (omega_l + omega_r) / 2
         omega = r (omega_r - omega_l) / b
@@ -271,6 +300,8 @@ def wheel_to_body(omega_l, omega_r, wheel_radius: float, wheel_base: float):
 def body_to_wheel(v, omega, wheel_radius: float, wheel_base: float):
     """Body velocities to wheel angular speeds: the inverse of :func:`wheel_to_body`.
 
+    Implements the wheel speeds of Eqs. (27)-(28) for any turn rate (they assume omega = 0).
+
         omega_l = (v - omega b / 2) / r
         omega_r = (v + omega b / 2) / r
 
@@ -307,6 +338,8 @@ def body_to_wheel(v, omega, wheel_radius: float, wheel_base: float):
 def wheel_jacobian(wheel_radius: float, wheel_base: float) -> np.ndarray:
     """Jacobian ``W = d[v, omega] / d[omega_l, omega_r]`` of :func:`wheel_to_body`.
 
+    Implements part of the correction of Eq. (8) (erratum 2, design a).
+
         W = [[ r/2, r/2],
              [-r/b, r/b]]
 
@@ -335,6 +368,8 @@ def wheel_jacobian(wheel_radius: float, wheel_base: float) -> np.ndarray:
 
 def unicycle_cv_step(x, dt: float) -> np.ndarray:
     """Motion model of the augmented state ``[x, y, theta, v, omega]`` (erratum 2, design b).
+
+    Implements Eq. (2) on the augmented state of the Eq. (8) correction (erratum 2).
 
     The pose moves by Eq. (2) with the velocities carried in the state; the
     velocities themselves are predicted to stay constant (a random walk, whose
@@ -365,6 +400,8 @@ def unicycle_cv_step(x, dt: float) -> np.ndarray:
 
 def unicycle_cv_jacobian(x, dt: float) -> np.ndarray:
     """Jacobian of :func:`unicycle_cv_step` (erratum 2, design b).
+
+    Implements the matrix F of Eq. (4) for the augmented state (erratum 2, design b).
 
         F = [[1, 0, -v sin(theta) dt, cos(theta) dt, 0 ],
              [0, 1,  v cos(theta) dt, sin(theta) dt, 0 ],

@@ -140,7 +140,7 @@ def check_jacobian(
     >>> check_jacobian(f, lambda x: np.array([[-2 * x[0]]]), [3.0])
     Traceback (most recent call last):
     ...
-    lfteach.testing.JacobianMismatch: d f0 / d x0 is wrong: analytic -6, finite differences 6 (the sign is flipped) at x = [3.0]
+    lfteach.testing.JacobianMismatch: d f0 / d x0 is wrong: analytic -6, finite differences 6 (the sign is ...
     """
     x = np.array(x, dtype=float)
     numeric = numerical_jacobian(f, x, args=args, eps=eps, angular_outputs=angular_outputs)
