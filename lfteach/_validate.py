@@ -22,8 +22,8 @@ __all__ = [
 
 
 def _as_float(name: str, value) -> float:
-    if isinstance(value, bool):
-        raise ValueError(f"{name} must be a number, got a bool ({value!r})")
+    if isinstance(value, bool | str | bytes):
+        raise ValueError(f"{name} must be a number, got {type(value).__name__} {value!r}")
     try:
         out = float(value)
     except (TypeError, ValueError):

@@ -31,16 +31,19 @@ Robustness, so NaN or inf never reaches the state:
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from types import MappingProxyType
 from typing import NamedTuple
 
 import numpy as np
 
-from lfteach._validate import check_probability
+from lfteach._validate import check_covariance, check_probability
 from lfteach.angles import wrap_angle
 
 __all__ = [
     "Belief",
+    "EKFConfig",
     "UpdateResult",
     "chi2_gate_threshold",
     "joseph_update",
@@ -89,6 +92,67 @@ class UpdateResult(NamedTuple):
     nis: float | np.ndarray
     dof: int | np.ndarray
     accepted: bool | np.ndarray
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a = np.array(a, dtype=float)
+    a.flags.writeable = False
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class EKFConfig:
+    """The numbers that define one robot's filter, checked once when it is built.
+
+    Attributes
+    ----------
+    P0 : array_like, shape (n, n)
+        Initial covariance: finite, symmetric, positive definite.
+    Q : array_like, shape (n, n)
+        Process noise per step (on top of any input noise): finite, symmetric,
+        positive semi-definite.
+    R : mapping of str to array_like (m, m)
+        Measurement noise per sensor name (``"gps"``, ``"camera"``, ...): each
+        finite, symmetric, positive definite.
+    gate_probability : float, optional
+        Chi-square gate for updates, in (0, 1), or None for no gate.
+
+    Examples
+    --------
+    >>> cfg = EKFConfig(P0=np.eye(3), Q=np.diag([1e-4, 1e-4, 1e-5]), R={"gps": np.eye(2) * 0.25})
+    >>> cfg.n, sorted(cfg.R)
+    (3, ['gps'])
+    >>> EKFConfig(P0=-np.eye(3), Q=np.zeros((3, 3)))
+    Traceback (most recent call last):
+    ...
+    ValueError: P0 must be positive definite (smallest eigenvalue -1)
+    """
+
+    P0: np.ndarray
+    Q: np.ndarray
+    R: Mapping[str, np.ndarray] = field(default_factory=dict)
+    gate_probability: float | None = None
+
+    def __post_init__(self):
+        P0 = _read_only(check_covariance("P0", self.P0))
+        n = P0.shape[-1]
+        Q = _read_only(check_covariance("Q", self.Q, n, positive_definite=False))
+        if not isinstance(self.R, Mapping):
+            raise ValueError(f"R must map sensor names to matrices, got {type(self.R).__name__}")
+        R = {str(k): _read_only(check_covariance(f"R[{k!r}]", v)) for k, v in self.R.items()}
+        if self.gate_probability is not None:
+            p = check_probability("gate_probability", self.gate_probability)
+            if not 0.0 < p < 1.0:
+                raise ValueError(f"gate_probability must be in (0, 1), got {p!r}")
+            object.__setattr__(self, "gate_probability", p)
+        object.__setattr__(self, "P0", P0)
+        object.__setattr__(self, "Q", Q)
+        object.__setattr__(self, "R", MappingProxyType(R))
+
+    @property
+    def n(self) -> int:
+        """Size of the state."""
+        return int(self.P0.shape[-1])
 
 
 def _T(A: np.ndarray) -> np.ndarray:

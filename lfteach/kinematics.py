@@ -21,6 +21,7 @@ velocities, ``[x, y, theta, v, omega]``, modelled as a random walk;
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -28,6 +29,7 @@ from lfteach._validate import check_positive
 from lfteach.angles import wrap_angle
 
 __all__ = [
+    "DifferentialDrive",
     "body_to_wheel",
     "unicycle_cv_jacobian",
     "unicycle_cv_step",
@@ -39,6 +41,44 @@ __all__ = [
     "wheel_jacobian",
     "wheel_to_body",
 ]
+
+
+@dataclass(frozen=True)
+class DifferentialDrive:
+    """The geometry and limits of a differential-drive robot.
+
+    Attributes
+    ----------
+    wheel_radius : float
+        ``r``, metres (> 0).
+    wheel_base : float
+        ``b``, distance between the wheels, metres (> 0).
+    max_wheel_speed : float
+        Largest wheel speed the motors reach and the encoders report, rad/s (> 0).
+
+    Examples
+    --------
+    >>> robot = DifferentialDrive(wheel_radius=0.05, wheel_base=0.3, max_wheel_speed=30.0)
+    >>> robot.max_speed     # m/s, driving straight
+    1.5
+    >>> DifferentialDrive(wheel_radius=0.0)
+    Traceback (most recent call last):
+    ...
+    ValueError: wheel_radius must be > 0, got 0.0
+    """
+
+    wheel_radius: float = 0.05
+    wheel_base: float = 0.30
+    max_wheel_speed: float = 30.0
+
+    def __post_init__(self):
+        for name in ("wheel_radius", "wheel_base", "max_wheel_speed"):
+            object.__setattr__(self, name, check_positive(name, getattr(self, name)))
+
+    @property
+    def max_speed(self) -> float:
+        """Forward speed with both wheels at the maximum, m/s."""
+        return self.wheel_radius * self.max_wheel_speed
 
 
 def _check_dt(dt) -> float:

@@ -65,7 +65,6 @@ __all__ = [
     "LinkStatus",
     "bursty_outage_step",
     "check_outage_windows",
-    "encoder_reading_valid",
     "expected_outage_fraction",
     "expected_steps_to_run",
     "gps_monitor_init",
@@ -1107,48 +1106,6 @@ def link_monitor_step(
 # ------------------------------------------------- encoder validity hold (§VII.3)
 
 
-def encoder_reading_valid(z, max_wheel_speed: float):
-    """Whether an encoder reading is usable: every wheel finite and within the limit.
-
-    Implements §VII.3 of the paper: a reading is invalid if any wheel speed is
-    NaN or its magnitude exceeds ``maxWheelSpeed``.
-
-    A speed exactly at the limit is valid, so a reading clamped to
-    ``[-max, max]`` (Eq. 29) passes; the check catches corrupted or unclamped
-    readings (reliability case 11).
-
-    Parameters
-    ----------
-    z : array_like, shape (..., n_wheels)
-        Wheel angular speeds in rad/s, e.g. ``[omega_l, omega_r]``.
-    max_wheel_speed : float
-        Largest plausible wheel speed in rad/s, > 0.
-
-    Returns
-    -------
-    bool or ndarray of bool, shape (...)
-        True where the whole reading is valid; a Python ``bool`` for a single
-        reading.
-
-    Examples
-    --------
-    >>> encoder_reading_valid([10.0, -20.0], max_wheel_speed=20.0)
-    True
-    >>> encoder_reading_valid([[10.0, np.nan], [25.0, 0.0], [-np.inf, 0.0]], 20.0)
-    array([False, False, False])
-    """
-    m = check_positive("max_wheel_speed", max_wheel_speed)
-    try:
-        zz = np.asarray(z, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"z must be an array of wheel speeds, got {z!r}") from None
-    if zz.ndim == 0:
-        raise ValueError(f"z must have one entry per wheel on its last axis, got the scalar {z!r}")
-    with np.errstate(invalid="ignore"):
-        ok = np.isfinite(zz) & (np.abs(zz) <= m)
-    return _bool_out(ok.all(axis=-1))
-
-
 class HoldState(NamedTuple):
     """State of a last-valid-value hold (:func:`hold_step`).
 
@@ -1234,7 +1191,7 @@ def hold_step(
         This step's reading. Only entries flagged valid are used, and those
         must be finite.
     valid : bool or array_like of bool, shape (...)
-        Validity of each reading, e.g. from :func:`encoder_reading_valid`; its
+        Validity of each reading, e.g. from :func:`lfteach.sensors.encoder_reading_valid`; its
         shape is the leading part of ``value``'s shape, so one flag can cover
         both wheels of a robot.
     dt : float

@@ -52,6 +52,7 @@ __all__ = [
     "encoder_jacobian",
     "encoder_model",
     "encoder_process_noise",
+    "encoder_reading_valid",
     "encoder_to_body",
     "gps_fix_valid",
     "gps_jacobian",
@@ -448,6 +449,49 @@ def read_encoders(
         wmax = check_positive("max_wheel_speed", max_wheel_speed)
         z = np.clip(z, -wmax, wmax)
     return z
+
+
+def encoder_reading_valid(z, max_wheel_speed: float):
+    """Whether an encoder reading is usable: every wheel finite and within the limit.
+
+    Implements §VII.3 of the paper: a reading is invalid if any wheel speed is
+    NaN or its magnitude exceeds ``maxWheelSpeed``.
+
+    A speed exactly at the limit is valid, so a reading clamped to
+    ``[-max, max]`` (Eq. 29) passes; the check catches corrupted or unclamped
+    readings (reliability case 11).
+
+    Parameters
+    ----------
+    z : array_like, shape (..., n_wheels)
+        Wheel angular speeds in rad/s, e.g. ``[omega_l, omega_r]``.
+    max_wheel_speed : float
+        Largest plausible wheel speed in rad/s, > 0.
+
+    Returns
+    -------
+    bool or ndarray of bool, shape (...)
+        True where the whole reading is valid; a Python ``bool`` for a single
+        reading.
+
+    Examples
+    --------
+    >>> encoder_reading_valid([10.0, -20.0], max_wheel_speed=20.0)
+    True
+    >>> encoder_reading_valid([[10.0, np.nan], [25.0, 0.0], [-np.inf, 0.0]], 20.0)
+    array([False, False, False])
+    """
+    m = check_positive("max_wheel_speed", max_wheel_speed)
+    try:
+        zz = np.asarray(z, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"z must be an array of wheel speeds, got {z!r}") from None
+    if zz.ndim == 0:
+        raise ValueError(f"z must have one entry per wheel on its last axis, got the scalar {z!r}")
+    with np.errstate(invalid="ignore"):
+        ok = np.isfinite(zz) & (np.abs(zz) <= m)
+    ok = ok.all(axis=-1)
+    return bool(ok) if ok.ndim == 0 else ok
 
 
 # ------------------------------------------------------------------------ camera

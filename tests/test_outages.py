@@ -19,7 +19,6 @@ from lfteach.outages import (
     BurstyOutage,
     bursty_outage_step,
     check_outage_windows,
-    encoder_reading_valid,
     expected_outage_fraction,
     expected_steps_to_run,
     gps_monitor_init,
@@ -37,6 +36,7 @@ from lfteach.outages import (
     scripted_outage_active,
     steps_to_timeout,
 )
+from lfteach.sensors import encoder_reading_valid
 
 LOGGER = "lfteach.outages"
 DT = 0.1

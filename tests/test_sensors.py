@@ -1,0 +1,165 @@
+"""Sensor models and noisy readers (Eqs. 5-8, 14-21, 27-33)."""
+
+import numpy as np
+import pytest
+
+from lfteach import sensors as s
+from lfteach.kinematics import body_to_wheel
+
+R_WHEEL, B_WHEEL = 0.05, 0.30
+N = 200_000
+
+
+def _std_band(sigma, n=N):
+    """4-sigma band on a sample standard deviation (its sd is about sigma / sqrt(2n))."""
+    return 4 * sigma / np.sqrt(2 * n)
+
+
+def test_gps_noise_matches_sigma(rng):
+    xy = np.broadcast_to([20.0, 30.0], (N, 2))
+    z = s.read_gps(xy, rng, noise_std=0.5)
+    err = z - xy
+    assert np.abs(err.mean(axis=0)).max() < 4 * 0.5 / np.sqrt(N)
+    np.testing.assert_allclose(err.std(axis=0), 0.5, atol=_std_band(0.5))
+    assert abs(np.corrcoef(err.T)[0, 1]) < 4 / np.sqrt(N)
+
+
+def test_gps_outage_gives_nan_and_keeps_the_stream(rng):
+    xy = np.array([[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]])
+    avail = np.array([True, False, True])
+    a = s.read_gps(xy, np.random.default_rng(1), available=avail)
+    b = s.read_gps(xy, np.random.default_rng(1))
+    assert np.isnan(a[1]).all()
+    np.testing.assert_array_equal(a[[0, 2]], b[[0, 2]])  # the outage did not shift the noise
+
+
+def test_gps_clamp_to_map_and_its_bias(rng):
+    """Eq. (33): fixes stay on the map; near an edge the clamp biases them inward."""
+    xy = np.broadcast_to([0.1, 25.0], (N, 2))
+    z = s.read_gps(xy, rng, noise_std=0.5, map_size=50.0)
+    assert (z >= 0).all() and (z <= 50).all()
+    assert z[:, 0].mean() - 0.1 > 0.1      # pushed inward by about 0.13 m
+    assert abs(z[:, 1].mean() - 25.0) < 0.01
+
+
+def test_gps_fix_validity():
+    assert s.gps_fix_valid([10.0, 10.0], map_size=50.0)
+    assert s.gps_fix_valid([30.0, 10.0], map_size=50.0)          # a jump is for the gate
+    for bad in ([np.nan, 1.0], [np.inf, 1.0], [1.0, -np.inf], [2e6, 1.0], [1.0, -1e300]):
+        assert not s.gps_fix_valid(bad)
+    assert not s.gps_fix_valid([80.0, 10.0], map_size=50.0)
+    np.testing.assert_array_equal(s.gps_fix_valid([[1.0, 1.0], [np.nan, 1.0]]), [True, False])
+
+
+def test_encoder_noise_and_clamp(rng):
+    w = np.broadcast_to([10.0, 12.0], (N, 2))
+    z = s.read_encoders(w, rng, noise_std=0.05)
+    np.testing.assert_allclose((z - w).std(axis=0), 0.05, atol=_std_band(0.05))
+    assert np.abs((z - w).mean(axis=0)).max() < 4 * 0.05 / np.sqrt(N)
+    z = s.read_encoders(np.broadcast_to([29.99, -29.99], (1000, 2)), rng, noise_std=0.05,
+                        max_wheel_speed=30.0)
+    assert (np.abs(z) <= 30.0).all() and (np.abs(z) == 30.0).any()
+
+
+def test_encoder_model_agrees_with_wheel_kinematics(rng):
+    vs, ws = rng.uniform(-1.5, 1.5, 100), rng.uniform(-1, 1, 100)
+    x = np.column_stack([np.zeros((100, 3)), vs, ws])
+    wl, wr = body_to_wheel(vs, ws, R_WHEEL, B_WHEEL)
+    np.testing.assert_allclose(s.encoder_model(x, R_WHEEL, B_WHEEL), np.column_stack([wl, wr]))
+    np.testing.assert_allclose(s.encoder_to_body(np.column_stack([wl, wr]), R_WHEEL, B_WHEEL),
+                               np.column_stack([vs, ws]), atol=1e-12)
+
+
+def test_encoder_process_noise_matches_monte_carlo(rng):
+    """V M V^T is the covariance of one step's pose change caused by wheel noise."""
+    from lfteach.kinematics import unicycle_step
+
+    x, dt, sigma = np.array([3.0, 4.0, 0.7]), 0.1, 0.5
+    w_true = np.array([18.0, 22.0])
+    zs = w_true + sigma * rng.standard_normal((N, 2))
+    steps = unicycle_step(np.broadcast_to(x, (N, 3)), s.encoder_to_body(zs, R_WHEEL, B_WHEEL), dt)
+    mc = np.cov(steps.T)
+    Q = s.encoder_process_noise(x, dt, R_WHEEL, B_WHEEL, sigma)
+    np.testing.assert_allclose(mc, Q, atol=2e-3 * np.abs(Q).max())
+
+
+def test_camera_model_geometry():
+    # leader 3 m ahead-left at 90 degrees: bearing +pi/2
+    z = s.camera_model([1.0, 1.0, 0.0], [1.0, 4.0])
+    np.testing.assert_allclose(z, [3.0, np.pi / 2])
+    # the bearing is in the follower's frame: turning the follower changes it
+    z = s.camera_model([1.0, 1.0, np.pi / 2], [1.0, 4.0])
+    np.testing.assert_allclose(z, [3.0, 0.0], atol=1e-12)
+    # straight behind is -pi (wrapped), never +pi
+    z = s.camera_model([0.0, 0.0, 0.0], [-2.0, 0.0])
+    assert z[1] == -np.pi
+
+
+def test_camera_noise_matches_sigma(rng):
+    x = np.broadcast_to([10.0, 10.0, 0.3], (N, 3))
+    lead = np.broadcast_to([13.0, 14.0], (N, 2))
+    z = s.read_camera(x, lead, rng, range_std=0.05, bearing_std=0.02)
+    err = s.camera_residual(z, s.camera_model(x, lead))
+    np.testing.assert_allclose(err.std(axis=0), [0.05, 0.02], rtol=4 / np.sqrt(2 * N))
+    assert (np.abs(z[:, 1]) < np.pi).all()
+
+
+def test_camera_reader_wraps_the_bearing(rng):
+    x = np.broadcast_to([0.0, 0.0, 0.0], (1000, 3))
+    lead = np.broadcast_to([-3.0, 0.0], (1000, 2))            # straight behind, alpha = -pi
+    z = s.read_camera(x, lead, rng, bearing_std=0.05)
+    assert ((z[:, 1] >= -np.pi) & (z[:, 1] < np.pi)).all()
+    assert (z[:, 1] > 0).any() and (z[:, 1] < 0).any()       # noise spreads it across the cut
+
+
+def test_camera_validity():
+    """Case 12: too close, NaN/inf, outside the field of view: not usable."""
+    ok = s.camera_reading_valid
+    assert ok([3.0, 0.2])
+    assert not ok([0.1, 0.2])                                 # below min range
+    assert not ok([np.nan, 0.2]) and not ok([3.0, np.inf])
+    assert not ok([3.0, 1.2], field_of_view=np.radians(120))
+    assert ok([3.0, 1.0], field_of_view=np.radians(120))
+    assert not ok([50.0, 0.0], max_range=20.0)
+    np.testing.assert_array_equal(ok([[3.0, 0.0], [0.0, 0.0]]), [True, False])
+
+
+def test_effective_noise_matches_monte_carlo_of_leader_uncertainty(rng):
+    """Erratum 6: R_eff = R + J P_l J^T is the spread of z when the leader position is uncertain."""
+    x = np.array([0.0, 0.0, 0.2])
+    lead = np.array([4.0, 2.0])
+    P_l = np.array([[0.04, 0.01], [0.01, 0.09]])
+    R = s.noise_covariance(0.05, np.radians(1.0))
+    leads = lead + rng.multivariate_normal(np.zeros(2), P_l, size=N)
+    z = s.camera_model(np.broadcast_to(x, (N, 3)), leads)
+    z = z + rng.standard_normal((N, 2)) * np.sqrt(np.diag(R))
+    mc = np.cov(s.camera_residual(z, s.camera_model(x, lead)).T)
+    np.testing.assert_allclose(s.camera_effective_noise(x, lead, R, P_l), mc, rtol=0.05, atol=1e-5)
+
+
+@pytest.mark.parametrize(
+    "call,field",
+    [
+        (lambda r: s.read_gps([0.0, 0.0], r, noise_std=-1.0), "noise_std"),
+        (lambda r: s.read_gps([0.0, 0.0], r, map_size=0.0), "map_size"),
+        (lambda r: s.read_encoders([0.0, 0.0], r, noise_std=np.nan), "noise_std"),
+        (lambda r: s.read_encoders([0.0, 0.0], r, max_wheel_speed=-3.0), "max_wheel_speed"),
+        (lambda r: s.read_encoders([0.0, 0.0, 0.0], r), "wheel_speeds_true"),
+        (lambda r: s.read_camera([0.0, 0.0, 0.0], [1.0, 1.0], r, range_std=-0.1), "range_std"),
+        (lambda r: s.camera_reading_valid([1.0, 0.0], min_range=-1.0), "min_range"),
+        (lambda r: s.encoder_model(np.zeros(3), 0.05, 0.3), "x must be the augmented state"),
+        (lambda r: s.noise_covariance(0.5, np.inf), r"stds\[1\]"),
+    ],
+)
+def test_bad_input_names_the_field(rng, call, field):
+    with pytest.raises(ValueError, match=field):
+        call(rng)
+
+
+def test_same_seed_same_readings():
+    """Case 25: readers draw only from the generator passed in."""
+    a = s.read_gps([[1.0, 2.0]] * 10, np.random.default_rng(7))
+    b = s.read_gps([[1.0, 2.0]] * 10, np.random.default_rng(7))
+    c = s.read_gps([[1.0, 2.0]] * 10, np.random.default_rng(8))
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)
