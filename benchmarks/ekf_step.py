@@ -1,0 +1,119 @@
+"""EKF step benchmark: lfteach's predict + GPS update against filterpy's ExtendedKalmanFilter.
+
+Both filters run the same problem in the same process: the unicycle model of
+Eq. (2) with its Jacobian, and a GPS fix every step, with the same model
+functions (lfteach's), so the ratio measures the filters, not the models.
+filterpy's EKF predicts linearly (``F @ x``), so it gets the nonlinear model
+through its documented hook, ``predict_x``.
+
+Run by hand:  python benchmarks/ekf_step.py [--steps N] [--repeat R]
+It prints the time per step of each and the ratio (filterpy / lfteach).
+Record the results, with the machine, in benchmarks/README.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import timeit
+
+import numpy as np
+from filterpy.kalman import ExtendedKalmanFilter
+
+from lfteach import ekf
+from lfteach.kinematics import unicycle_jacobian_x, unicycle_step
+from lfteach.sensors import gps_jacobian, gps_model
+
+DT = 0.1
+U = np.array([1.0, 0.1])
+Q = np.diag([1e-4, 1e-4, 1e-5])
+R = np.eye(2) * 0.25
+X0 = np.array([25.0, 15.0, 0.0])
+P0 = np.diag([0.25, 0.25, 0.01])
+
+
+def make_fixes(n: int, seed: int = 0) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    x, zs = X0.copy(), np.empty((n, 2))
+    for k in range(n):
+        x = unicycle_step(x, U, DT)
+        zs[k] = x[:2] + 0.5 * rng.standard_normal(2)
+    return zs
+
+
+def run_lfteach(zs: np.ndarray) -> np.ndarray:
+    x, P = X0.copy(), P0.copy()
+    for z in zs:
+        x, P = ekf.predict(x, P, unicycle_step, unicycle_jacobian_x, Q, args=(U, DT))
+        x, P = ekf.update(x, P, z, gps_model, gps_jacobian, R)[:2]
+    return x
+
+
+class _UnicycleEKF(ExtendedKalmanFilter):
+    def predict_x(self, u=0):
+        self.x = unicycle_step(self.x, U, DT)
+
+
+def run_filterpy(zs: np.ndarray) -> np.ndarray:
+    f = _UnicycleEKF(dim_x=3, dim_z=2)
+    f.x, f.P, f.Q, f.R = X0.copy(), P0.copy(), Q.copy(), R.copy()
+    for z in zs:
+        f.F = unicycle_jacobian_x(f.x, U, DT)
+        f.predict()
+        f.update(z, gps_jacobian, gps_model)
+    return f.x
+
+
+def run_lfteach_batch(zs: np.ndarray, batch: int) -> np.ndarray:
+    """The same filter for ``batch`` robots at once: one predict and one update call per step."""
+    x = np.broadcast_to(X0, (batch, 3)).copy()
+    P = np.broadcast_to(P0, (batch, 3, 3)).copy()
+    us = np.broadcast_to(U, (batch, 2))
+    Z = np.broadcast_to(zs[:, None, :], (len(zs), batch, 2))
+    for z in Z:
+        x, P = ekf.predict(x, P, unicycle_step, unicycle_jacobian_x, Q, args=(us, DT))
+        x, P = ekf.update(x, P, z, gps_model, gps_jacobian, R)[:2]
+    return x
+
+
+def cpu_name() -> str:
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown CPU"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=2000)
+    ap.add_argument("--repeat", type=int, default=7)
+    args = ap.parse_args()
+    zs = make_fixes(args.steps)
+    # same answer first: the benchmark compares two implementations of one filter
+    a, b = run_lfteach(zs), run_filterpy(zs)
+    assert np.allclose(a, b, atol=1e-9), (a, b)
+    times = {}
+    for name, fn in (("lfteach", run_lfteach), ("filterpy", run_filterpy)):
+        best = min(timeit.repeat(lambda fn=fn: fn(zs), number=1, repeat=args.repeat))
+        times[name] = best / args.steps * 1e6
+    print(f"machine: {cpu_name()}, {platform.python_implementation()} {platform.python_version()},"
+          f" numpy {np.__version__}")
+    print(f"predict + GPS update, {args.steps} steps, best of {args.repeat}")
+    print(f"  lfteach   {times['lfteach']:7.1f} us/step")
+    print(f"  filterpy  {times['filterpy']:7.1f} us/step")
+    print(f"  ratio     {times['filterpy'] / times['lfteach']:7.2f}x  (filterpy / lfteach; goal >= 2)")
+    batch, steps = 1000, max(20, args.steps // 20)
+    xb = run_lfteach_batch(zs[:steps], batch)
+    assert np.allclose(xb[0], run_lfteach(zs[:steps]), atol=1e-9)
+    best = min(timeit.repeat(lambda: run_lfteach_batch(zs[:steps], batch), number=1,
+                             repeat=args.repeat))
+    per = best / (steps * batch) * 1e6
+    print(f"  lfteach, {batch} filters per call: {per:.3f} us per filter-step"
+          f"  ({times['filterpy'] / per:.0f}x filterpy's single filter)")
+
+
+if __name__ == "__main__":
+    main()

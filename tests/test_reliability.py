@@ -1,0 +1,165 @@
+"""Reliability cases that need several modules together (see the project's reliability notes).
+
+Single-module cases live with their module's tests: 1 (test_jacobians), 2, 5, 9, 10,
+18-20 (test_ekf), 3 (test_angles), 6 and 14-15 monitors (test_outages), 16
+(test_kinematics), 23 (test_pure_pursuit), 24 (test_pid), 25 (test_sensors,
+test_readme).
+"""
+
+import numpy as np
+import pytest
+
+from lfteach import ekf, outages, sensors
+from lfteach.kinematics import DifferentialDrive, body_to_wheel, unicycle_jacobian_x, unicycle_step
+
+ROBOT = DifferentialDrive(wheel_radius=0.05, wheel_base=0.30, max_wheel_speed=30.0)
+DT = 0.1
+
+
+def _leader_runs(rng, n_runs, t_end, outage, enc_std=0.05, gps_std=0.5, q0=1e-4):
+    """n_runs leaders on a 10 m circle at 1 m/s, each with its own EKF (encoders as input).
+
+    Returns the time axis, position errors (T, n_runs), and log det P (T, n_runs).
+    """
+    n = round(t_end / DT)
+    u_true = np.array([1.0, 0.1])
+    w_true = np.array(body_to_wheel(*u_true, ROBOT.wheel_radius, ROBOT.wheel_base))
+    truth = np.broadcast_to([25.0, 15.0, 0.0], (n_runs, 3)).copy()
+    x, P = truth.copy(), np.broadcast_to(np.diag([0.25, 0.25, 0.01]), (n_runs, 3, 3)).copy()
+    Q0 = np.diag([q0, q0, q0 / 10])
+    R = sensors.noise_covariance(gps_std, gps_std)
+    ts, errs, logdets = [], [], []
+    for k in range(1, n + 1):
+        t = k * DT
+        truth = unicycle_step(truth, u_true, DT)
+        z_enc = sensors.read_encoders(np.broadcast_to(w_true, (n_runs, 2)), rng, noise_std=enc_std,
+                                      max_wheel_speed=ROBOT.max_wheel_speed)
+        u = sensors.encoder_to_body(z_enc, ROBOT.wheel_radius, ROBOT.wheel_base)
+        Q = sensors.encoder_process_noise(x, DT, ROBOT.wheel_radius, ROBOT.wheel_base, enc_std) + Q0
+        x, P = ekf.predict(x, P, unicycle_step, unicycle_jacobian_x, Q, args=(u, DT))
+        z = sensors.read_gps(truth, rng, noise_std=gps_std, available=not outage(t))
+        res = ekf.update(x, P, z, sensors.gps_model, sensors.gps_jacobian, R)
+        if outage(t):
+            assert not res.accepted.any()
+        x, P = res.x, res.P
+        ts.append(t)
+        errs.append(np.linalg.norm(x[:, :2] - truth[:, :2], axis=-1))
+        logdets.append(np.linalg.slogdet(P)[1])
+        assert np.isfinite(x).all() and np.isfinite(P).all()
+    return np.array(ts), np.array(errs), np.array(logdets)
+
+
+def test_case4_gps_lost_for_30_s_then_recovers(rng):
+    """Predict only during the outage: P grows, the error grows, and comes back after."""
+    t0, t1 = 30.0, 60.0
+
+    def outage(t):
+        return t0 <= t < t1 - 1e-9
+
+    ts, errs, logdets = _leader_runs(rng, 40, 80.0, outage)
+    rms = np.sqrt((errs**2).mean(axis=1))
+    inside = (ts >= t0) & (ts < t1 - 1e-9)
+    assert (np.diff(logdets[inside], axis=0) >= -1e-9).all()       # log det P never falls
+    pre = rms[(ts >= 20) & (ts < t0)].mean()
+    end = rms[inside][-1]
+    assert end > 3 * pre                                            # the drift shows
+    after = (ts >= t1) & (ts < t1 + 5.0)
+    back = ts[after][rms[after] < 2 * pre]
+    assert back.size and back[0] - t1 < 5.0                          # back under 2x within 5 s
+    print(f"\ncase 4: RMS {pre:.2f} m before, {end:.2f} m at the end of the outage, "
+          f"under 2x after {back[0] - t1:.1f} s")
+
+
+def test_case11_invalid_encoders_are_bridged_then_flagged():
+    """NaN, inf and over-speed readings are rejected; the last valid one is held, then a fault."""
+    hold_time, wmax = 0.5, ROBOT.max_wheel_speed
+    readings = [np.array([10.0, 12.0])] * 5 + [np.array([np.nan, 12.0]), np.array([np.inf, 0.0]),
+                                               np.array([10.0, 45.0])] * 3 + [np.array([11.0, 11.0])] * 3
+    state = outages.hold_init(np.zeros(2))
+    x, P = np.array([5.0, 5.0, 0.0]), np.eye(3) * 0.01
+    faults, rejected = [], 0
+    for z in readings:
+        valid = sensors.encoder_reading_valid(z, wmax)
+        rejected += not valid
+        state, out = outages.hold_step(state, z, valid, DT, hold_time)
+        assert np.isfinite(out.value).all() and (np.abs(out.value) <= wmax).all()
+        u = sensors.encoder_to_body(out.value, ROBOT.wheel_radius, ROBOT.wheel_base)
+        Q = sensors.encoder_process_noise(x, DT, ROBOT.wheel_radius, ROBOT.wheel_base, 0.05)
+        x, P = ekf.predict(x, P, unicycle_step, unicycle_jacobian_x, Q, args=(u, DT))
+        faults.append(out.fault)
+    assert rejected == 9
+    bad = np.array(faults[5:14])
+    assert not bad[:4].any() and bad[6:].all()          # fault after about hold_time / dt steps
+    assert not any(faults[14:])                          # a valid reading clears it
+    assert np.isfinite(x).all() and np.isfinite(P).all()
+
+
+def test_case12_invalid_camera_readings_are_skipped_and_counted(rng):
+    x = np.array([10.0, 10.0, 0.0])
+    P = np.diag([0.1, 0.1, 0.01])
+    lead = np.array([13.0, 11.0])
+    R = sensors.noise_covariance(0.05, np.radians(1.0))
+    readings = [sensors.camera_model(x, lead), np.array([0.05, 0.3]), np.array([np.nan, 0.1]),
+                np.array([3.0, np.inf]), np.array([3.2, 2.5]), sensors.camera_model(x, lead)]
+    skipped = 0
+    for z in readings:
+        if not sensors.camera_reading_valid(z, min_range=0.2, field_of_view=np.radians(120)):
+            skipped += 1
+            continue
+        res = ekf.update(x, P, z, sensors.camera_model, sensors.camera_jacobian, R, args=(lead,),
+                         residual=sensors.camera_residual)
+        assert res.accepted
+        x, P = res.x, res.P
+    assert skipped == 4
+    # even without the check, a fully non-finite reading never reaches the state
+    res = ekf.update(x, P, [np.nan, np.inf], sensors.camera_model, sensors.camera_jacobian, R,
+                     args=(lead,), residual=sensors.camera_residual)
+    assert not res.accepted and np.array_equal(res.x, x)
+
+
+def test_case13_predecessor_behind_stays_bounded(rng):
+    """Bearing near +/-pi: residual wrapped, bounded, no NaN."""
+    x = np.array([0.0, 0.0, 0.0])
+    P = np.diag([0.1, 0.1, 0.05])
+    lead = np.array([-3.0, 0.001])
+    R = sensors.noise_covariance(0.05, np.radians(1.0))
+    for _ in range(200):
+        z = sensors.read_camera(x, lead, rng, range_std=0.05, bearing_std=np.radians(1.0))
+        res = ekf.update(x, P, z, sensors.camera_model, sensors.camera_jacobian, R, args=(lead,),
+                         residual=sensors.camera_residual)
+        assert abs(res.y[1]) < 0.2
+        assert np.isfinite(res.x).all()
+
+
+@pytest.mark.parametrize(
+    "build,field",
+    [
+        (lambda: ekf.EKFConfig(P0=np.eye(2)[:1], Q=np.eye(3)), "P0 must be a square"),
+        (lambda: ekf.EKFConfig(P0=np.eye(3), Q=np.eye(2)), "Q must be 3x3"),
+        (lambda: ekf.EKFConfig(P0=[[1, 2, 0], [0, 1, 0], [0, 0, 1]], Q=np.eye(3)), "P0 must be symmetric"),
+        (lambda: ekf.EKFConfig(P0=np.diag([1, 1, 0]), Q=np.eye(3)), "P0 must be positive definite"),
+        (lambda: ekf.EKFConfig(P0=np.eye(3), Q=-np.eye(3)), "Q must be positive semi-definite"),
+        (lambda: ekf.EKFConfig(P0=np.eye(3), Q=np.full((3, 3), np.nan)), "Q must be finite"),
+        (lambda: ekf.EKFConfig(P0=np.eye(3), Q=np.eye(3), R={"gps": np.zeros((2, 2))}),
+         r"R\['gps'\] must be positive definite"),
+        (lambda: ekf.EKFConfig(P0=np.eye(3), Q=np.eye(3), gate_probability=1.0), "gate_probability"),
+        (lambda: DifferentialDrive(wheel_radius=-0.05), "wheel_radius"),
+        (lambda: DifferentialDrive(wheel_base=np.nan), "wheel_base"),
+        (lambda: DifferentialDrive(max_wheel_speed=0), "max_wheel_speed"),
+        (lambda: outages.BurstyOutage(1.5, 5.0, 0.1), "start_probability"),
+        (lambda: outages.BurstyOutage(0.01, 0.0, 0.1), "mean_duration"),
+        (lambda: outages.gps_monitor_step(outages.gps_monitor_init(), 1.0, True, timeout=0.0), "timeout"),
+        (lambda: outages.link_monitor_step(outages.link_monitor_init(), 1.0, None, timeout=-5.0), "timeout"),
+    ],
+)
+def test_case17_config_validation_names_the_field(build, field):
+    with pytest.raises(ValueError, match=field):
+        build()
+
+
+def test_config_arrays_are_read_only():
+    cfg = ekf.EKFConfig(P0=np.eye(3), Q=np.eye(3) * 1e-3, R={"gps": np.eye(2)})
+    with pytest.raises(ValueError):
+        cfg.P0[0, 0] = 5.0
+    with pytest.raises(TypeError):
+        cfg.R["camera"] = np.eye(2)
