@@ -177,8 +177,11 @@ def _inv(S: np.ndarray) -> np.ndarray:
     return np.linalg.inv(S)
 
 
+_all_true = np.logical_and.reduce  # the C reduction, without ndarray.all's Python wrapper
+
+
 def _all_finite(a: np.ndarray) -> bool:
-    return bool(np.isfinite(a).all())
+    return bool(_all_true(np.isfinite(a), axis=None))
 
 
 @functools.lru_cache(maxsize=16)
@@ -472,7 +475,7 @@ def update(
         z_pred = np.asarray(h(x, *args), dtype=float)
         H = np.asarray(H_jacobian(x, *args), dtype=float)
         valid = np.isfinite(z)
-        all_valid = bool(valid.all())
+        all_valid = bool(_all_true(valid, axis=None))
         if not all_valid:
             z = np.where(valid, z, z_pred)  # a dropped component gets a zero innovation
         y = residual(z, z_pred) if residual is not None else z - z_pred
