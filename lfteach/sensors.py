@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from lfteach._validate import check_nonnegative, check_positive
+from lfteach._validate import check_nonnegative, check_positive, check_vector
 from lfteach.angles import angle_diff, wrap_angle
 from lfteach.kinematics import unicycle_jacobian_u, wheel_jacobian, wheel_to_body
 
@@ -482,12 +482,7 @@ def encoder_reading_valid(z, max_wheel_speed: float):
     array([False, False, False])
     """
     m = check_positive("max_wheel_speed", max_wheel_speed)
-    try:
-        zz = np.asarray(z, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"z must be an array of wheel speeds, got {z!r}") from None
-    if zz.ndim == 0:
-        raise ValueError(f"z must have one entry per wheel on its last axis, got the scalar {z!r}")
+    zz = check_vector("z", z, finite=False)
     with np.errstate(invalid="ignore"):
         ok = np.isfinite(zz) & (np.abs(zz) <= m)
     ok = ok.all(axis=-1)
