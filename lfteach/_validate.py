@@ -12,11 +12,14 @@ import math
 import numpy as np
 
 __all__ = [
+    "bool_or_array",
+    "check_count",
     "check_covariance",
     "check_finite",
     "check_nonnegative",
     "check_positive",
     "check_probability",
+    "check_rng",
     "check_vector",
 ]
 
@@ -104,3 +107,27 @@ def check_covariance(
     elif (eig < -1e-12 * scale).any():
         raise ValueError(f"{name} must be positive semi-definite (smallest eigenvalue {eig.min():.3g})")
     return arr
+
+
+def check_count(name: str, value, minimum: int = 0) -> int:
+    """Return ``value`` as an int; it must be a whole number (not a bool, not a float) >= ``minimum``."""
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer):
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    if value < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def check_rng(rng) -> np.random.Generator:
+    """Return ``rng`` if it is a ``numpy.random.Generator``; every random draw comes from one."""
+    if not isinstance(rng, np.random.Generator):
+        raise ValueError(
+            "rng must be a numpy.random.Generator (np.random.default_rng(seed)), "
+            f"got {type(rng).__name__}"
+        )
+    return rng
+
+
+def bool_or_array(ok: np.ndarray):
+    """A Python ``bool`` for a 0-d result, the boolean array otherwise."""
+    return bool(ok) if ok.ndim == 0 else ok

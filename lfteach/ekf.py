@@ -387,6 +387,18 @@ def _gate_thresholds(probability: float, dof) -> np.ndarray:
     return out
 
 
+def _check_update_inputs(x: np.ndarray, P: np.ndarray, R: np.ndarray) -> None:
+    """Called only when an update came out non-finite: say which input is to blame.
+
+    If the inputs are fine, the cause is the geometry (``h`` or ``H`` not finite
+    at ``x``) and the update is simply rejected.
+    """
+    if not (_all_finite(x) and _all_finite(P)):
+        raise ValueError("update: the prior x and P must be finite")
+    if not _all_finite(R):
+        raise ValueError("update: R must be finite")
+
+
 def update(
     x,
     P,
@@ -512,18 +524,12 @@ def update(
     if x.ndim == 1:
         accepted = bool(accepted) and _all_finite(x_new) and _all_finite(P_new)
         if not accepted:
-            if not (_all_finite(x) and _all_finite(P)):
-                raise ValueError("update: the prior x and P must be finite")
-            if not _all_finite(R):
-                raise ValueError("update: R must be finite")
+            _check_update_inputs(x, P, R)
             x_new, P_new = x.copy(), P.copy()
         return UpdateResult(x_new, P_new, y, S, K, float(nis), int(dof), accepted)
     finite = np.isfinite(x_new).all(axis=-1) & np.isfinite(P_new).all(axis=(-1, -2))
     if not finite.all():
-        if not (_all_finite(x) and _all_finite(P)):
-            raise ValueError("update: the prior x and P must be finite")
-        if not _all_finite(R):
-            raise ValueError("update: R must be finite")
+        _check_update_inputs(x, P, R)
     accepted = accepted & finite
     x_new = np.where(accepted[..., None], x_new, x)
     P_new = np.where(accepted[..., None, None], P_new, P)

@@ -47,10 +47,13 @@ from typing import NamedTuple
 import numpy as np
 
 from lfteach._validate import (
+    bool_or_array,
+    check_count,
     check_finite,
     check_nonnegative,
     check_positive,
     check_probability,
+    check_rng,
 )
 
 __all__ = [
@@ -97,28 +100,10 @@ _TIME_TOL = 1e-9
 # --------------------------------------------------------------------------- helpers
 
 
-def _check_rng(rng) -> np.random.Generator:
-    if not isinstance(rng, np.random.Generator):
-        raise ValueError(
-            "rng must be a numpy.random.Generator (np.random.default_rng(seed)), "
-            f"got {type(rng).__name__}"
-        )
-    return rng
-
-
-def _check_count(name: str, value) -> int:
-    """A non-negative integer (Python or numpy int, not a bool, not a float)."""
-    if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer):
-        raise ValueError(f"{name} must be a non-negative integer, got {value!r}")
-    if value < 0:
-        raise ValueError(f"{name} must be a non-negative integer, got {value!r}")
-    return int(value)
-
-
 def _check_shape(shape) -> tuple[int, ...]:
     dims = (shape,) if isinstance(shape, int | np.integer) else shape
     try:
-        out = tuple(_check_count("shape", d) for d in dims)
+        out = tuple(check_count("shape", d) for d in dims)
     except TypeError:
         raise ValueError(f"shape must be a tuple of non-negative integers, got {shape!r}") from None
     return out
@@ -148,10 +133,6 @@ def _check_clock(t, t_prev: float) -> float:
     if t < t_prev:
         raise ValueError(f"t must not go backwards: got {t!r} after a step at {t_prev!r}")
     return t
-
-
-def _bool_out(arr: np.ndarray):
-    return bool(arr) if arr.ndim == 0 else arr
 
 
 def _end_probability(mean_duration: float, dt: float) -> float:
@@ -192,9 +173,9 @@ def independent_outage_step(rng, probability: float, shape=()):
     >>> independent_outage_step(rng, 1.0, shape=3)
     array([ True,  True,  True])
     """
-    rng = _check_rng(rng)
+    rng = check_rng(rng)
     p = check_probability("probability", probability)
-    return _bool_out(rng.random(_check_shape(shape)) < p)
+    return bool_or_array(rng.random(_check_shape(shape)) < p)
 
 
 def outage_mask_independent(n_steps: int, probability: float, rng, *, shape=()) -> np.ndarray:
@@ -229,9 +210,9 @@ def outage_mask_independent(n_steps: int, probability: float, rng, *, shape=()) 
     >>> int(outage_runs(mask)[:, 1].max()) < 20      # never a 2 s gap at 10 Hz
     True
     """
-    n = _check_count("n_steps", n_steps)
+    n = check_count("n_steps", n_steps)
     p = check_probability("probability", probability)
-    rng = _check_rng(rng)
+    rng = check_rng(rng)
     return rng.random((n, *_check_shape(shape))) < p
 
 
@@ -361,12 +342,12 @@ def bursty_outage_step(in_outage, rng, start_probability: float, mean_duration: 
     array([ True,  True])
     """
     state = _check_bool_array("in_outage", in_outage)
-    rng = _check_rng(rng)
+    rng = check_rng(rng)
     p_s = check_probability("start_probability", start_probability)
     p_e = _end_probability(check_positive("mean_duration", mean_duration), check_positive("dt", dt))
     u = rng.random(state.shape)
     # stay in the outage unless u < p_end; leave the good state only if u < p_start
-    return _bool_out(np.where(state, u >= p_e, u < p_s))
+    return bool_or_array(np.where(state, u >= p_e, u < p_s))
 
 
 def outage_mask_bursty(
@@ -414,10 +395,10 @@ def outage_mask_bursty(
     >>> outage_mask_bursty(4, 0.1, 0.0, 5.0, np.random.default_rng(1), initial=True, shape=2).shape
     (4, 2)
     """
-    n = _check_count("n_steps", n_steps)
+    n = check_count("n_steps", n_steps)
     p_e = _end_probability(check_positive("mean_duration", mean_duration), check_positive("dt", dt))
     p_s = check_probability("start_probability", start_probability)
-    rng = _check_rng(rng)
+    rng = check_rng(rng)
     shape = _check_shape(shape)
     state = _check_bool_array("initial", initial)
     if state.shape not in ((), shape):
@@ -525,7 +506,7 @@ def scripted_outage_active(t, windows):
         raise ValueError(f"t must be finite, got {t!r}")
     tk = tt[..., None]
     inside = (tk >= w[:, 0] - _TIME_TOL) & (tk < w[:, 1] - _TIME_TOL)
-    return _bool_out(inside.any(axis=-1))
+    return bool_or_array(inside.any(axis=-1))
 
 
 # ------------------------------------------------------------------- run analysis
@@ -632,7 +613,7 @@ def probability_of_run(probability: float, n_steps: int) -> float:
     0.125
     """
     p = check_probability("probability", probability)
-    n = _check_count("n_steps", n_steps)
+    n = check_count("n_steps", n_steps)
     return float(p**n)
 
 
@@ -665,7 +646,7 @@ def expected_steps_to_run(probability: float, n_steps: int) -> float:
     '3.3e+37 years at 10 Hz'
     """
     p = check_probability("probability", probability)
-    n = _check_count("n_steps", n_steps)
+    n = check_count("n_steps", n_steps)
     if n == 0:
         return 0.0
     if p == 0.0:
@@ -703,7 +684,7 @@ def probability_outage_lasts(end_probability: float, n_steps: int) -> float:
     0.681
     """
     p_e = check_probability("end_probability", end_probability)
-    n = _check_count("n_steps", n_steps)
+    n = check_count("n_steps", n_steps)
     return float((1.0 - p_e) ** max(n - 1, 0))
 
 
@@ -1249,4 +1230,4 @@ def hold_step(
         return float(a) if a.ndim == 0 else a
 
     new = HoldState(last_valid=_num(out), time_invalid=_num(time_invalid))
-    return new, HoldOutput(value=_num(out.copy()), held=_bool_out(held), fault=_bool_out(fault))
+    return new, HoldOutput(value=_num(out.copy()), held=bool_or_array(held), fault=bool_or_array(fault))

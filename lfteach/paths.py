@@ -34,7 +34,7 @@ from pathlib import Path as _FilePath
 
 import numpy as np
 
-from lfteach._validate import check_finite, check_positive, check_vector
+from lfteach._validate import check_count, check_finite, check_positive, check_vector
 
 __all__ = [
     "PATH_NAMES",
@@ -282,14 +282,6 @@ class Path:
 # --------------------------------------------------------------------------- builders
 
 
-def _check_count(name: str, value, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer):
-        raise ValueError(f"{name} must be an integer, got {value!r}")
-    if value < minimum:
-        raise ValueError(f"{name} must be >= {minimum}, got {value}")
-    return int(value)
-
-
 def _strictly_inside(path: Path, map_size: float, fields: str) -> Path:
     pts = path.points
     if not ((pts > 0.0) & (pts < map_size)).all():
@@ -340,7 +332,7 @@ def figure_eight(map_size: float = 50.0, n_points: int = 401, *,
     (104.9, [25.0, 25.0], [25.0, 25.0])
     """
     m = check_positive("map_size", map_size)
-    n = _check_count("n_points", n_points, 8)
+    n = check_count("n_points", n_points, 8)
     a = 0.4 * m if half_width is None else check_positive("half_width", half_width)
     t = np.linspace(0.0, 2.0 * np.pi, n)
     s, c = np.sin(t), np.cos(t)
@@ -376,7 +368,7 @@ def circle(map_size: float = 50.0, n_points: int = 201, *, radius: float | None 
     (94.24, 94.25)
     """
     m = check_positive("map_size", map_size)
-    n = _check_count("n_points", n_points, 8)
+    n = check_count("n_points", n_points, 8)
     r = 0.3 * m if radius is None else check_positive("radius", radius)
     t = np.linspace(-np.pi / 2, 1.5 * np.pi, n)
     pts = np.column_stack((m / 2 + r * np.cos(t), m / 2 + r * np.sin(t)))
@@ -422,7 +414,7 @@ def lane_change(map_size: float = 50.0, n_points: int = 201, *,
            [45., 30.]])
     """
     m = check_positive("map_size", map_size)
-    n = _check_count("n_points", n_points, 8)
+    n = check_count("n_points", n_points, 8)
     dy = 0.2 * m if offset is None else check_finite("offset", offset)
     w = 0.4 * m if transition is None else check_positive("transition", transition)
     x0, x1 = 0.1 * m, 0.9 * m
@@ -460,7 +452,7 @@ def straight(map_size: float = 50.0, n_points: int = 2, *,
     42.42640687119285
     """
     m = check_positive("map_size", map_size)
-    n = _check_count("n_points", n_points, 2)
+    n = check_count("n_points", n_points, 2)
     a = np.array([0.1 * m, 0.5 * m]) if start is None else check_vector("start", start, 2)
     b = np.array([0.9 * m, 0.5 * m]) if end is None else check_vector("end", end, 2)
     if a.shape != (2,) or b.shape != (2,):
@@ -652,7 +644,7 @@ def save_path_csv(path: Path, file, *, decimals: int = 3, comment: str | None = 
     if not isinstance(path, Path):
         raise ValueError(f"path must be a lfteach.paths.Path, got {type(path).__name__}")
     p, _ = _file_label(file)
-    k = _check_count("decimals", decimals, 0)
+    k = check_count("decimals", decimals, 0)
     lines = [] if comment is None else [f"# {c}".rstrip() for c in comment.splitlines()]
     lines.append("x,y")
     lines.extend(f"{x:.{k}f},{y:.{k}f}" for x, y in path.points)

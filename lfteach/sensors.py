@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from lfteach._validate import check_nonnegative, check_positive, check_vector
+from lfteach._validate import bool_or_array, check_nonnegative, check_positive, check_rng, check_vector
 from lfteach.angles import angle_diff, wrap_angle
 from lfteach.kinematics import unicycle_jacobian_u, wheel_jacobian, wheel_to_body
 
@@ -189,7 +189,7 @@ def read_gps(
     """
     sigma = check_nonnegative("noise_std", noise_std)
     xy = np.asarray(xy_true, dtype=float)[..., :2]
-    z = xy + sigma * rng.standard_normal(xy.shape)
+    z = xy + sigma * check_rng(rng).standard_normal(xy.shape)
     if map_size is not None:
         z = np.clip(z, 0.0, check_positive("map_size", map_size))
     avail = np.asarray(available, dtype=bool)
@@ -232,7 +232,7 @@ def gps_fix_valid(z, map_size: float | None = None, margin: float = 10.0):
             size = check_positive("map_size", map_size)
             m = check_nonnegative("margin", margin)
             ok &= ((z >= -m) & (z <= size + m)).all(axis=-1)
-    return bool(ok) if ok.ndim == 0 else ok
+    return bool_or_array(ok)
 
 
 # ---------------------------------------------------------------------- encoders
@@ -444,7 +444,7 @@ def read_encoders(
     w = np.asarray(wheel_speeds_true, dtype=float)
     if w.shape[-1:] != (2,):
         raise ValueError(f"wheel_speeds_true must have shape (..., 2), got {w.shape}")
-    z = w + sigma * rng.standard_normal(w.shape)
+    z = w + sigma * check_rng(rng).standard_normal(w.shape)
     if max_wheel_speed is not None:
         wmax = check_positive("max_wheel_speed", max_wheel_speed)
         z = np.clip(z, -wmax, wmax)
@@ -485,8 +485,7 @@ def encoder_reading_valid(z, max_wheel_speed: float):
     zz = check_vector("z", z, finite=False)
     with np.errstate(invalid="ignore"):
         ok = np.isfinite(zz) & (np.abs(zz) <= m)
-    ok = ok.all(axis=-1)
-    return bool(ok) if ok.ndim == 0 else ok
+    return bool_or_array(ok.all(axis=-1))
 
 
 # ------------------------------------------------------------------------ camera
@@ -702,7 +701,7 @@ def camera_reading_valid(
         ok = np.isfinite(z).all(axis=-1)
         ok &= (z[..., 0] > dmin) & (z[..., 0] <= max_range)
         ok &= np.abs(z[..., 1]) <= fov / 2.0
-    return bool(ok) if ok.ndim == 0 else ok
+    return bool_or_array(ok)
 
 
 def read_camera(
@@ -751,7 +750,7 @@ def read_camera(
     sr = check_nonnegative("range_std", range_std)
     sb = check_nonnegative("bearing_std", bearing_std)
     z_true = camera_model(x_true, leader_xy_true)
-    noise = rng.standard_normal(z_true.shape) * np.array([sr, sb])
+    noise = check_rng(rng).standard_normal(z_true.shape) * np.array([sr, sb])
     z = np.empty_like(z_true)
     z[..., 0] = np.abs(z_true[..., 0] + noise[..., 0])
     z[..., 1] = wrap_angle(z_true[..., 1] + noise[..., 1])

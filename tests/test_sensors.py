@@ -149,6 +149,9 @@ def test_effective_noise_matches_monte_carlo_of_leader_uncertainty(rng):
         (lambda r: s.camera_reading_valid([1.0, 0.0], min_range=-1.0), "min_range"),
         (lambda r: s.encoder_model(np.zeros(3), 0.05, 0.3), "x must be the augmented state"),
         (lambda r: s.noise_covariance(0.5, np.inf), r"stds\[1\]"),
+        (lambda r: s.read_gps([0.0, 0.0], None), "rng must be a numpy.random.Generator"),
+        (lambda r: s.read_encoders([0.0, 0.0], np.random.RandomState(0)), "rng"),
+        (lambda r: s.read_camera([0.0, 0.0, 0.0], [1.0, 1.0], 42), "rng"),
     ],
 )
 def test_bad_input_names_the_field(rng, call, field):
