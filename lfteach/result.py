@@ -49,7 +49,6 @@ from __future__ import annotations
 
 import json
 import math
-import textwrap
 import zipfile
 import zlib
 from dataclasses import dataclass
@@ -912,6 +911,12 @@ def summary_table(metrics: dict) -> str:
             _cell(row.get("distance_error_rmse_m")), _cell(row.get("distance_error_max_m")),
         ]
         lines.append(name.ljust(width) + "".join(f"  {c:>{w}}" for c, w in zip(cells, widths, strict=True)))
-    counts = ", ".join(f"{kind} {n}" for kind, n in metrics["event_counts"].items())
-    lines += textwrap.wrap(f"events: {counts}", width=100, subsequent_indent="        ")
+    line = "events:"
+    for kind, n in metrics["event_counts"].items():      # wrap at 100 characters, never inside a pair
+        item = f" {kind} {n},"
+        if len(line) + len(item) > 100:
+            lines.append(line)
+            line = "       "
+        line += item
+    lines.append(line.rstrip(","))
     return "\n".join(lines)
