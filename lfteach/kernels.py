@@ -1,0 +1,791 @@
+"""The EKF of one robot written out entry by entry: the same algebra as :mod:`lfteach.ekf`, in floats.
+
+:func:`lfteach.ekf.predict` and :func:`lfteach.ekf.update` are written once for
+any state size and any batch of robots, with numpy. For a single robot the
+matrices are tiny (the state has n = 3 entries, a GPS fix or a camera reading
+m = 2), and then numpy's fixed cost per call, about a microsecond, dominates:
+one predict plus one update is some twenty numpy calls on 3x3 and 2x2 arrays,
+each of which does only a handful of multiplications. A simulation loop that
+runs three robots for a thousand steps, again on every slider move, pays that
+cost tens of thousands of times.
+
+This module is the same filter with every matrix product multiplied out by
+hand for n = 3, m = 2, on plain Python floats:
+
+* :func:`unicycle_predict` is Eqs. (2)-(4): the mean through the Euler step,
+  ``P = F P F^T + Q``;
+* :func:`encoder_predict` is the same with the wheel encoders as the input and
+  their noise ``V M V^T`` added to ``Q`` (erratum 2, design a);
+* :func:`update2` is Eqs. (9)-(13) for any two-component measurement, with the
+  Joseph form of the covariance update (erratum 5);
+* :func:`gps_update` and :func:`camera_update` are that update for the GPS
+  (Eqs. 5, 7) and the camera (Eqs. 14-21, errata 1, 4 and 6).
+
+Nothing new is taught here: a line such as ``S00 = p00 + r00`` is one entry of
+``S = H P H^T + R`` for ``H = [[1, 0, 0], [0, 1, 0]]``. The tests hold every
+kernel equal to the generic numpy path to 1e-12 on hundreds of random states, so
+a learner can read :mod:`lfteach.ekf` and trust this module to do the same.
+
+Data layout: a pose ``x`` is a tuple ``(x, y, theta)`` (m, m, rad); a covariance
+``P`` is a tuple of 9 floats, the 3x3 matrix row by row. ``P`` and ``Q`` are
+symmetric by contract and the kernels read only their upper triangle; every
+``P`` a kernel returns is exactly symmetric (each off-diagonal entry is computed
+once and mirrored, which is what symmetrising does). :func:`pose_tuple` and
+:func:`cov_tuple` convert (and check) numpy arrays; :func:`to_arrays` converts
+back.
+
+The behaviour of :mod:`lfteach.ekf` is kept: a rejected update returns the
+prior *objects* unchanged with ``accepted`` False; a non-finite measurement
+component is dropped (GPS) or the reading skipped (camera); bad input raises a
+``ValueError`` naming the field, and a non-finite prior is reported, never
+propagated. Two deliberate differences: an update that fused nothing reports
+``nis = nan`` with ``dof = 0`` (the generic path reports 0.0), and the gate is
+a chi-square *threshold* passed in (``ekf.chi2_gate_threshold(p, dof)``), not a
+probability, so no quantile is looked up in the loop.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from lfteach._validate import check_covariance, check_finite, check_vector
+from lfteach.angles import wrap_angle
+
+__all__ = [
+    "KernelUpdate",
+    "camera_update",
+    "cov_tuple",
+    "encoder_predict",
+    "gps_update",
+    "pose_tuple",
+    "to_arrays",
+    "unicycle_predict",
+    "update2",
+]
+
+_INF = math.inf
+_NAN = math.nan
+_isfinite = math.isfinite
+_cos = math.cos
+_sin = math.sin
+_sqrt = math.sqrt
+_atan2 = math.atan2
+
+#: A predicted camera range below this (m) is no geometry: H holds 1/d and 1/d^2.
+MIN_CAMERA_RANGE = 1e-9
+
+
+class KernelUpdate(NamedTuple):
+    """What every update kernel returns.
+
+    Attributes
+    ----------
+    x : tuple of 3 floats
+        Posterior pose ``(x, y, theta)``; the prior object itself if not accepted.
+    P : tuple of 9 floats
+        Posterior covariance, row-major 3x3, exactly symmetric; the prior object
+        itself if not accepted.
+    nis : float
+        Normalised innovation squared ``y^T S^-1 y`` (chi-square with ``dof``
+        degrees of freedom for a consistent filter); NaN when nothing was fused
+        or ``S`` was not positive definite.
+    accepted : bool
+        Whether the belief changed.
+    dof : int
+        Number of measurement components in the update (0 when the measurement
+        held none that could be used).
+    """
+
+    x: tuple
+    P: tuple
+    nis: float
+    accepted: bool
+    dof: int
+
+
+# ----------------------------------------------------------------- conversion
+
+
+def pose_tuple(x) -> tuple:
+    """A pose as the tuple of three Python floats the kernels take.
+
+    Parameters
+    ----------
+    x : array_like, shape (3,)
+        Pose ``[x, y, theta]`` (m, m, rad), finite.
+
+    Returns
+    -------
+    tuple of 3 floats
+
+    Examples
+    --------
+    >>> pose_tuple(np.array([1.0, 2.0, 0.5]))
+    (1.0, 2.0, 0.5)
+    """
+    arr = check_vector("x", x, 3)
+    if arr.shape != (3,):
+        raise ValueError(f"x must have shape (3,), got {arr.shape}")
+    return tuple(arr.tolist())
+
+
+def cov_tuple(P) -> tuple:
+    """A 3x3 covariance as the row-major tuple of nine Python floats the kernels take.
+
+    The matrix is checked (finite, symmetric to 1e-9, positive semi-definite)
+    and symmetrised, so the kernels may read its upper triangle only.
+
+    Parameters
+    ----------
+    P : array_like, shape (3, 3)
+        Covariance (units of the state squared).
+
+    Returns
+    -------
+    tuple of 9 floats
+
+    Examples
+    --------
+    >>> cov_tuple(np.diag([0.25, 0.25, 0.01]))
+    (0.25, 0.0, 0.0, 0.0, 0.25, 0.0, 0.0, 0.0, 0.01)
+    """
+    arr = check_covariance("P", P, 3, positive_definite=False)
+    if arr.shape != (3, 3):
+        raise ValueError(f"P must have shape (3, 3), got {arr.shape}")
+    return tuple((0.5 * (arr + arr.T)).ravel().tolist())
+
+
+def to_arrays(x, P) -> tuple[np.ndarray, np.ndarray]:
+    """Kernel tuples back to numpy: the pose ``(3,)`` and the covariance ``(3, 3)``.
+
+    Parameters
+    ----------
+    x : sequence of 3 floats
+        Pose ``(x, y, theta)``.
+    P : sequence of 9 floats
+        Row-major covariance.
+
+    Returns
+    -------
+    x : ndarray, shape (3,)
+    P : ndarray, shape (3, 3)
+
+    Examples
+    --------
+    >>> x, P = to_arrays((1.0, 2.0, 0.5), (1.0, 0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 3.0))
+    >>> x.shape, float(P[1, 1])
+    ((3,), 2.0)
+    """
+    xa = np.array(x, dtype=float)
+    Pa = np.array(P, dtype=float)
+    if xa.shape != (3,):
+        raise ValueError(f"x must hold 3 numbers, got shape {xa.shape}")
+    if Pa.shape != (9,):
+        raise ValueError(f"P must hold 9 numbers (row-major 3x3), got shape {Pa.shape}")
+    return xa, Pa.reshape(3, 3)
+
+
+# ------------------------------------------------------------------ diagnosis
+# Called only when something went wrong, to say which input is to blame.
+
+
+def _check_sizes(**named) -> None:
+    sizes = {"x": 3, "P": 9, "Q": 9, "Q0": 9, "y": 2, "z": 2, "H": 6, "R": 3, "leader_xy": 2,
+             "leader_P": 3}
+    for name, value in named.items():
+        try:
+            n = len(value)
+        except TypeError:
+            raise ValueError(f"{name} must be a sequence of {sizes[name]} floats, got {value!r}") from None
+        if n != sizes[name]:
+            raise ValueError(f"{name} must hold {sizes[name]} floats, got {n}")
+
+
+def _check_numbers(**named) -> None:
+    """Raise naming the first argument that is not a number (or a sequence of numbers)."""
+    for name, value in named.items():
+        items = enumerate(value) if isinstance(value, tuple | list | np.ndarray) else [(None, value)]
+        for i, v in items:
+            label = name if i is None else f"{name}[{i}]"
+            if isinstance(v, bool | str | bytes) or not isinstance(v, int | float | np.number):
+                raise ValueError(f"{label} must be a number, got {v!r}")
+
+
+def _check_all_finite(**named) -> None:
+    """Raise naming the first argument that is not a finite number (or sequence of them)."""
+    for name, value in named.items():
+        if isinstance(value, tuple | list | np.ndarray):
+            for i, v in enumerate(value):
+                check_finite(f"{name}[{i}]", v)
+        else:
+            check_finite(name, value)
+
+
+def _reject(x, P, nis: float, dof: int) -> KernelUpdate:
+    """The prior unchanged; a non-finite prior is an error, not a rejection (as in ekf.update)."""
+    _check_all_finite(x=x, P=P)
+    return KernelUpdate(x, P, nis, False, dof)
+
+
+def _check_R(R, r00, r01, r11) -> None:
+    if not (0.0 < r00 < _INF and 0.0 < r11 < _INF and r01 * r01 < r00 * r11):
+        raise ValueError(f"R must be finite and positive definite (r00, r01, r11), got {R!r}")
+
+
+def _check_gate(name: str, gate) -> None:
+    if not gate > 0.0:
+        raise ValueError(f"{name} must be a chi-square threshold > 0 (math.inf for none), got {gate!r}")
+
+
+# -------------------------------------------------------------------- predict
+
+
+def unicycle_predict(x, P, v: float, omega: float, dt: float, Q) -> tuple[tuple, tuple]:
+    """EKF prediction for the unicycle, multiplied out: Euler step and ``F P F^T + Q``.
+
+    Implements Eqs. (2)-(4) for one robot.
+
+        x' = (x + v cos(theta) dt,  y + v sin(theta) dt,  wrap(theta + omega dt))   (2), (3)
+        P' = F P F^T + Q,   F = [[1, 0, a], [0, 1, b], [0, 0, 1]]                    (4)
+
+    with ``a = -v dt sin(theta)`` and ``b = v dt cos(theta)``, at the prior
+    heading. The same result as :func:`lfteach.ekf.predict` with
+    :func:`lfteach.kinematics.unicycle_step` and
+    :func:`lfteach.kinematics.unicycle_jacobian_x`.
+
+    Parameters
+    ----------
+    x : tuple of 3 floats
+        Prior pose ``(x, y, theta)`` (m, m, rad).
+    P : tuple of 9 floats
+        Prior covariance, row-major 3x3, symmetric (upper triangle read).
+    v : float
+        Forward speed over the step, m/s.
+    omega : float
+        Turn rate over the step, rad/s.
+    dt : float
+        Step length, s, > 0.
+    Q : tuple of 9 floats
+        Process noise for the step, row-major 3x3, symmetric PSD (upper triangle read).
+
+    Returns
+    -------
+    x : tuple of 3 floats
+        Predicted pose, theta in ``[-pi, pi)``.
+    P : tuple of 9 floats
+        Predicted covariance, exactly symmetric.
+
+    Raises
+    ------
+    ValueError
+        If ``dt <= 0``, a sequence has the wrong length, or an input is not
+        finite (naming it).
+
+    Examples
+    --------
+    >>> x, P = unicycle_predict((0.0, 0.0, 0.0), cov_tuple(np.eye(3) * 0.01), 1.0, 0.0, 0.1,
+    ...                         cov_tuple(np.eye(3) * 1e-4))
+    >>> x
+    (0.1, 0.0, 0.0)
+    >>> P[5]                # P[1, 2]: heading uncertainty now moves the robot sideways
+    0.001
+    """
+    try:
+        px, py, th = x
+        p00, p01, p02, _, p11, p12, _, _, p22 = P
+        q00, q01, q02, _, q11, q12, _, _, q22 = Q
+    except (TypeError, ValueError):
+        _check_sizes(x=x, P=P, Q=Q)
+        raise
+    try:
+        if not dt > 0.0:
+            raise ValueError(f"dt must be > 0, got {dt!r}")
+        c = _cos(th)
+        s = _sin(th)
+        # Eq. (2); the same expressions as kinematics.unicycle_step, so the same bits
+        x_new = (px + v * c * dt, py + v * s * dt, wrap_angle(th + omega * dt))
+        vdt = v * dt
+        a = -vdt * s  # F[0, 2]
+        b = vdt * c  # F[1, 2]
+        # Eq. (4): F P F^T entry by entry (F differs from I only in its last column), plus Q
+        n02 = p02 + a * p22
+        n12 = p12 + b * p22
+        n00 = p00 + a * p02 + a * n02 + q00
+        n01 = p01 + a * p12 + b * n02 + q01
+        n11 = p11 + b * p12 + b * n12 + q11
+        n02 += q02
+        n12 += q12
+        n22 = p22 + q22
+    except TypeError:
+        _check_numbers(x=x, P=P, v=v, omega=omega, dt=dt, Q=Q)
+        raise
+    except ValueError:  # dt, or cos(inf)
+        _check_all_finite(x=x, P=P, v=v, omega=omega, dt=dt, Q=Q)
+        raise
+    if not _isfinite(x_new[0] + x_new[1] + x_new[2] + n00 + n01 + n02 + n11 + n12 + n22):
+        _check_all_finite(x=x, P=P, v=v, omega=omega, dt=dt, Q=Q)
+        if not all(map(_isfinite, (*x_new, n00, n01, n02, n11, n12, n22))):
+            raise ValueError("predict: the predicted state overflowed (not finite); check v, omega, dt and Q")
+    return x_new, (n00, n01, n02, n01, n11, n12, n02, n12, n22)
+
+
+def encoder_predict(x, P, omega_l: float, omega_r: float, dt: float, wheel_radius: float,
+                    wheel_base: float, encoder_var, Q0) -> tuple[tuple, tuple]:
+    """EKF prediction driven by the wheel encoders, their noise entering as ``V M V^T``.
+
+    Implements Eqs. (1)-(4) with the encoders (Eq. 6) as the input and the Eq. (8) correction (erratum 2).
+
+    Design (a) of erratum 2: the measured wheel speeds give the body velocities
+    (Eq. 1, :func:`lfteach.kinematics.wheel_to_body`),
+
+        v = r (omega_l + omega_r) / 2,    omega = r (omega_r - omega_l) / b,
+
+    and their noise ``M = diag(var_l, var_r)`` moves the pose through
+    ``V = df/d[omega_l, omega_r]`` (:func:`lfteach.sensors.encoder_input_jacobian`):
+
+        V = [[c g, c g], [s g, s g], [-h, h]],   g = r dt / 2,  h = r dt / b,
+        Q = V M V^T + Q0
+
+    (``c, s`` the cosine and sine of the prior heading), then
+    :func:`unicycle_predict`. The same result as
+    :func:`lfteach.sensors.encoder_process_noise` plus ``Q0`` fed to
+    :func:`lfteach.ekf.predict`.
+
+    Parameters
+    ----------
+    x : tuple of 3 floats
+        Prior pose (m, m, rad).
+    P : tuple of 9 floats
+        Prior covariance, row-major, symmetric.
+    omega_l, omega_r : float
+        Measured wheel speeds, rad/s.
+    dt : float
+        Step length, s, > 0.
+    wheel_radius, wheel_base : float
+        ``r`` and ``b``, m, > 0.
+    encoder_var : float or pair of floats
+        Variance of each wheel-speed reading, (rad/s)^2 (``sigma**2``; paper
+        0.05**2), or ``(var_l, var_r)``; >= 0.
+    Q0 : tuple of 9 floats
+        Extra process noise (slip, model error), row-major, symmetric PSD.
+
+    Returns
+    -------
+    x, P : tuples
+        As :func:`unicycle_predict`.
+
+    Examples
+    --------
+    >>> Z = (0.0,) * 9
+    >>> x, P = encoder_predict((0.0, 0.0, 0.0), Z, 10.0, 10.0, 0.1, 0.05, 0.3, 0.05**2, Z)
+    >>> x                   # 0.5 m/s for 0.1 s
+    (0.05, 0.0, 0.0)
+    >>> P[4]                # heading along +x: wheel noise spreads x and theta, not y
+    0.0
+    >>> round(P[8] / (2 * 0.05**2 * (0.1 * 0.05 / 0.3) ** 2), 12)   # var(theta) = 2 sigma^2 (r dt / b)^2
+    1.0
+    """
+    r, b = wheel_radius, wheel_base
+    try:
+        r_ok, b_ok, dt_ok = 0.0 < r < _INF, 0.0 < b < _INF, dt > 0.0
+        var_l, var_r = (encoder_var, encoder_var) if isinstance(encoder_var, float | int) else encoder_var
+        var_ok = 0.0 <= var_l < _INF and 0.0 <= var_r < _INF
+    except (TypeError, ValueError):
+        _check_numbers(dt=dt, wheel_radius=r, wheel_base=b)
+        raise ValueError(f"encoder_var must be a float or a pair of floats, got {encoder_var!r}") from None
+    if not (r_ok and b_ok and dt_ok and var_ok):
+        checks = (("wheel_radius", r_ok, r), ("wheel_base", b_ok, b), ("dt", dt_ok, dt))
+        for name, ok, value in checks:
+            if not ok:
+                raise ValueError(f"{name} must be > 0, got {value!r}")
+        raise ValueError(f"encoder_var must be finite and >= 0, got {encoder_var!r}")
+    try:
+        # Eq. (1): the body velocities from the measured wheel speeds
+        v = r * (omega_l + omega_r) / 2.0
+        omega = r * (omega_r - omega_l) / b
+    except TypeError:
+        _check_numbers(omega_l=omega_l, omega_r=omega_r)
+        raise
+    if not _isfinite(v + omega):
+        _check_all_finite(omega_l=omega_l, omega_r=omega_r)
+    try:
+        q00, q01, q02, _, q11, q12, _, _, q22 = Q0
+        th = x[2]
+        c = _cos(th)
+        s = _sin(th)
+    except (TypeError, ValueError, IndexError):
+        _check_sizes(x=x, Q0=Q0)
+        _check_numbers(x=x)
+        _check_all_finite(x=x)
+        raise
+    g = dt * (r / 2.0)
+    h = dt * (r / b)
+    sum_var = var_l + var_r
+    cg, sg = c * g, s * g
+    # V M V^T, entry by entry (rows of V: (cg, cg), (sg, sg), (-h, h))
+    Q = (cg * cg * sum_var + q00, cg * sg * sum_var + q01, cg * h * (var_r - var_l) + q02,
+         0.0, sg * sg * sum_var + q11, sg * h * (var_r - var_l) + q12,
+         0.0, 0.0, h * h * sum_var + q22)
+    return unicycle_predict(x, P, v, omega, dt, Q)
+
+
+# --------------------------------------------------------------------- update
+
+
+def update2(x, P, y, H, R, gate: float = _INF) -> KernelUpdate:
+    """EKF update with a two-component measurement, multiplied out, Joseph form.
+
+    Implements Eqs. (9)-(13), with Eq. (13) in Joseph form (erratum 5).
+
+        S = H P H^T + R                   (10)
+        K = P H^T S^-1                    (11)
+        x = x + K y                       (12), theta wrapped
+        P = (I-KH) P (I-KH)^T + K R K^T   (13), Joseph form
+
+    The innovation ``y`` (Eq. 9) is computed by the caller, an angular
+    component already wrapped (:func:`camera_update` does this for the camera).
+    The update is rejected and the prior returned unchanged when ``S`` is not
+    positive definite, the NIS ``y^T S^-1 y`` is not finite or exceeds
+    ``gate``, or the result is not finite (a degenerate geometry).
+
+    Parameters
+    ----------
+    x : tuple of 3 floats
+        Predicted pose (m, m, rad).
+    P : tuple of 9 floats
+        Predicted covariance, row-major, symmetric.
+    y : tuple of 2 floats
+        Innovation ``z - h(x)``, in the measurement's units.
+    H : tuple of 6 floats
+        Measurement Jacobian, row-major 2x3.
+    R : tuple of 3 floats
+        Measurement noise ``(r00, r01, r11)`` of the symmetric 2x2 matrix,
+        positive definite.
+    gate : float, optional
+        Chi-square threshold on the NIS for 2 degrees of freedom, e.g.
+        ``ekf.chi2_gate_threshold(0.99, 2)``; ``math.inf`` (default) for no gate.
+
+    Returns
+    -------
+    KernelUpdate
+        ``(x, P, nis, accepted, dof)``; ``dof`` is 2, or 0 if ``y`` is not finite.
+
+    Raises
+    ------
+    ValueError
+        If ``R`` is not finite and positive definite, ``gate`` is not > 0, a
+        sequence has the wrong length, or the prior is not finite.
+
+    Examples
+    --------
+    >>> I3 = cov_tuple(np.eye(3))
+    >>> res = update2((0.0, 0.0, 0.0), I3, (1.0, 2.0), (1, 0, 0, 0, 1, 0), (1.0, 0.0, 1.0))
+    >>> res.x, res.nis, res.accepted
+    ((0.5, 1.0, 0.0), 2.5, True)
+    >>> res.P[:3]
+    (0.5, 0.0, 0.0)
+    """
+    try:
+        px, py, th = x
+        p00, p01, p02, _, p11, p12, _, _, p22 = P
+        y0, y1 = y
+        h00, h01, h02, h10, h11, h12 = H
+        r00, r01, r11 = R
+    except (TypeError, ValueError):
+        _check_sizes(x=x, P=P, y=y, H=H, R=R)
+        raise
+    try:
+        _check_R(R, r00, r01, r11)
+        _check_gate("gate", gate)
+        # P H^T, column by column: a = P H[0]^T, b = P H[1]^T
+        a0 = p00 * h00 + p01 * h01 + p02 * h02
+        a1 = p01 * h00 + p11 * h01 + p12 * h02
+        a2 = p02 * h00 + p12 * h01 + p22 * h02
+        b0 = p00 * h10 + p01 * h11 + p02 * h12
+        b1 = p01 * h10 + p11 * h11 + p12 * h12
+        b2 = p02 * h10 + p12 * h11 + p22 * h12
+        # (10) S = H P H^T + R
+        S00 = h00 * a0 + h01 * a1 + h02 * a2 + r00
+        S01 = h00 * b0 + h01 * b1 + h02 * b2 + r01
+        S11 = h10 * b0 + h11 * b1 + h12 * b2 + r11
+        det = S00 * S11 - S01 * S01
+        if not det > 0.0:
+            return _reject(x, P, _NAN, 2)
+        # S^-1 = [[S11, -S01], [-S01, S00]] / det
+        i00, i01, i11 = S11 / det, -S01 / det, S00 / det
+        nis = y0 * (i00 * y0 + i01 * y1) + y1 * (i01 * y0 + i11 * y1)
+        if not nis <= gate:  # also a NaN NIS
+            if _isfinite(nis):
+                return KernelUpdate(x, P, nis, False, 2)
+            if _isfinite(y0) and _isfinite(y1):
+                return _reject(x, P, nis, 2)
+            return _reject(x, P, _NAN, 0)
+        # (11) K = P H^T S^-1
+        k00, k01 = a0 * i00 + b0 * i01, a0 * i01 + b0 * i11
+        k10, k11 = a1 * i00 + b1 * i01, a1 * i01 + b1 * i11
+        k20, k21 = a2 * i00 + b2 * i01, a2 * i01 + b2 * i11
+        # (12)
+        x_new = (px + k00 * y0 + k01 * y1, py + k10 * y0 + k11 * y1, wrap_angle(th + k20 * y0 + k21 * y1))
+        # (13) Joseph form. A = I - K H ...
+        A00, A01, A02 = 1.0 - (k00 * h00 + k01 * h10), -(k00 * h01 + k01 * h11), -(k00 * h02 + k01 * h12)
+        A10, A11, A12 = -(k10 * h00 + k11 * h10), 1.0 - (k10 * h01 + k11 * h11), -(k10 * h02 + k11 * h12)
+        A20, A21, A22 = -(k20 * h00 + k21 * h10), -(k20 * h01 + k21 * h11), 1.0 - (k20 * h02 + k21 * h12)
+        # ... M = A P ...
+        m00 = A00 * p00 + A01 * p01 + A02 * p02
+        m01 = A00 * p01 + A01 * p11 + A02 * p12
+        m02 = A00 * p02 + A01 * p12 + A02 * p22
+        m10 = A10 * p00 + A11 * p01 + A12 * p02
+        m11 = A10 * p01 + A11 * p11 + A12 * p12
+        m12 = A10 * p02 + A11 * p12 + A12 * p22
+        m20 = A20 * p00 + A21 * p01 + A22 * p02
+        m21 = A20 * p01 + A21 * p11 + A22 * p12
+        m22 = A20 * p02 + A21 * p12 + A22 * p22
+        # ... G = K R, then P' = M A^T + G K^T (upper triangle, mirrored)
+        g00, g01 = k00 * r00 + k01 * r01, k00 * r01 + k01 * r11
+        g10, g11 = k10 * r00 + k11 * r01, k10 * r01 + k11 * r11
+        g20, g21 = k20 * r00 + k21 * r01, k20 * r01 + k21 * r11
+        n00 = m00 * A00 + m01 * A01 + m02 * A02 + g00 * k00 + g01 * k01
+        n01 = m00 * A10 + m01 * A11 + m02 * A12 + g00 * k10 + g01 * k11
+        n02 = m00 * A20 + m01 * A21 + m02 * A22 + g00 * k20 + g01 * k21
+        n11 = m10 * A10 + m11 * A11 + m12 * A12 + g10 * k10 + g11 * k11
+        n12 = m10 * A20 + m11 * A21 + m12 * A22 + g10 * k20 + g11 * k21
+        n22 = m20 * A20 + m21 * A21 + m22 * A22 + g20 * k20 + g21 * k21
+        if not _isfinite(x_new[0] + x_new[1] + x_new[2] + n00 + n01 + n02 + n11 + n12 + n22):
+            if not all(map(_isfinite, (*x_new, n00, n01, n02, n11, n12, n22))):
+                return _reject(x, P, nis, 2)
+        return KernelUpdate(x_new, (n00, n01, n02, n01, n11, n12, n02, n12, n22), nis, True, 2)
+    except TypeError:
+        _check_numbers(x=x, P=P, y=y, H=H, R=R, gate=gate)
+        raise
+
+
+def _update_axis(x, P, i: int, z_i: float, r: float, gate1: float) -> KernelUpdate:
+    """GPS update with only axis ``i`` (0: x, 1: y) of the fix: H = e_i^T, m = 1."""
+    px, py, th = x
+    p00, p01, p02, _, p11, p12, _, _, p22 = P
+    y = z_i - x[i]
+    # column i of P (= row i, P symmetric) is P H^T
+    c0, c1, c2 = (p00, p01, p02) if i == 0 else (p01, p11, p12)
+    S = (p00 if i == 0 else p11) + r  # (10), a scalar
+    if not S > 0.0:
+        return _reject(x, P, _NAN, 1)
+    nis = y * y / S
+    if not nis <= gate1:
+        return KernelUpdate(x, P, nis, False, 1) if _isfinite(nis) else _reject(x, P, _NAN, 1)
+    k0, k1, k2 = c0 / S, c1 / S, c2 / S  # (11)
+    x_new = (px + k0 * y, py + k1 * y, wrap_angle(th + k2 * y))  # (12)
+    # (13) Joseph form with A = I - K e_i^T: (A P)_jl = p_jl - k_j c_l, its column i is
+    # w_j = c_j - k_j c_i, and P' = A P A^T + r K K^T has entries p_jl - k_j c_l - w_j k_l + r k_j k_l
+    ci = c0 if i == 0 else c1
+    w0, w1, w2 = c0 - k0 * ci, c1 - k1 * ci, c2 - k2 * ci
+    n00 = p00 - k0 * c0 - w0 * k0 + r * k0 * k0
+    n01 = p01 - k0 * c1 - w0 * k1 + r * k0 * k1
+    n02 = p02 - k0 * c2 - w0 * k2 + r * k0 * k2
+    n11 = p11 - k1 * c1 - w1 * k1 + r * k1 * k1
+    n12 = p12 - k1 * c2 - w1 * k2 + r * k1 * k2
+    n22 = p22 - k2 * c2 - w2 * k2 + r * k2 * k2
+    if not all(map(_isfinite, (*x_new, n00, n01, n02, n11, n12, n22))):
+        return _reject(x, P, nis, 1)
+    return KernelUpdate(x_new, (n00, n01, n02, n01, n11, n12, n02, n12, n22), nis, True, 1)
+
+
+def gps_update(x, P, z, R, gate: float = _INF, gate1: float = _INF) -> KernelUpdate:
+    """EKF update with a GPS fix, ``H = [[1, 0, 0], [0, 1, 0]]`` multiplied out, Joseph form.
+
+    Implements Eqs. (5), (7) and (9)-(13), with Eq. (13) in Joseph form (erratum 5).
+
+    With this ``H``, ``H P H^T`` is the top-left 2x2 block of ``P`` and
+    ``P H^T`` its first two columns, so
+
+        y = z - (x, y)                                        (5), (9)
+        S = [[p00 + r00, p01 + r01], [p01 + r01, p11 + r11]]   (7), (10)
+
+    and the rest is :func:`update2`. A fix with one non-finite axis fuses the
+    other (a 1-D update, ``dof = 1``, gated by ``gate1``), as
+    :func:`lfteach.ekf.update` does; a fix with none is skipped.
+
+    Parameters
+    ----------
+    x : tuple of 3 floats
+        Predicted pose (m, m, rad).
+    P : tuple of 9 floats
+        Predicted covariance, row-major, symmetric.
+    z : tuple of 2 floats
+        The fix ``(x, y)``, m; NaN for a missing axis.
+    R : tuple of 3 floats
+        GPS noise ``(r00, r01, r11)``, m^2, positive definite (paper: 0.25, 0, 0.25).
+    gate : float, optional
+        Chi-square threshold for a 2-D fix (``ekf.chi2_gate_threshold(p, 2)``);
+        ``math.inf`` (default) for no gate.
+    gate1 : float, optional
+        Threshold for a 1-D fix (``ekf.chi2_gate_threshold(p, 1)``).
+
+    Returns
+    -------
+    KernelUpdate
+        ``(x, P, nis, accepted, dof)``; with no finite axis ``(x, P, nan, False, 0)``.
+
+    Examples
+    --------
+    >>> I3 = cov_tuple(np.eye(3))
+    >>> gps_update((0.0, 0.0, 0.0), I3, (1.0, 2.0), (1.0, 0.0, 1.0))[:4]
+    ((0.5, 1.0, 0.0), (0.5, 0.0, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0, 1.0), 2.5, True)
+    >>> gps_update((0.0, 0.0, 0.0), I3, (float("nan"), 2.0), (1.0, 0.0, 1.0)).x  # y axis only
+    (0.0, 1.0, 0.0)
+    """
+    try:
+        px, py, th = x
+        p00, p01, p02, _, p11, p12, _, _, p22 = P
+        z0, z1 = z
+        r00, r01, r11 = R
+    except (TypeError, ValueError):
+        _check_sizes(x=x, P=P, z=z, R=R)
+        raise
+    try:
+        _check_R(R, r00, r01, r11)
+        _check_gate("gate", gate)
+        _check_gate("gate1", gate1)
+        z_ok = _isfinite(z0) and _isfinite(z1)
+        if not z_ok:
+            if _isfinite(z0):
+                return _update_axis(x, P, 0, z0, r00, gate1)
+            if _isfinite(z1):
+                return _update_axis(x, P, 1, z1, r11, gate1)
+            return _reject(x, P, _NAN, 0)
+        # (9) innovation, (10) S: the top-left block of P plus R
+        y0, y1 = z0 - px, z1 - py
+        S00, S01, S11 = p00 + r00, p01 + r01, p11 + r11
+        det = S00 * S11 - S01 * S01
+        if not det > 0.0:
+            return _reject(x, P, _NAN, 2)
+        i00, i01, i11 = S11 / det, -S01 / det, S00 / det
+        nis = y0 * (i00 * y0 + i01 * y1) + y1 * (i01 * y0 + i11 * y1)
+        if not nis <= gate:
+            return KernelUpdate(x, P, nis, False, 2) if _isfinite(nis) else _reject(x, P, _NAN, 2)
+        # (11) K = P H^T S^-1, P H^T being the first two columns of P
+        k00, k01 = p00 * i00 + p01 * i01, p00 * i01 + p01 * i11
+        k10, k11 = p01 * i00 + p11 * i01, p01 * i01 + p11 * i11
+        k20, k21 = p02 * i00 + p12 * i01, p02 * i01 + p12 * i11
+        # (12)
+        x_new = (px + k00 * y0 + k01 * y1, py + k10 * y0 + k11 * y1, wrap_angle(th + k20 * y0 + k21 * y1))
+        # (13) Joseph form; A = I - K H = [[1-k00, -k01, 0], [-k10, 1-k11, 0], [-k20, -k21, 1]]
+        A00, A11 = 1.0 - k00, 1.0 - k11
+        # M = A P
+        m00, m01, m02 = A00 * p00 - k01 * p01, A00 * p01 - k01 * p11, A00 * p02 - k01 * p12
+        m10, m11, m12 = A11 * p01 - k10 * p00, A11 * p11 - k10 * p01, A11 * p12 - k10 * p02
+        m20, m21, m22 = p02 - k20 * p00 - k21 * p01, p12 - k20 * p01 - k21 * p11, p22 - k20 * p02 - k21 * p12
+        # G = K R
+        g00, g01 = k00 * r00 + k01 * r01, k00 * r01 + k01 * r11
+        g10, g11 = k10 * r00 + k11 * r01, k10 * r01 + k11 * r11
+        g20, g21 = k20 * r00 + k21 * r01, k20 * r01 + k21 * r11
+        # P' = M A^T + G K^T, upper triangle
+        n00 = m00 * A00 - m01 * k01 + g00 * k00 + g01 * k01
+        n01 = m01 * A11 - m00 * k10 + g00 * k10 + g01 * k11
+        n02 = m02 - m00 * k20 - m01 * k21 + g00 * k20 + g01 * k21
+        n11 = m11 * A11 - m10 * k10 + g10 * k10 + g11 * k11
+        n12 = m12 - m10 * k20 - m11 * k21 + g10 * k20 + g11 * k21
+        n22 = m22 - m20 * k20 - m21 * k21 + g20 * k20 + g21 * k21
+        if not _isfinite(x_new[0] + x_new[1] + x_new[2] + n00 + n01 + n02 + n11 + n12 + n22):
+            if not all(map(_isfinite, (*x_new, n00, n01, n02, n11, n12, n22))):
+                return _reject(x, P, nis, 2)
+        return KernelUpdate(x_new, (n00, n01, n02, n01, n11, n12, n02, n12, n22), nis, True, 2)
+    except TypeError:
+        _check_numbers(x=x, P=P, z=z, R=R, gate=gate, gate1=gate1)
+        raise
+
+
+def camera_update(x, P, z, leader_xy, R, leader_P=None, gate: float = _INF) -> KernelUpdate:
+    """EKF update with the camera's range and bearing to the robot ahead.
+
+    Implements Eqs. (14)-(21) with the corrected Eq. (18) (erratum 1), the wrapped bearing
+    residual (erratum 4), the Joseph form (erratum 5) and the predecessor's uncertainty (erratum 6).
+
+    With ``dx = x_l - x``, ``dy = y_l - y``, ``q = dx^2 + dy^2``, ``d = sqrt(q)``:
+
+        h(x) = (d, wrap(atan2(dy, dx) - theta))                  (14)
+        H    = [[-dx/d, -dy/d, 0], [dy/q, -dx/q, -1]]            (15)-(20), erratum 1
+        y    = (z_d - d, wrap(z_alpha - alpha))                  (21), erratum 4
+        R    = diag(sigma_d^2, sigma_alpha^2) + J P_l J^T,  J = -H[:, :2]   (erratum 6)
+
+    then :func:`update2`. The same as :func:`lfteach.ekf.update` with
+    :func:`lfteach.sensors.camera_model`, :func:`lfteach.sensors.camera_jacobian`,
+    :func:`lfteach.sensors.camera_residual` and
+    :func:`lfteach.sensors.camera_effective_noise`.
+
+    Parameters
+    ----------
+    x : tuple of 3 floats
+        Predicted follower pose (m, m, rad).
+    P : tuple of 9 floats
+        Predicted covariance, row-major, symmetric.
+    z : tuple of 2 floats
+        Reading ``(d, alpha)`` in m and rad. If either is not finite the
+        reading is skipped: ``(x, P, nan, False, 0)``.
+    leader_xy : tuple of 2 floats
+        Position of the robot ahead (its estimate), m.
+    R : tuple of 2 floats
+        ``(sigma_d^2, sigma_alpha^2)``, m^2 and rad^2, both > 0.
+    leader_P : tuple of 3 floats, optional
+        ``(pxx, pxy, pyy)``: covariance of ``leader_xy``, m^2, symmetric PSD
+        (for a leader whose kernel covariance is ``PL``: ``(PL[0], PL[1], PL[4])``).
+        None treats the leader's position as exact.
+    gate : float, optional
+        Chi-square threshold for 2 degrees of freedom; ``math.inf`` for none.
+
+    Returns
+    -------
+    KernelUpdate
+        Skipped, ``(x, P, nan, False, 0)``, when the predicted range is below
+        1e-9 m or not finite (no geometry to linearise at).
+
+    Examples
+    --------
+    >>> I3 = cov_tuple(np.eye(3) * 0.1)
+    >>> res = camera_update((0.0, 0.0, 0.0), I3, (5.2, 0.93), (3.0, 4.0), (0.01, 0.001))
+    >>> res.accepted, res.dof, [round(v, 3) for v in res.x]   # 0.2 m farther: the follower moves back
+    (True, 2, [-0.109, -0.146, -0.003])
+    >>> camera_update((3.0, 4.0, 0.0), I3, (5.2, 0.93), (3.0, 4.0), (0.01, 0.001)).accepted
+    False
+    """
+    try:
+        px, py, th = x
+        z0, z1 = z
+        lx, ly = leader_xy
+        sd2, sa2 = R
+    except (TypeError, ValueError):
+        _check_sizes(x=x, z=z, leader_xy=leader_xy)
+        raise ValueError(f"R must be the pair (sigma_d^2, sigma_alpha^2), got {R!r}") from None
+    if not (0.0 < sd2 < _INF and 0.0 < sa2 < _INF):
+        raise ValueError(f"R must be two finite variances > 0, got {R!r}")
+    if not (_isfinite(z0) and _isfinite(z1)):
+        return _reject(x, P, _NAN, 0)
+    dx, dy = lx - px, ly - py
+    q = dx * dx + dy * dy
+    d = _sqrt(q)
+    if not MIN_CAMERA_RANGE <= d < _INF:
+        return _reject(x, P, _NAN, 0)
+    # (14) predicted reading, (21) residual with the bearing wrapped (erratum 4)
+    alpha = wrap_angle(_atan2(dy, dx) - th)
+    y = (z0 - d, wrap_angle(z1 - alpha))
+    # (15)-(20), with d alpha / dx = +dy / q (erratum 1)
+    H = (-dx / d, -dy / d, 0.0, dy / q, -dx / q, -1.0)
+    r00, r01, r11 = sd2, 0.0, sa2
+    if leader_P is not None:
+        try:
+            lxx, lxy, lyy = leader_P
+        except (TypeError, ValueError):
+            _check_sizes(leader_P=leader_P)
+            raise
+        if not (0.0 <= lxx < _INF and 0.0 <= lyy < _INF and lxy * lxy <= lxx * lyy * (1.0 + 1e-9)):
+            raise ValueError(f"leader_P must be a finite PSD (pxx, pxy, pyy), got {leader_P!r}")
+        # erratum 6: R += J P_l J^T with J = -H[:, :2] = [[dx/d, dy/d], [-dy/q, dx/q]]
+        j00, j01, j10, j11 = dx / d, dy / d, -dy / q, dx / q
+        u0, u1 = j00 * lxx + j01 * lxy, j00 * lxy + j01 * lyy  # row 0 of J P_l
+        w0, w1 = j10 * lxx + j11 * lxy, j10 * lxy + j11 * lyy  # row 1
+        r00 += u0 * j00 + u1 * j01
+        r01 += u0 * j10 + u1 * j11
+        r11 += w0 * j10 + w1 * j11
+    return update2(x, P, y, H, (r00, r01, r11), gate)
