@@ -20,7 +20,44 @@ module                 idea                                            paper
 ``paths``              predefined paths and CSV paths                   Sec. VI
 ``errata``             the paper's printed (wrong) forms, for lessons   errata 1-8
 ``testing``            finite-difference Jacobian checks                --
+``kernels``            the 3-state EKF step written out in floats       Eqs. 2-13, 14-21
+``scenario``           scenario files (TOML) to a validated config      --
+``sim``                the whole system in one run                      Sec. VI-VIII
+``result``             a run's arrays, events, metrics, ``.npz``        --
+``plotting``           the run's figures (matplotlib)                   --
+``cli``                the ``lfteach`` command                          --
 =====================  ==============================================  ==========
+
+The main job in three lines::
+
+    import lfteach
+    result = lfteach.simulate(lfteach.load_scenario(), seed=0)
+    print(result.metrics()["robots"]["leader"]["rmse_position_m"])
 """
 
+import importlib
+
 __version__ = "0.1.0"
+
+# The top-level names load their module on first use, so ``import lfteach`` stays
+# quick and never pulls in the whole simulation (PEP 562).
+_LAZY = {
+    "simulate": "lfteach.sim",
+    "load_scenario": "lfteach.scenario",
+    "Scenario": "lfteach.scenario",
+    "ScenarioError": "lfteach.scenario",
+    "SimResult": "lfteach.result",
+    "load_result": "lfteach.result",
+}
+
+__all__ = ["__version__", *_LAZY]
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'lfteach' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted([*globals(), *_LAZY])

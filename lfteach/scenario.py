@@ -249,7 +249,7 @@ class FollowersConfig:
     Examples
     --------
     >>> FollowersConfig(count=11, desired_distance=3.0, kp=1.0, ki=0.1, kd=0.0,
-    ...                 max_speed=2.0, heading_gain=2.0, gps=False)
+    ...                 max_speed=1.5, heading_gain=2.0, gps=False)
     Traceback (most recent call last):
     ...
     ValueError: count must be at most 10, got 11
@@ -537,6 +537,9 @@ class Scenario:
                     f"([robot] wheel_radius * max_wheel_speed)")
         if self.leader.speed > top:
             raise ScenarioError(f"{src}: [leader] speed must be <= {top_text}, got {self.leader.speed!r}")
+        if self.followers.max_speed > top:
+            raise ScenarioError(f"{src}: [followers] max_speed must be <= {top_text}, "
+                                f"got {self.followers.max_speed!r}")
         cam = self.sensors
         if not cam.camera_min_range < self.followers.desired_distance < cam.camera_max_range:
             raise ScenarioError(

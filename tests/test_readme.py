@@ -6,6 +6,8 @@ import sys
 import tomllib
 from pathlib import Path
 
+import pytest
+
 from lfteach import _equation_index, errata
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -52,9 +54,20 @@ def test_ci_runs_the_readme_test_command():
     assert "ruff check" in ci
 
 
-def test_readme_example_runs():
-    block = re.search(r"```python\n(.*?)```", README, flags=re.S).group(1)
-    exec(compile(block, "README example", "exec"), {})
+@pytest.mark.parametrize("index", range(len(re.findall(r"```python\n", README))))
+def test_readme_examples_run(index, capsys):
+    block = re.findall(r"```python\n(.*?)```", README, flags=re.S)[index]
+    exec(compile(block, f"README example {index + 1}", "exec"), {})
+    assert capsys.readouterr().out.strip(), "a README example should show its result"
+
+
+def test_readme_main_job_command_installs_and_runs_the_cli():
+    block = README.split("<!-- main-command -->")[1].split("<!-- /main-command -->")[0]
+    command = [line for line in block.splitlines() if line and not line.startswith("```")]
+    assert len(command) == 1, "the README's main-job command must be one line"
+    assert "pip install" in command[0] and command[0].endswith("lfteach run")
+    meta = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    assert meta["scripts"]["lfteach"] == "lfteach.cli:main"
 
 
 def _imported_top_levels(path: Path) -> set[str]:
@@ -80,10 +93,19 @@ def test_every_import_is_declared_in_pyproject():
             assert ok, f"{path.relative_to(ROOT)} imports {name!r}, which pyproject.toml does not declare"
 
 
+# presentation modules, and the heavy libraries each may use (filterpy: tests only)
+PRESENTATION = {
+    "plotting.py": {"matplotlib"},
+    "cli.py": {"matplotlib"},
+    "widgets.py": {"matplotlib", "ipywidgets"},
+}
+
+
 def test_core_layers_import_nothing_heavy():
-    """The numpy core never imports matplotlib, ipywidgets or filterpy."""
+    """The numpy core never imports matplotlib, ipywidgets or filterpy; presentation modules only theirs."""
     for path in ROOT.glob("lfteach/*.py"):
         heavy = _imported_top_levels(path) & {"matplotlib", "ipywidgets", "filterpy"}
+        heavy -= PRESENTATION.get(path.name, set())
         assert not heavy, f"{path.name} imports {heavy}"
 
 

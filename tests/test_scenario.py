@@ -30,7 +30,7 @@ CONTRACT = {
     "robot": {"wheel_radius": 0.05, "wheel_base": 0.30, "max_wheel_speed": 30.0},
     "leader": {"path": "figure_eight", "speed": 1.0, "lookahead": 2.0},
     "followers": {"count": 2, "desired_distance": 3.0, "kp": 1.0, "ki": 0.1, "kd": 0.0,
-                  "max_speed": 2.0, "heading_gain": 2.0, "gps": False},
+                  "max_speed": 1.5, "heading_gain": 2.0, "gps": False},
     "sensors": {"gps_noise_std": 0.5, "encoder_noise_std": 0.05, "camera_range_std": 0.05,
                 "camera_bearing_std": 0.0174533, "camera_min_range": 0.2, "camera_max_range": 30.0,
                 "camera_field_of_view": 6.2831853, "gps_outage_probability": 0.005,
@@ -598,3 +598,10 @@ def test_scenario_checks_its_parts():
     with pytest.raises(ScenarioError, match="faults must be a sequence of Fault"):
         dataclasses.replace(s, faults=({"kind": "comm_loss"},))
     assert isinstance(s, Scenario)
+
+
+def test_the_follower_top_speed_must_be_reachable(tmp_path):
+    message = load_error(tmp_path, "[followers]\nmax_speed = 1.6\n")
+    assert "[followers] max_speed must be <=" in message and "1.5 m/s" in message
+    s = load_scenario(write(tmp_path, "[followers]\nmax_speed = 1.6\n[robot]\nmax_wheel_speed = 40.0\n"))
+    assert s.followers.max_speed == 1.6

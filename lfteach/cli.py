@@ -1,0 +1,193 @@
+"""The ``lfteach`` command: run a scenario, print its metrics, write its figures.
+
+::
+
+    lfteach run                          # the embedded default scenario
+    lfteach run my.toml --seed 3 --out results/ --no-plots
+    lfteach scenario > my.toml           # start a scenario of your own from the default
+
+Errors in what you give it (a bad scenario file, a bad seed, an output folder it
+cannot write) are one line on stderr and exit code 2; there is no traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from lfteach import __version__
+from lfteach.scenario import ScenarioError
+
+__all__ = ["main"]
+
+#: Runs with at least this many steps show a progress bar (when stderr is a terminal).
+PROGRESS_MIN_STEPS = 3000
+
+
+class _UsageError(Exception):
+    """Bad command-line input: reported as one line, exit code 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # argparse prints usage + message; we want one line
+        raise _UsageError(f"{self.prog}: {message} (see {self.prog} --help)")
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--seed must be a non-negative integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"--seed must be a non-negative integer, got {text!r}")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``lfteach`` command (also used for ``--help``)."""
+    parser = _Parser(
+        prog="lfteach",
+        description="lfteach: a leader and its followers, each estimating its pose with an EKF "
+        "(GPS, wheel encoders, camera), through GPS outages and lost radio links.",
+    )
+    parser.add_argument("--version", action="version", version=f"lfteach {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    run = sub.add_parser(
+        "run",
+        help="run a scenario: print a summary, write metrics.json, result.npz and figures",
+        description="Run one simulation of the leader and its followers. Prints a summary table and "
+        "writes metrics.json (per-robot errors, distance keeping, events), result.npz "
+        "(every time series; load it with lfteach.load_result) and the figures into DIR.",
+    )
+    run.add_argument(
+        "scenario",
+        nargs="?",
+        metavar="SCENARIO",
+        help="scenario file (.toml). Default: the embedded default scenario "
+        "(print it with `lfteach scenario`).",
+    )
+    run.add_argument(
+        "--seed",
+        type=_seed,
+        metavar="N",
+        help="seed of every random draw (a non-negative integer). Default: the "
+        "scenario's [simulation] seed. The same seed gives the same run.",
+    )
+    run.add_argument(
+        "--out",
+        metavar="DIR",
+        default="lfteach-output",
+        help="folder to write into, created if missing (default: %(default)s)",
+    )
+    run.add_argument(
+        "--no-plots",
+        action="store_true",
+        help="do not draw the figures (faster; metrics.json and result.npz are still written)",
+    )
+    prog = run.add_mutually_exclusive_group()
+    prog.add_argument("--progress", action="store_true", help="always show a progress bar")
+    prog.add_argument("--no-progress", action="store_true", help="never show a progress bar")
+    scen = sub.add_parser(
+        "scenario",
+        help="print the default scenario file (every parameter, its unit and default)",
+        description="Print the embedded default scenario: every parameter with its unit and default. "
+        "Save it, change what you want (or delete the keys you keep), and pass it to "
+        "`lfteach run`.",
+    )
+    scen.add_argument("--out", metavar="FILE", help="write to FILE instead of standard output")
+    return parser
+
+
+def _run(args) -> int:
+    from lfteach.result import summary_table
+    from lfteach.scenario import load_scenario
+    from lfteach.sim import simulate
+
+    scenario = load_scenario(args.scenario)
+    out = Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise _UsageError(f"--out {out}: cannot create the folder ({exc.strerror or exc})") from None
+    if not out.is_dir():
+        raise _UsageError(f"--out {out}: not a folder")
+    n_steps = scenario.simulation.n_steps
+    show = args.progress or (not args.no_progress and n_steps >= PROGRESS_MIN_STEPS and sys.stderr.isatty())
+    if show:
+        from tqdm import tqdm
+
+        with tqdm(total=n_steps, unit="step", desc="simulating", leave=False, file=sys.stderr) as bar:
+            result = simulate(scenario, seed=args.seed, progress=bar.update)
+    else:
+        result = simulate(scenario, seed=args.seed)
+    metrics = result.metrics()
+    written = []
+    try:
+        (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+        written.append(out / "metrics.json")
+        result.save(out / "result.npz")
+        written.append(out / "result.npz")
+        if not args.no_plots:
+            import matplotlib
+
+            matplotlib.use("Agg")
+            from lfteach.plotting import save_figures
+
+            written += save_figures(result, out)
+    except OSError as exc:
+        raise _UsageError(f"--out {out}: cannot write ({exc.strerror or exc})") from None
+    print(
+        f"lfteach run: {scenario.source}, seed {result.seed}, {result.duration:g} s, "
+        f"{len(result.robots)} robots"
+    )
+    print(summary_table(metrics))
+    print("wrote " + ", ".join(str(p) for p in written))
+    return 0
+
+
+def _scenario(args) -> int:
+    from lfteach.scenario import default_scenario_text
+
+    text = default_scenario_text()
+    if args.out is None:
+        sys.stdout.write(text)
+        return 0
+    try:
+        Path(args.out).write_text(text)
+    except OSError as exc:
+        raise _UsageError(f"--out {args.out}: cannot write ({exc.strerror or exc})") from None
+    print(f"wrote {args.out}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``lfteach`` command; returns the exit code.
+
+    Examples
+    --------
+    A bad seed is reported on stderr as one line
+    (``lfteach run: argument --seed: --seed must be a non-negative integer, got '-1' ...``),
+    and the exit code is 2:
+
+    >>> main(["run", "--seed", "-1"])
+    2
+    """
+    try:
+        args = build_parser().parse_args(argv)
+        return _run(args) if args.command == "run" else _scenario(args)
+    except (_UsageError, ScenarioError) as exc:
+        message = " ".join(str(exc).split())  # one line, whatever the message
+        if not message.startswith("lfteach"):
+            message = f"lfteach: {message}"
+        print(message, file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("lfteach: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

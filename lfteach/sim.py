@@ -1,0 +1,734 @@
+"""The whole system in one run: a leader and its followers, each with its own EKF.
+
+This module is the time loop that puts every earlier lesson together (§VI-VIII
+of the paper). :func:`simulate` takes a :class:`lfteach.scenario.Scenario` and a
+seed and returns a :class:`lfteach.result.SimResult`.
+
+What happens in one step ``k`` (time ``t_k = k dt``), robot by robot, leader first:
+
+1. **Sensors sample the truth.** The encoders read the wheel speeds the robot
+   really drove during the last step; the GPS reads the true position (NaN in an
+   outage); a follower's camera reads the true range and bearing to its
+   predecessor. The truth itself is only ever moved by Eq. (2) from the true
+   wheel speeds, never rebuilt from an estimate.
+2. **Validity checks** (§VII.3). An encoder reading that is NaN or above the
+   wheel-speed limit is rejected and the last valid reading is held for a short
+   time (then an ``encoder_fault`` event, and the held reading is trusted much
+   less). A GPS fix that is not finite, absurd or off the map, or a camera
+   reading too close, too far or outside the field of view, is rejected and
+   counted (``measurement_rejected``).
+3. **Estimation.** Each robot runs its own EKF on its own measurements:
+
+   * predict with the encoders. The default design (``encoder_design =
+     "input"``, erratum 2 design a) uses the measured wheel speeds as the input
+     of Eq. (2) and lets their noise into P through ``V M V^T``: the state stays
+     the paper's ``[x, y, theta]``, so every Jacobian of the course applies
+     unchanged, and it runs on the plain-float kernels of :mod:`lfteach.kernels`.
+     ``"measurement"`` (design b) estimates ``[x, y, theta, v, omega]`` and fuses
+     the encoders as a measurement with the generic :mod:`lfteach.ekf`;
+   * the leader fuses GPS through a chi-square gate. The GPS monitor of §VII
+     declares an outage persistent after ``gps_outage_timeout`` without a fix;
+     during any outage only the encoders move the estimate, and the first valid
+     fix ends the outage and pulls the drift back. After
+     ``reseed_after_rejections`` gated fixes in a row (a filter too sure of a
+     drifted estimate) the position is re-seeded from the fix;
+   * a follower fuses its camera reading of the predecessor, but only against a
+     *fresh* broadcast (received this step): the predecessor's estimated
+     position with its covariance folded into the camera noise (erratum 6). A
+     late or missing message means no camera update that step, so a stale
+     position is never fused as if it were exact.
+4. **Low-pass filter** (Eq. 22) on each estimate: what the controllers see
+   when ``controller_input = "filtered"``.
+5. **Broadcast.** Each robot sends ``(t, pose, v, omega, P)`` to the robot
+   behind it. The link drops a message at random (``comm_drop_probability``)
+   and drops all of them during a scripted ``comm_loss``. The link monitor of
+   §VIII switches the follower to dead-reckoning mode after ``comm_timeout``
+   without a message, and back on the next one.
+6. **Control.** The leader follows its path with pure pursuit (erratum 3:
+   the differential-drive curvature law). A follower steers toward its
+   predecessor, ``omega = heading_gain * bearing``, and sets its speed with the
+   PID distance keeper of Eq. (25) (sign of erratum 7), with the predecessor's
+   broadcast speed as feedforward. Both use estimates only: the follower's own
+   pose and the predecessor's last broadcast pose, carried forward to now with
+   the broadcast velocity (a constant-turn arc) when it is late. In dead
+   reckoning that carried-forward pose, driven by the last valid velocity, is
+   all the follower has (§VIII). Wheel speeds are saturated keeping the
+   curvature, and the truth moves with them.
+
+Random numbers: the seed makes one ``numpy.random.Generator``; each robot's
+sensors, outages and link get their own child stream (``Generator.spawn``), so
+the same seed gives bit-identical arrays, and changing one robot's sensor does
+not shift the noise of the others.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from lfteach import kernels
+from lfteach.angles import wrap_angle
+from lfteach.ekf import chi2_gate_threshold
+from lfteach.ekf import predict as ekf_predict
+from lfteach.ekf import update as ekf_update
+from lfteach.kinematics import body_to_wheel, unicycle_cv_jacobian, unicycle_cv_step, unicycle_step
+from lfteach.lowpass import lowpass_pose_step
+from lfteach.outages import (
+    gps_monitor_init,
+    gps_monitor_step,
+    hold_init,
+    hold_step,
+    link_monitor_init,
+    link_monitor_step,
+    outage_mask_bursty,
+    outage_mask_independent,
+)
+from lfteach.pid import distance_keeping_config, distance_keeping_step, pid_init
+from lfteach.pure_pursuit import pure_pursuit_step, saturate_wheel_speeds
+from lfteach.result import (
+    GPS_NONE,
+    GPS_OK,
+    GPS_OUTAGE,
+    GPS_PERSISTENT,
+    LINK_DEAD_RECKONING,
+    LINK_NONE,
+    LINK_OK,
+    Event,
+    SimResult,
+)
+from lfteach.scenario import Scenario, load_scenario
+from lfteach.sensors import (
+    camera_effective_noise,
+    camera_jacobian,
+    camera_model,
+    camera_reading_valid,
+    camera_residual,
+    encoder_jacobian,
+    encoder_model,
+    encoder_reading_valid,
+    gps_fix_valid,
+    gps_jacobian,
+    gps_model,
+    read_camera,
+    read_encoders,
+    read_gps,
+)
+
+__all__ = ["ENCODER_FAULT_INFLATION", "ENCODER_HOLD_TIME", "Message", "simulate"]
+
+#: How long (s) an invalid encoder reading is bridged by the last valid one (§VII.3).
+ENCODER_HOLD_TIME = 0.5
+#: Factor on the encoder variance once the hold time has run out: the held
+#: reading still drives the prediction, but P grows fast enough to say so.
+ENCODER_FAULT_INFLATION = 100.0
+
+_GPS_CODES = {"ok": GPS_OK, "outage": GPS_OUTAGE, "persistent": GPS_PERSISTENT}
+_STREAMS = ("init", "encoders", "gps", "gps_outages", "camera", "link")
+
+
+@dataclass(frozen=True, slots=True)
+class Message:
+    """What a robot broadcasts to the robot behind it each step (§VIII).
+
+    Attributes
+    ----------
+    t : float
+        Time stamp, s.
+    pose : tuple of 3 float
+        Estimated ``[x, y, theta]`` (m, m, rad), the raw EKF estimate (what
+        the camera update of the robot behind uses).
+    filtered : tuple of 3 float
+        The low-pass filtered estimate (what its controller compares with its
+        own filtered pose, so both sides carry the same filter lag).
+    v, omega : float
+        Estimated speed (m/s) and turn rate (rad/s).
+    P_xy : tuple of 3 float
+        ``(P_xx, P_xy, P_yy)`` of the estimate's position covariance, m^2.
+    """
+
+    t: float
+    pose: tuple
+    filtered: tuple
+    v: float
+    omega: float
+    P_xy: tuple
+
+    def position_at(self, t: float, filtered: bool = False) -> tuple[float, float]:
+        """The broadcast position (raw or filtered) carried forward to ``t`` on a constant-turn arc."""
+        age = t - self.t
+        x, y, th = self.filtered if filtered else self.pose
+        if age <= 0.0:
+            return x, y
+        w = self.omega
+        if abs(w * age) < 1e-9:
+            return x + self.v * age * math.cos(th), y + self.v * age * math.sin(th)
+        r = self.v / w
+        th1 = th + w * age
+        return x + r * (math.sin(th1) - math.sin(th)), y - r * (math.cos(th1) - math.cos(th))
+
+
+# --------------------------------------------------------------------- estimators
+class _PoseEKF:
+    """Design (a): 3-state EKF, encoders as the prediction's input, plain-float kernels."""
+
+    __slots__ = ("P", "Q0", "b", "r", "var", "w", "x")
+
+    def __init__(self, x0, P0, Q0, wheel_radius, wheel_base, encoder_var):
+        self.x = tuple(float(v) for v in x0)
+        self.P = tuple(float(v) for v in np.asarray(P0, dtype=float).ravel())
+        self.Q0 = tuple(float(v) for v in np.asarray(Q0, dtype=float)[:3, :3].ravel())
+        self.r, self.b, self.var = wheel_radius, wheel_base, encoder_var
+        self.w = (0.0, 0.0)
+
+    def predict(self, omega_l, omega_r, dt, var_scale=1.0):
+        self.w = (omega_l, omega_r)
+        self.x, self.P = kernels.encoder_predict(
+            self.x, self.P, omega_l, omega_r, dt, self.r, self.b, self.var * var_scale, self.Q0
+        )
+
+    def gps(self, z, R, gate, gate1):
+        u = kernels.gps_update(self.x, self.P, z, R, gate=gate, gate1=gate1)
+        if u.accepted:
+            self.x, self.P = u.x, u.P
+        return u.nis, u.accepted
+
+    def camera(self, z, leader_xy, R, leader_P, gate):
+        u = kernels.camera_update(self.x, self.P, z, leader_xy, R, leader_P=leader_P, gate=gate)
+        if u.accepted:
+            self.x, self.P = u.x, u.P
+        return u.nis, u.accepted
+
+    def reseed(self, z, var):
+        P = list(self.P)
+        for i in (0, 1):
+            for j in range(3):
+                P[3 * i + j] = P[3 * j + i] = 0.0
+        P[0] = P[4] = var
+        self.x, self.P = (z[0], z[1], self.x[2]), tuple(P)
+
+    def pose(self):
+        return self.x
+
+    def cov(self):
+        return self.P
+
+    def velocity(self):
+        wl, wr = self.w
+        return self.r * (wl + wr) / 2.0, self.r * (wr - wl) / self.b
+
+
+class _AugmentedEKF:
+    """Design (b): ``[x, y, theta, v, omega]``, encoders as a measurement, generic numpy EKF."""
+
+    __slots__ = ("P", "Q", "R_enc", "b", "r", "var", "x")
+
+    def __init__(self, x0, P0, Q, wheel_radius, wheel_base, encoder_var):
+        self.x = np.array([*x0, 0.0, 0.0], dtype=float)
+        self.P = np.asarray(P0, dtype=float).copy()
+        self.Q = np.asarray(Q, dtype=float)
+        self.r, self.b, self.var = wheel_radius, wheel_base, encoder_var
+        self.R_enc = np.eye(2) * encoder_var
+
+    def predict(self, omega_l, omega_r, dt, var_scale=1.0):
+        self.x, self.P = ekf_predict(
+            self.x, self.P, unicycle_cv_step, unicycle_cv_jacobian, self.Q, args=(dt,)
+        )
+        u = ekf_update(
+            self.x,
+            self.P,
+            np.array([omega_l, omega_r]),
+            encoder_model,
+            encoder_jacobian,
+            self.R_enc * var_scale,
+            args=(self.r, self.b),
+        )
+        if u.accepted:
+            self.x, self.P = u.x, u.P
+
+    def gps(self, z, R, gate, gate1):
+        Rm = np.array([[R[0], R[1]], [R[1], R[2]]])
+        u = ekf_update(self.x, self.P, np.asarray(z, dtype=float), gps_model, gps_jacobian, Rm)
+        ok = bool(u.accepted) and u.dof > 0 and u.nis <= (gate if u.dof == 2 else gate1)
+        if ok:
+            self.x, self.P = u.x, u.P
+        return (float(u.nis) if u.dof else math.nan), ok
+
+    def camera(self, z, leader_xy, R, leader_P, gate):
+        lxy = np.asarray(leader_xy, dtype=float)
+        if math.hypot(lxy[0] - self.x[0], lxy[1] - self.x[1]) < 1e-9:
+            return math.nan, False
+        # erratum 6: the predecessor's position covariance joins the camera noise
+        Pl = np.array([[leader_P[0], leader_P[1]], [leader_P[1], leader_P[2]]])
+        Rm = camera_effective_noise(self.x, lxy, np.diag(R), Pl)
+        u = ekf_update(
+            self.x,
+            self.P,
+            np.asarray(z, dtype=float),
+            camera_model,
+            camera_jacobian,
+            Rm,
+            args=(lxy,),
+            residual=camera_residual,
+        )
+        ok = bool(u.accepted) and u.dof == 2 and u.nis <= gate
+        if ok:
+            self.x, self.P = u.x, u.P
+        return (float(u.nis) if u.dof else math.nan), ok
+
+    def reseed(self, z, var):
+        self.x = self.x.copy()
+        self.x[:2] = z
+        self.P = self.P.copy()
+        self.P[:2, :] = 0.0
+        self.P[:, :2] = 0.0
+        self.P[0, 0] = self.P[1, 1] = var
+
+    def pose(self):
+        return (float(self.x[0]), float(self.x[1]), float(self.x[2]))
+
+    def cov(self):
+        return tuple(float(v) for v in self.P[:3, :3].ravel())
+
+    def velocity(self):
+        return float(self.x[3]), float(self.x[4])
+
+
+# --------------------------------------------------------------------- one robot
+@dataclass(slots=True)
+class _Robot:
+    name: str
+    index: int
+    has_gps: bool
+    ekf: object
+    truth: tuple
+    filtered: tuple
+    rng: dict
+    gps_outage: np.ndarray | None  # (N,) random outage mask
+    link_drop: np.ndarray | None  # (N,) random message drops
+    wheels: tuple = (0.0, 0.0)  # true wheel speeds being driven
+    enc_hold: object = None
+    enc_fault: bool = False
+    gps_mon: object = None
+    gps_was_ok: bool = True
+    rejections: int = 0
+    link_mon: object = None
+    last_msg: Message | None = None
+    pid: object = None
+    progress: float = 0.0
+    message: Message | None = None  # this step's broadcast
+
+
+def _initial_poses(scenario: Scenario) -> list[tuple[float, float, float]]:
+    """Leader at the start of its path; follower k a distance k d behind it, same heading."""
+    path = scenario.path
+    x0, y0 = (float(v) for v in path.point_at(0.0))
+    th = float(wrap_angle(path.heading_at(0.0)))
+    d = scenario.followers.desired_distance
+    return [
+        (x0 - k * d * math.cos(th), y0 - k * d * math.sin(th), th)
+        for k in range(scenario.followers.count + 1)
+    ]
+
+
+def _check_seed(seed) -> int:
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    return int(seed)
+
+
+def simulate(
+    scenario: Scenario | None = None,
+    seed: int | None = None,
+    *,
+    progress: Callable[[int], object] | None = None,
+) -> SimResult:
+    """Run the leader and its followers through a scenario.
+
+    Implements the full system of §VI-VIII of the paper: Eq. (2) for the truth,
+    Eqs. (3)-(13) per robot (encoders as in erratum 2), the camera update of
+    Eqs. (14)-(21) with erratum 6, Eq. (22) on the estimates, Eq. (25) for
+    distance keeping, Eq. (26) as the differential-drive pure pursuit, and the
+    outage handling of §VII-VIII.
+
+    Parameters
+    ----------
+    scenario : Scenario, optional
+        From :func:`lfteach.load_scenario`; default: the embedded default scenario.
+    seed : int, optional
+        Seed of every random draw, >= 0. Default: ``scenario.simulation.seed``.
+    progress : callable, optional
+        Called now and then with the number of steps done since the last call
+        (``tqdm``'s ``update`` fits).
+
+    Returns
+    -------
+    SimResult
+        Time-first arrays for every robot, the event list and the scenario.
+
+    Raises
+    ------
+    ValueError
+        If ``seed`` is not a non-negative integer or ``scenario`` is not a Scenario.
+
+    Examples
+    --------
+    >>> from lfteach import load_scenario, simulate
+    >>> sc = load_scenario().with_values({"simulation": {"duration": 20.0}, "faults": []})
+    >>> result = simulate(sc, seed=1)
+    >>> result.truth.shape          # 201 steps, 3 robots, [x, y, theta]
+    (201, 3, 3)
+    >>> bool((result.position_error()[:, 0] < 1.5).all())
+    True
+    """
+    if scenario is None:
+        scenario = load_scenario()
+    if not isinstance(scenario, Scenario):
+        raise ValueError(
+            f"scenario must be a lfteach Scenario (see load_scenario), got {type(scenario).__name__}"
+        )
+    seed = scenario.simulation.seed if seed is None else _check_seed(seed)
+    return _Run(scenario, seed).run(progress)
+
+
+class _Run:
+    """The state of one run; :meth:`run` is the time loop."""
+
+    def __init__(self, sc: Scenario, seed: int):
+        self.sc, self.seed = sc, seed
+        sim, rob, sen, est, fol = sc.simulation, sc.robot, sc.sensors, sc.estimator, sc.followers
+        self.dt, self.N = sim.dt, sim.n_steps + 1
+        self.names = sc.robot_names
+        self.events: list[Event] = []
+        enc_var = sen.encoder_noise_std**2
+        self.gate2 = chi2_gate_threshold(est.gate_probability, 2) if est.gate_probability < 1 else math.inf
+        self.gate1 = chi2_gate_threshold(est.gate_probability, 1) if est.gate_probability < 1 else math.inf
+        self.R_gps = (sen.gps_noise_std**2, 0.0, sen.gps_noise_std**2)
+        self.R_cam = (sen.camera_range_std**2, sen.camera_bearing_std**2)
+        pid_cfg = replace(distance_keeping_config(fol.max_speed), kp=fol.kp, ki=fol.ki, kd=fol.kd)
+        self.pid_cfg = pid_cfg
+        p_std = (est.initial_position_std, est.initial_position_std, est.initial_heading_std)
+        streams = np.random.default_rng(seed).spawn(len(self.names))
+        self.robots: list[_Robot] = []
+        for i, (name, pose) in enumerate(zip(self.names, _initial_poses(sc), strict=True)):
+            rngs = dict(zip(_STREAMS, streams[i].spawn(len(_STREAMS)), strict=True))
+            x0 = tuple(
+                p + s * n for p, s, n in zip(pose, p_std, rngs["init"].standard_normal(3), strict=True)
+            )
+            x0 = (x0[0], x0[1], float(wrap_angle(x0[2])))
+            has_gps = i == 0 or fol.gps
+            if est.encoder_design == "input":
+                P0 = np.diag(np.square(p_std))
+                Q0 = np.diag([est.process_position_std**2] * 2 + [est.process_heading_std**2])
+                ekf = _PoseEKF(x0, P0, Q0, rob.wheel_radius, rob.wheel_base, enc_var)
+            else:
+                P0 = np.diag([*np.square(p_std), 0.1**2, 0.1**2])
+                Q = np.diag(
+                    [est.process_position_std**2] * 2
+                    + [est.process_heading_std**2, est.process_speed_std**2, est.process_yaw_rate_std**2]
+                )
+                ekf = _AugmentedEKF(x0, P0, Q, rob.wheel_radius, rob.wheel_base, enc_var)
+            gps_mask = None
+            if has_gps and sen.gps_outage_probability > 0:
+                gps_mask = outage_mask_bursty(
+                    self.N,
+                    self.dt,
+                    sen.gps_outage_probability,
+                    sen.gps_outage_mean_duration,
+                    rngs["gps_outages"],
+                )
+            drop = None
+            if i > 0 and sen.comm_drop_probability > 0:
+                drop = outage_mask_independent(self.N, sen.comm_drop_probability, rngs["link"])
+            r = _Robot(
+                name=name,
+                index=i,
+                has_gps=has_gps,
+                ekf=ekf,
+                truth=pose,
+                filtered=x0,
+                rng=rngs,
+                gps_outage=gps_mask,
+                link_drop=drop,
+            )
+            r.enc_hold = hold_init((0.0, 0.0))
+            r.gps_mon = gps_monitor_init(0.0) if has_gps else None
+            r.link_mon = link_monitor_init(0.0) if i > 0 else None
+            r.pid = pid_init(pid_cfg) if i > 0 else None
+            self.robots.append(r)
+        # scripted faults as per-step masks
+        ts = np.arange(self.N) * self.dt
+        self.t = ts
+        self.fault = {}
+        for f in sc.faults:
+            if f.start > ts[-1] + 1e-9:  # after the end of this run: nothing happens
+                continue
+            m = self.fault.setdefault((f.kind, f.robot), np.zeros(self.N, dtype=bool))
+            m |= (ts >= f.start - 1e-9) & (ts < f.end - 1e-9)
+            self._event(
+                f.start, f.robot, "fault_start", f"{f.kind} scripted from {f.start:g} s to {f.end:g} s"
+            )
+            if f.end <= ts[-1] + 1e-9:
+                self._event(
+                    f.end, f.robot, "fault_end", f"{f.kind} scripted from {f.start:g} s to {f.end:g} s"
+                )
+        self.log = {
+            key: []
+            for key in (
+                "truth",
+                "estimate",
+                "filtered",
+                "cov",
+                "gps",
+                "enc",
+                "cam",
+                "gps_mode",
+                "link_mode",
+                "cmd",
+                "gps_nis",
+                "cam_nis",
+            )
+        }
+
+    # ------------------------------------------------------------------ helpers
+    def _event(self, t, robot, kind, detail=""):
+        self.events.append(Event(float(t), robot, kind, detail))
+
+    def _faulty(self, kind, robot, k):
+        m = self.fault.get((kind, robot))
+        return m is not None and bool(m[k])
+
+    # ------------------------------------------------------------------ sensing + estimation
+    def _estimate(self, r: _Robot, k: int, t: float, prev: _Robot | None):
+        sc, dt = self.sc, self.dt
+        rob, sen = sc.robot, sc.sensors
+        # encoders: the wheel speeds driven during the last step
+        z_enc = read_encoders(
+            r.wheels, r.rng["encoders"], noise_std=sen.encoder_noise_std, max_wheel_speed=rob.max_wheel_speed
+        )
+        valid = bool(encoder_reading_valid(z_enc, rob.max_wheel_speed))
+        if not valid:
+            self._event(t, r.name, "measurement_rejected", "encoders: reading not finite or above the limit")
+        r.enc_hold, held = hold_step(r.enc_hold, z_enc, valid, dt, ENCODER_HOLD_TIME)
+        if held.fault and not r.enc_fault:
+            self._event(t, r.name, "encoder_fault", f"no valid encoder reading for {ENCODER_HOLD_TIME:g} s")
+        r.enc_fault = bool(held.fault)
+        wl, wr = (float(v) for v in held.value)
+        r.ekf.predict(wl, wr, dt, ENCODER_FAULT_INFLATION if r.enc_fault else 1.0)
+
+        gps_nis = math.nan
+        z_gps = (math.nan, math.nan)
+        gps_mode = GPS_NONE
+        if r.has_gps:
+            out = self._faulty("gps_outage", r.name, k) or (
+                r.gps_outage is not None and bool(r.gps_outage[k])
+            )
+            zg = read_gps(
+                r.truth,
+                r.rng["gps"],
+                noise_std=sen.gps_noise_std,
+                map_size=sc.simulation.map_size,
+                available=not out,
+            )
+            z_gps = (float(zg[0]), float(zg[1]))
+            fix_ok = not out and bool(gps_fix_valid(zg, sc.simulation.map_size))
+            if not out and not fix_ok:
+                self._event(t, r.name, "measurement_rejected", "gps: fix not finite, absurd or off the map")
+            if fix_ok:
+                gps_nis, accepted = r.ekf.gps(z_gps, self.R_gps, self.gate2, self.gate1)
+                if accepted:
+                    r.rejections = 0
+                else:
+                    r.rejections += 1
+                    self._event(t, r.name, "measurement_rejected", f"gps: gated (NIS {gps_nis:.1f})")
+                    if r.rejections >= sc.estimator.reseed_after_rejections:
+                        r.ekf.reseed(z_gps, sen.gps_noise_std**2)
+                        r.rejections = 0
+                        self._event(
+                            t,
+                            r.name,
+                            "gps_reseeded",
+                            f"{sc.estimator.reseed_after_rejections} fixes gated in a row",
+                        )
+            r.gps_mon, status = gps_monitor_step(r.gps_mon, t, fix_ok, sen.gps_outage_timeout, r.name)
+            gps_mode = _GPS_CODES[status.status]
+            if status.event is not None:
+                self._event(
+                    t, r.name, status.event, f"{status.time_since_fix:.1f} s since the last valid fix"
+                )
+            if r.gps_was_ok and not fix_ok:
+                self._event(t, r.name, "gps_outage", "no valid fix")
+            r.gps_was_ok = fix_ok
+
+        cam_nis = math.nan
+        z_cam = (math.nan, math.nan)
+        link_mode = LINK_NONE
+        if prev is not None:
+            # the predecessor's broadcast of this step, through the link
+            lost = self._faulty("comm_loss", r.name, k) or (r.link_drop is not None and bool(r.link_drop[k]))
+            msg = None if lost else prev.message
+            r.link_mon, link = link_monitor_step(
+                r.link_mon, t, None if msg is None else msg.t, sen.comm_timeout, r.name
+            )
+            if link.accepted:
+                r.last_msg = msg
+            if link.event is not None:
+                self._event(t, r.name, link.event, f"last message {link.time_since_message:.1f} s ago")
+            link_mode = LINK_DEAD_RECKONING if link.mode == "dead_reckoning" else LINK_OK
+            cam_off = self._faulty("camera_loss", r.name, k)
+            zc = read_camera(
+                r.truth,
+                prev.truth[:2],
+                r.rng["camera"],
+                range_std=sen.camera_range_std,
+                bearing_std=sen.camera_bearing_std,
+                available=not cam_off,
+            )
+            z_cam = (float(zc[0]), float(zc[1]))
+            if not cam_off:
+                if not camera_reading_valid(
+                    zc,
+                    min_range=sen.camera_min_range,
+                    max_range=sen.camera_max_range,
+                    field_of_view=sen.camera_field_of_view,
+                ):
+                    self._event(t, r.name, "measurement_rejected", "camera: out of range or field of view")
+                elif link.accepted:  # fresh broadcast only (erratum 6)
+                    cam_nis, ok = r.ekf.camera(z_cam, msg.pose[:2], self.R_cam, msg.P_xy, self.gate2)
+                    if not ok:
+                        self._event(t, r.name, "measurement_rejected", f"camera: gated (NIS {cam_nis:.1f})")
+        pose = r.ekf.pose()
+        r.filtered = tuple(float(v) for v in lowpass_pose_step(r.filtered, pose, sc.estimator.lowpass_alpha))
+        P = r.ekf.cov()
+        v, w = r.ekf.velocity()
+        r.message = Message(t, pose, r.filtered, v, w, (P[0], P[1], P[4]))
+        lg = self.log
+        lg["gps"].append(z_gps)
+        lg["enc"].append((float(z_enc[0]), float(z_enc[1])))
+        lg["cam"].append(z_cam)
+        lg["gps_mode"].append(gps_mode)
+        lg["link_mode"].append(link_mode)
+        lg["gps_nis"].append(gps_nis)
+        lg["cam_nis"].append(cam_nis)
+
+    # ------------------------------------------------------------------ control
+    def _control(self, r: _Robot, t: float) -> tuple[float, float]:
+        sc = self.sc
+        rob = sc.robot
+        use_filtered = sc.estimator.controller_input == "filtered"
+        pose = r.filtered if use_filtered else r.ekf.pose()
+        if r.index == 0:
+            cmd = pure_pursuit_step(
+                sc.path,
+                pose,
+                r.progress,
+                lookahead=sc.leader.lookahead,
+                speed=sc.leader.speed,
+                wheel_radius=rob.wheel_radius,
+                wheel_base=rob.wheel_base,
+                max_wheel_speed=rob.max_wheel_speed,
+            )
+            r.progress = cmd.progress
+            return cmd.v, cmd.omega
+        msg = r.last_msg
+        if msg is None:
+            return 0.0, 0.0
+        px, py = msg.position_at(t, filtered=use_filtered)
+        dx, dy = px - pose[0], py - pose[1]
+        d = math.hypot(dx, dy)
+        bearing = float(wrap_angle(math.atan2(dy, dx) - pose[2])) if d > 1e-9 else 0.0
+        r.pid, terms = distance_keeping_step(
+            self.pid_cfg, r.pid, sc.followers.desired_distance, d, msg.v, self.dt
+        )
+        v, w = saturate_wheel_speeds(
+            terms.u,
+            sc.followers.heading_gain * bearing,
+            rob.wheel_radius,
+            rob.wheel_base,
+            rob.max_wheel_speed,
+        )
+        return float(v), float(w)
+
+    # ------------------------------------------------------------------ the loop
+    def run(self, progress=None) -> SimResult:
+        dt, rob = self.dt, self.sc.robot
+        lg = self.log
+        for k in range(self.N):
+            if progress is not None and k and k % 100 == 0:
+                progress(100)
+            t = k * dt
+            prev = None
+            for r in self.robots:
+                if k > 0:
+                    self._estimate(r, k, t, prev)
+                else:
+                    self._initial_log(r, t)
+                prev = r
+            for r in self.robots:
+                v, w = self._control(r, t)
+                wl, wr = body_to_wheel(v, w, rob.wheel_radius, rob.wheel_base)
+                r.wheels = (float(wl), float(wr))
+                lg["truth"].append(r.truth)
+                lg["estimate"].append(r.ekf.pose())
+                lg["filtered"].append(r.filtered)
+                lg["cov"].append(r.ekf.cov())
+                lg["cmd"].append((v, w))
+                # Eq. (2): the truth moves with the true wheel speeds, nothing else
+                r.truth = _truth_step(r.truth, v, w, dt)
+        if progress is not None and (self.N - 1) % 100:
+            progress((self.N - 1) % 100)
+        return self._result()
+
+    def _initial_log(self, r: _Robot, t: float):
+        pose = r.ekf.pose()
+        P = r.ekf.cov()
+        r.message = Message(t, pose, r.filtered, 0.0, 0.0, (P[0], P[1], P[4]))
+        if r.index > 0:
+            r.last_msg = self.robots[r.index - 1].message
+        lg = self.log
+        nan2 = (math.nan, math.nan)
+        lg["gps"].append(nan2)
+        lg["enc"].append(nan2)
+        lg["cam"].append(nan2)
+        lg["gps_mode"].append(GPS_OK if r.has_gps else GPS_NONE)
+        lg["link_mode"].append(LINK_OK if r.index > 0 else LINK_NONE)
+        lg["gps_nis"].append(math.nan)
+        lg["cam_nis"].append(math.nan)
+
+    def _result(self) -> SimResult:
+        N, R = self.N, len(self.robots)
+        lg = self.log
+
+        def arr(key, *shape, dtype=float):
+            return np.array(lg[key], dtype=dtype).reshape(N, R, *shape)
+
+        events = tuple(sorted(self.events, key=lambda e: e.t))
+        return SimResult(
+            t=self.t.copy(),
+            robots=self.names,
+            truth=arr("truth", 3),
+            estimate=arr("estimate", 3),
+            filtered=arr("filtered", 3),
+            covariance=arr("cov", 3, 3),
+            gps=arr("gps", 2),
+            encoders=arr("enc", 2),
+            camera=arr("cam", 2),
+            gps_mode=arr("gps_mode", dtype=np.int8),
+            link_mode=arr("link_mode", dtype=np.int8),
+            commands=arr("cmd", 2),
+            gps_nis=arr("gps_nis"),
+            camera_nis=arr("cam_nis"),
+            path=np.asarray(self.sc.path.points, dtype=float),
+            desired_distance=self.sc.followers.desired_distance,
+            dt=self.dt,
+            seed=self.seed,
+            events=events,
+            scenario=self.sc.to_dict(),
+        )
+
+
+def _truth_step(x, v, w, dt):
+    """Eq. (2) on plain floats (the same forward Euler as :func:`lfteach.kinematics.unicycle_step`)."""
+    return tuple(float(c) for c in unicycle_step(x, (v, w), dt))

@@ -1,0 +1,156 @@
+"""The ``lfteach`` command: what it writes, what it prints, how it refuses bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from lfteach import load_result, load_scenario, simulate
+from lfteach.cli import build_parser, main
+
+SHORT = """
+[simulation]
+duration = 20.0   # s
+"""
+
+
+@pytest.fixture()
+def short_file(tmp_path):
+    p = tmp_path / "short.toml"
+    p.write_text(SHORT)
+    return p
+
+
+def _one_line_error(capsys, *needles):
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert "Traceback" not in err
+    for n in needles:
+        assert n in lines[0], (n, lines[0])
+    return lines[0]
+
+
+def test_run_writes_metrics_result_and_prints_a_summary(tmp_path, short_file, capsys):
+    out = tmp_path / "out"
+    assert main(["run", str(short_file), "--seed", "4", "--out", str(out), "--no-plots"]) == 0
+    printed = capsys.readouterr().out
+    for name in ("leader", "follower_1", "follower_2"):
+        assert name in printed
+    metrics = json.loads((out / "metrics.json").read_text())
+    for name in ("leader", "follower_1", "follower_2"):
+        for key in (
+            "rmse_position_m",
+            "rmse_position_filtered_m",
+            "rmse_heading_rad",
+            "max_position_error_m",
+        ):
+            assert isinstance(metrics["robots"][name][key], float)
+    for name in ("follower_1", "follower_2"):
+        assert {"distance_error_rmse_m", "distance_error_max_m"} <= set(metrics["robots"][name])
+    assert "event_counts" in metrics and isinstance(metrics["events"], list)
+    # the files hold the same run as the API with the same seed
+    res = load_result(out / "result.npz")
+    ref = simulate(load_scenario(short_file), seed=4)
+    assert np.array_equal(res.estimate, ref.estimate)
+    assert (
+        metrics["robots"]["leader"]["rmse_position_m"] == ref.metrics()["robots"]["leader"]["rmse_position_m"]
+    )
+    assert not list(out.glob("*.png"))
+
+
+def test_run_writes_the_four_figures(tmp_path, short_file):
+    out = tmp_path / "figs"
+    assert main(["run", str(short_file), "--out", str(out)]) == 0
+    names = sorted(p.stem for p in out.glob("*.png"))
+    assert names == ["following_distance", "lowpass_zoom", "position_errors", "trajectories"]
+    assert all(p.stat().st_size > 10_000 for p in out.glob("*.png"))
+
+
+@pytest.mark.parametrize(
+    ("text", "needles"),
+    [
+        ("[leader]\nsped = 1.0\n", ["bad.toml", "sped", "speed"]),
+        ("[sensors]\ngps_noise_std = -1.0\n", ["bad.toml", "gps_noise_std"]),
+        ('[sensors]\ngps_noise_std = "big"\n', ["bad.toml", "gps_noise_std"]),
+        (
+            '[[faults]]\nkind = "comm_loss"\nrobot = "follower_7"\nstart = 1.0\nend = 2.0\n',
+            ["bad.toml", "follower_7"],
+        ),
+        ('[leader]\npath = "no_such_path.csv"\n', ["bad.toml", "path", "no_such_path.csv"]),
+        ("[leader\n", ["bad.toml"]),
+    ],
+)
+def test_bad_scenario_file_is_one_line_and_exit_2(tmp_path, capsys, text, needles):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text)
+    assert main(["run", str(bad), "--out", str(tmp_path / "o"), "--no-plots"]) == 2
+    _one_line_error(capsys, *needles)
+    assert not (tmp_path / "o" / "metrics.json").exists()
+
+
+def test_missing_scenario_file(tmp_path, capsys):
+    assert main(["run", str(tmp_path / "nope.toml")]) == 2
+    _one_line_error(capsys, "nope.toml")
+
+
+@pytest.mark.parametrize(
+    "argv", [["run", "--seed", "-1"], ["run", "--seed", "x"], ["run", "--bogus"], ["fly"], []]
+)
+def test_bad_arguments_are_one_line_and_exit_2(capsys, argv):
+    assert main(argv) == 2
+    _one_line_error(capsys, "lfteach")
+
+
+def test_out_that_is_a_file(tmp_path, short_file, capsys):
+    f = tmp_path / "taken"
+    f.write_text("x")
+    assert main(["run", str(short_file), "--out", str(f), "--no-plots"]) == 2
+    _one_line_error(capsys, "--out", "taken")
+
+
+def test_help_explains_every_option(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["run", "--help"])
+    assert exc.value.code == 0
+    text = capsys.readouterr().out
+    run = next(
+        a for a in build_parser()._subparsers._group_actions[0].choices.values() if a.prog.endswith("run")
+    )
+    for action in run._actions:
+        for flag in action.option_strings:
+            assert flag in text
+        if action.help:
+            assert action.help.split()[0] in text
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    assert "run" in capsys.readouterr().out
+
+
+def test_scenario_command_prints_the_default(tmp_path, capsys):
+    assert main(["scenario"]) == 0
+    text = capsys.readouterr().out
+    assert "[simulation]" in text and "gps_noise_std" in text
+    p = tmp_path / "mine.toml"
+    p.write_text(text)
+    assert load_scenario(p).to_dict() == load_scenario().to_dict()
+
+
+def test_console_script_runs_without_traceback(tmp_path):
+    """The installed module entry point: bad input gives exit 2 and one stderr line."""
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[simulation]\ndt = 0\n")
+    proc = subprocess.run(
+        [sys.executable, "-m", "lfteach", "run", str(bad)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=tmp_path,
+    )
+    assert proc.returncode == 2
+    assert len(proc.stderr.strip().splitlines()) == 1 and "dt" in proc.stderr
+    assert "Traceback" not in proc.stderr
