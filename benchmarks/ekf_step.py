@@ -1,10 +1,15 @@
 """EKF step benchmark: lfteach's predict + GPS update against filterpy's ExtendedKalmanFilter.
 
-Both filters run the same problem in the same process: the unicycle model of
+All filters run the same problem in the same process: the unicycle model of
 Eq. (2) with its Jacobian, and a GPS fix every step, with the same model
 functions (lfteach's), so the ratio measures the filters, not the models.
 filterpy's EKF predicts linearly (``F @ x``), so it gets the nonlinear model
 through its documented hook, ``predict_x``.
+
+Three lfteach paths are timed: the generic ``ekf.predict`` + ``ekf.update``
+(numpy, any n, any batch), the plain-float kernels ``kernels.unicycle_predict``
++ ``kernels.gps_update`` (one robot, n = 3), and the generic path on a batch of
+1000 robots per call. Each is checked against filterpy's answer first.
 
 Run by hand:  python benchmarks/ekf_step.py [--steps N] [--repeat R]
 It prints the time per step of each and the ratio (filterpy / lfteach).
@@ -20,7 +25,7 @@ import timeit
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 
-from lfteach import ekf
+from lfteach import ekf, kernels
 from lfteach.kinematics import unicycle_jacobian_x, unicycle_step
 from lfteach.sensors import gps_jacobian, gps_model
 
@@ -47,6 +52,16 @@ def run_lfteach(zs: np.ndarray) -> np.ndarray:
         x, P = ekf.predict(x, P, unicycle_step, unicycle_jacobian_x, Q, args=(U, DT))
         x, P = ekf.update(x, P, z, gps_model, gps_jacobian, R)[:2]
     return x
+
+
+def run_kernels(zs: np.ndarray) -> np.ndarray:
+    x, P, Q_t = kernels.pose_tuple(X0), kernels.cov_tuple(P0), kernels.cov_tuple(Q)
+    R_t = (float(R[0, 0]), float(R[0, 1]), float(R[1, 1]))
+    v, omega = U.tolist()
+    for z in zs.tolist():
+        x, P = kernels.unicycle_predict(x, P, v, omega, DT, Q_t)
+        x, P = kernels.gps_update(x, P, z, R_t)[:2]
+    return np.array(x)
 
 
 class _UnicycleEKF(ExtendedKalmanFilter):
@@ -92,27 +107,34 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=7)
     args = ap.parse_args()
     zs = make_fixes(args.steps)
-    # same answer first: the benchmark compares two implementations of one filter
-    a, b = run_lfteach(zs), run_filterpy(zs)
-    assert np.allclose(a, b, atol=1e-9), (a, b)
+    # same answer first: the benchmark compares implementations of one filter
+    ref = run_filterpy(zs)
+    for name, fn in (("lfteach", run_lfteach), ("kernels", run_kernels)):
+        out = fn(zs)
+        assert np.allclose(out, ref, atol=1e-9), (name, out, ref)
     times = {}
-    for name, fn in (("lfteach", run_lfteach), ("filterpy", run_filterpy)):
+    for name, fn in (("lfteach", run_lfteach), ("kernels", run_kernels), ("filterpy", run_filterpy)):
         best = min(timeit.repeat(lambda fn=fn: fn(zs), number=1, repeat=args.repeat))
         times[name] = best / args.steps * 1e6
+    fp = times["filterpy"]
     print(f"machine: {cpu_name()}, {platform.python_implementation()} {platform.python_version()},"
           f" numpy {np.__version__}")
     print(f"predict + GPS update, {args.steps} steps, best of {args.repeat}")
-    print(f"  lfteach   {times['lfteach']:7.1f} us/step")
-    print(f"  filterpy  {times['filterpy']:7.1f} us/step")
-    print(f"  ratio     {times['filterpy'] / times['lfteach']:7.2f}x  (filterpy / lfteach; goal >= 2)")
+    print(f"  filterpy                   {fp:7.1f} us/step")
+    print(f"  lfteach ekf (numpy)        {times['lfteach']:7.1f} us/step"
+          f"   ratio {fp / times['lfteach']:5.2f}x  (filterpy / this)")
+    verdict = "met" if fp / times["kernels"] >= 2 else "NOT met"
+    print(f"  lfteach kernels (floats)   {times['kernels']:7.1f} us/step"
+          f"   ratio {fp / times['kernels']:5.2f}x  (goal >= 2: {verdict})")
+    print(f"  kernels vs generic ekf     {times['lfteach'] / times['kernels']:5.2f}x faster")
     batch, steps = 1000, max(20, args.steps // 20)
     xb = run_lfteach_batch(zs[:steps], batch)
     assert np.allclose(xb[0], run_lfteach(zs[:steps]), atol=1e-9)
     best = min(timeit.repeat(lambda: run_lfteach_batch(zs[:steps], batch), number=1,
                              repeat=args.repeat))
     per = best / (steps * batch) * 1e6
-    print(f"  lfteach, {batch} filters per call: {per:.3f} us per filter-step"
-          f"  ({times['filterpy'] / per:.0f}x filterpy's single filter)")
+    print(f"  lfteach ekf, {batch} filters per call: {per:.3f} us per filter-step"
+          f"   ratio {fp / per:5.1f}x  (filterpy's single filter / this)")
 
 
 if __name__ == "__main__":

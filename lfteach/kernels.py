@@ -68,6 +68,7 @@ __all__ = [
 
 _INF = math.inf
 _NAN = math.nan
+_f = float
 _isfinite = math.isfinite
 _cos = math.cos
 _sin = math.sin
@@ -301,6 +302,10 @@ def unicycle_predict(x, P, v: float, omega: float, dt: float, Q) -> tuple[tuple,
         _check_sizes(x=x, P=P, Q=Q)
         raise
     try:
+        px, py, th = _f(px), _f(py), _f(th)
+        p00, p01, p02, p11, p12, p22 = _f(p00), _f(p01), _f(p02), _f(p11), _f(p12), _f(p22)
+        q00, q01, q02, q11, q12, q22 = _f(q00), _f(q01), _f(q02), _f(q11), _f(q12), _f(q22)
+        v, omega, dt = _f(v), _f(omega), _f(dt)
         if not dt > 0.0:
             raise ValueError(f"dt must be > 0, got {dt!r}")
         c = _cos(th)
@@ -388,27 +393,24 @@ def encoder_predict(x, P, omega_l: float, omega_r: float, dt: float, wheel_radiu
     >>> round(P[8] / (2 * 0.05**2 * (0.1 * 0.05 / 0.3) ** 2), 12)   # var(theta) = 2 sigma^2 (r dt / b)^2
     1.0
     """
-    r, b = wheel_radius, wheel_base
     try:
-        r_ok, b_ok, dt_ok = 0.0 < r < _INF, 0.0 < b < _INF, dt > 0.0
+        r, b, dt = _f(wheel_radius), _f(wheel_base), _f(dt)
+        omega_l, omega_r = _f(omega_l), _f(omega_r)
         var_l, var_r = (encoder_var, encoder_var) if isinstance(encoder_var, float | int) else encoder_var
-        var_ok = 0.0 <= var_l < _INF and 0.0 <= var_r < _INF
+        var_l, var_r = _f(var_l), _f(var_r)
     except (TypeError, ValueError):
-        _check_numbers(dt=dt, wheel_radius=r, wheel_base=b)
+        _check_numbers(omega_l=omega_l, omega_r=omega_r, dt=dt, wheel_radius=wheel_radius,
+                       wheel_base=wheel_base)
         raise ValueError(f"encoder_var must be a float or a pair of floats, got {encoder_var!r}") from None
-    if not (r_ok and b_ok and dt_ok and var_ok):
-        checks = (("wheel_radius", r_ok, r), ("wheel_base", b_ok, b), ("dt", dt_ok, dt))
-        for name, ok, value in checks:
+    r_ok, b_ok, dt_ok = 0.0 < r < _INF, 0.0 < b < _INF, dt > 0.0
+    if not (r_ok and b_ok and dt_ok and 0.0 <= var_l < _INF and 0.0 <= var_r < _INF):
+        for name, ok, value in (("wheel_radius", r_ok, r), ("wheel_base", b_ok, b), ("dt", dt_ok, dt)):
             if not ok:
                 raise ValueError(f"{name} must be > 0, got {value!r}")
         raise ValueError(f"encoder_var must be finite and >= 0, got {encoder_var!r}")
-    try:
-        # Eq. (1): the body velocities from the measured wheel speeds
-        v = r * (omega_l + omega_r) / 2.0
-        omega = r * (omega_r - omega_l) / b
-    except TypeError:
-        _check_numbers(omega_l=omega_l, omega_r=omega_r)
-        raise
+    # Eq. (1): the body velocities from the measured wheel speeds
+    v = r * (omega_l + omega_r) / 2.0
+    omega = r * (omega_r - omega_l) / b
     if not _isfinite(v + omega):
         _check_all_finite(omega_l=omega_l, omega_r=omega_r)
     try:
@@ -498,6 +500,15 @@ def update2(x, P, y, H, R, gate: float = _INF) -> KernelUpdate:
         _check_sizes(x=x, P=P, y=y, H=H, R=R)
         raise
     try:
+        px, py, th = _f(px), _f(py), _f(th)
+        p00, p01, p02, p11, p12, p22 = _f(p00), _f(p01), _f(p02), _f(p11), _f(p12), _f(p22)
+        y0, y1 = _f(y0), _f(y1)
+        h00, h01, h02, h10, h11, h12 = _f(h00), _f(h01), _f(h02), _f(h10), _f(h11), _f(h12)
+        r00, r01, r11 = _f(r00), _f(r01), _f(r11)
+    except (TypeError, ValueError):
+        _check_numbers(x=x, P=P, y=y, H=H, R=R)
+        raise
+    try:
         _check_R(R, r00, r01, r11)
         _check_gate("gate", gate)
         # P H^T, column by column: a = P H[0]^T, b = P H[1]^T
@@ -562,11 +573,10 @@ def update2(x, P, y, H, R, gate: float = _INF) -> KernelUpdate:
         raise
 
 
-def _update_axis(x, P, i: int, z_i: float, r: float, gate1: float) -> KernelUpdate:
+def _update_axis(x, P, px, py, th, p00, p01, p02, p11, p12, p22, i: int, z_i: float, r: float,
+                 gate1: float) -> KernelUpdate:
     """GPS update with only axis ``i`` (0: x, 1: y) of the fix: H = e_i^T, m = 1."""
-    px, py, th = x
-    p00, p01, p02, _, p11, p12, _, _, p22 = P
-    y = z_i - x[i]
+    y = z_i - (px if i == 0 else py)
     # column i of P (= row i, P symmetric) is P H^T
     c0, c1, c2 = (p00, p01, p02) if i == 0 else (p01, p11, p12)
     S = (p00 if i == 0 else p11) + r  # (10), a scalar
@@ -645,15 +655,22 @@ def gps_update(x, P, z, R, gate: float = _INF, gate1: float = _INF) -> KernelUpd
         _check_sizes(x=x, P=P, z=z, R=R)
         raise
     try:
+        px, py, th = _f(px), _f(py), _f(th)
+        p00, p01, p02, p11, p12, p22 = _f(p00), _f(p01), _f(p02), _f(p11), _f(p12), _f(p22)
+        z0, z1, r00, r01, r11 = _f(z0), _f(z1), _f(r00), _f(r01), _f(r11)
+    except (TypeError, ValueError):
+        _check_numbers(x=x, P=P, z=z, R=R)
+        raise
+    try:
         _check_R(R, r00, r01, r11)
         _check_gate("gate", gate)
         _check_gate("gate1", gate1)
         z_ok = _isfinite(z0) and _isfinite(z1)
         if not z_ok:
             if _isfinite(z0):
-                return _update_axis(x, P, 0, z0, r00, gate1)
+                return _update_axis(x, P, px, py, th, p00, p01, p02, p11, p12, p22, 0, z0, r00, gate1)
             if _isfinite(z1):
-                return _update_axis(x, P, 1, z1, r11, gate1)
+                return _update_axis(x, P, px, py, th, p00, p01, p02, p11, p12, p22, 1, z1, r11, gate1)
             return _reject(x, P, _NAN, 0)
         # (9) innovation, (10) S: the top-left block of P plus R
         y0, y1 = z0 - px, z1 - py
@@ -758,6 +775,12 @@ def camera_update(x, P, z, leader_xy, R, leader_P=None, gate: float = _INF) -> K
     except (TypeError, ValueError):
         _check_sizes(x=x, z=z, leader_xy=leader_xy)
         raise ValueError(f"R must be the pair (sigma_d^2, sigma_alpha^2), got {R!r}") from None
+    try:
+        px, py, th = _f(px), _f(py), _f(th)
+        z0, z1, lx, ly, sd2, sa2 = _f(z0), _f(z1), _f(lx), _f(ly), _f(sd2), _f(sa2)
+    except (TypeError, ValueError):
+        _check_numbers(x=x, z=z, leader_xy=leader_xy, R=R)
+        raise
     if not (0.0 < sd2 < _INF and 0.0 < sa2 < _INF):
         raise ValueError(f"R must be two finite variances > 0, got {R!r}")
     if not (_isfinite(z0) and _isfinite(z1)):
@@ -776,8 +799,10 @@ def camera_update(x, P, z, leader_xy, R, leader_P=None, gate: float = _INF) -> K
     if leader_P is not None:
         try:
             lxx, lxy, lyy = leader_P
+            lxx, lxy, lyy = _f(lxx), _f(lxy), _f(lyy)
         except (TypeError, ValueError):
             _check_sizes(leader_P=leader_P)
+            _check_numbers(leader_P=leader_P)
             raise
         if not (0.0 <= lxx < _INF and 0.0 <= lyy < _INF and lxy * lxy <= lxx * lyy * (1.0 + 1e-9)):
             raise ValueError(f"leader_P must be a finite PSD (pxx, pxy, pyy), got {leader_P!r}")

@@ -375,6 +375,24 @@ def test_conversions_round_trip_and_check():
         kernels.to_arrays((0.0, 0.0, 0.0), (1.0,) * 6)
 
 
+def test_numpy_inputs_give_python_floats_out():
+    """A numpy scalar must not leak into the tuples (it would make every later step slower)."""
+    x, P = np.array([1.0, 2.0, 0.5]), np.eye(3).ravel() * 0.1
+    outs = [
+        kernels.unicycle_predict(x, P, np.float64(1.0), np.float64(0.1), np.float64(0.1), P),
+        kernels.encoder_predict(x, P, np.float64(10.0), np.float64(11.0), 0.1, 0.05, 0.3,
+                                np.array([1e-3, 2e-3]), P),
+        kernels.gps_update(x, P, np.array([1.1, 2.1]), np.array([0.25, 0.0, 0.25]))[:2],
+        kernels.gps_update(x, P, np.array([1.1, NAN]), np.array([0.25, 0.0, 0.25]))[:2],
+        kernels.camera_update(x, P, np.array([2.0, 0.3]), np.array([3.0, 2.5]), np.array([0.01, 0.001]),
+                              np.array([0.1, 0.0, 0.1]))[:2],
+        kernels.update2(x, P, np.array([0.1, 0.1]), np.array([1.0, 0, 0, 0, 1, 0]),
+                        np.array([1.0, 0, 1]))[:2],
+    ]
+    for xo, Po in outs:
+        assert all(type(v) is float for v in (*xo, *Po))
+
+
 X, P1, Q1 = (1.0, 2.0, 0.5), kernels.cov_tuple(np.eye(3)), kernels.cov_tuple(np.eye(3) * 1e-4)
 RG = (0.25, 0.0, 0.25)
 PRED = kernels.unicycle_predict
