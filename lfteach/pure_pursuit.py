@@ -24,6 +24,8 @@ The two agree: a bicycle steered by Eq. (26) turns at ``v tan(delta) / L =
 
 from __future__ import annotations
 
+import bisect
+import functools
 import math
 from typing import NamedTuple
 
@@ -113,6 +115,108 @@ def _check_single(name: str, value, size: int) -> np.ndarray:
     return arr
 
 
+def _positive(name: str, value) -> float:
+    """``check_positive`` with a fast lane for an ordinary float (the common case in a loop)."""
+    if type(value) is float and 0.0 < value < math.inf:
+        return value
+    return check_positive(name, value)
+
+
+def _nonnegative(name: str, value) -> float:
+    if type(value) is float and 0.0 <= value < math.inf:
+        return value
+    return check_nonnegative(name, value)
+
+
+def _floats(name: str, value, size: int) -> list:
+    """A single point or pose as Python floats, checked as :func:`_check_single` does."""
+    if type(value) is np.ndarray and value.shape == (size,) and value.dtype == np.float64:
+        out = value.tolist()
+    elif type(value) in (list, tuple) and len(value) == size and all(type(v) is float for v in value):
+        out = list(value)
+    else:
+        return _check_single(name, value, size).tolist()
+    if not all(map(math.isfinite, out)):
+        raise ValueError(f"{name} must be finite, got {out!r}")
+    return out
+
+
+@functools.lru_cache(maxsize=32)
+def _path_table(path: Path):
+    """A path's vertices and segments as Python floats, built once per (immutable) Path.
+
+    Returns ``(xs, ys, cum, segments)`` with ``segments[i] = (x_i, y_i, dx_i, dy_i, n_i, cum_i)``:
+    start point, vector to the next vertex, its length and the arc length at its
+    start, in metres. The numbers are the ones :class:`lfteach.paths.Path` computes.
+    """
+    pts = path.points
+    seg = np.diff(pts, axis=0)
+    seg_len = np.hypot(seg[:, 0], seg[:, 1])
+    cum = path.cumulative_length
+    segments = list(zip(pts[:-1, 0].tolist(), pts[:-1, 1].tolist(), seg[:, 0].tolist(),
+                        seg[:, 1].tolist(), seg_len.tolist(), cum[:-1].tolist(), strict=True))
+    return pts[:, 0].tolist(), pts[:, 1].tolist(), cum.tolist(), segments
+
+
+def _project(table, length: float, px: float, py: float, lo: float, hi: float) -> float:
+    """:meth:`Path.project` on Python floats: closest point in the window ``[lo, hi]`` (clamped)."""
+    _, _, cum, segments = table
+    lo = min(max(lo, 0.0), length)
+    hi = min(max(hi, 0.0), length)
+    n_seg = len(segments)
+    # Segments [cum[i], cum[i+1]] that overlap the window (bisect = np.searchsorted).
+    i0 = min(bisect.bisect_left(cum, lo, 1) - 1, n_seg - 1)
+    i1 = max(bisect.bisect_right(cum, hi, 0, n_seg) - 1, i0)
+    best, s_best = math.inf, lo
+    for ax, ay, dx, dy, n, c in segments[i0 : i1 + 1]:
+        along = ((px - ax) * dx + (py - ay) * dy) / n  # foot of the perpendicular
+        along = 0.0 if along < 0.0 else (n if along > n else along)
+        s = c + along
+        s = lo if s < lo else (hi if s > hi else s)
+        t = (s - c) / n
+        ex = ax + t * dx - px
+        ey = ay + t * dy - py
+        d2 = ex * ex + ey * ey
+        if d2 < best:  # strict: among equally close points the first (smallest s)
+            best, s_best = d2, s
+    return s_best
+
+
+def _lookahead(path: Path, px: float, py: float, L: float, s0: float, window: float):
+    """The search of :func:`find_lookahead` on Python floats; returns plain numbers."""
+    table = _path_table(path)
+    xs, ys, cum, segments = table
+    length = path.length
+    s_p = _project(table, length, px, py, s0, s0 + window)
+    # the projection's point (Path.point_at)
+    i = min(max(bisect.bisect_right(cum, s_p) - 1, 0), len(segments) - 1)
+    ax, ay, dx, dy, n, c = segments[i]
+    t = (s_p - c) / n
+    qx, qy = ax + t * dx, ay + t * dy
+    if math.hypot(qx - px, qy - py) >= L:
+        return qx, qy, s_p, s_p, False
+    # First vertex strictly after the projection, then the first vertex at or beyond L:
+    # distance is convex along each segment, so that vertex's segment holds the crossing.
+    k0 = bisect.bisect_right(cum, s_p)
+    k = k0
+    n_pts = len(xs)
+    while k < n_pts and math.hypot(xs[k] - px, ys[k] - py) < L:
+        k += 1
+    if k == n_pts:
+        return xs[-1], ys[-1], s_p, length, True
+    Ax, Ay, s_A = (qx, qy, s_p) if k == k0 else (xs[k - 1], ys[k - 1], cum[k - 1])
+    Dx, Dy = xs[k] - Ax, ys[k] - Ay
+    # |A + t D - P|^2 = L^2: A is inside the circle, pts[k] is not, so the larger root
+    # of  a t^2 + b t + c = 0  lies in (0, 1].
+    ex, ey = Ax - px, Ay - py
+    a = Dx * Dx + Dy * Dy
+    b = 2.0 * (Dx * ex + Dy * ey)
+    c = ex * ex + ey * ey - L * L
+    t = (-b + math.sqrt(max(b * b - 4.0 * a * c, 0.0))) / (2.0 * a)
+    t = min(max(t, 0.0), 1.0)
+    return Ax + t * Dx, Ay + t * Dy, s_p, s_A + t * math.sqrt(a), False
+
+
 def _to_robot_frame(pose: np.ndarray, target: np.ndarray):
     """Target coordinates ``(x_r, y_r)`` in the robot's frame: x forward, y to the left."""
     th = pose[..., 2]
@@ -162,6 +266,14 @@ def find_lookahead(path: Path, position, lookahead: float, progress: float = 0.0
     LookaheadPoint
         ``(target, progress, target_progress, at_end)``.
 
+    Notes
+    -----
+    The search runs on Python floats: a control loop calls this once per robot
+    and step, where numpy's per-call overhead would dominate. The path's
+    vertices are converted once per :class:`~lfteach.paths.Path` (it is
+    immutable) and cached. The tests hold it equal to the same search written
+    with numpy (``_find_lookahead_vectorised``).
+
     Examples
     --------
     >>> from lfteach.paths import straight
@@ -171,6 +283,25 @@ def find_lookahead(path: Path, position, lookahead: float, progress: float = 0.0
     (array([11.6, 25. ]), 5.0, 6.6)
     >>> find_lookahead(p, [44.0, 25.0], 2.0, progress=38.0)   # the last 1 m
     LookaheadPoint(target=array([45., 25.]), progress=39.0, target_progress=40.0, at_end=True)
+    """
+    path = _check_path(path)
+    px, py = _floats("position", position, 2)
+    L = _positive("lookahead", lookahead)
+    s0 = min(_nonnegative("progress", progress), path.length)
+    window = 3.0 * L if search_window is None else _positive("search_window", search_window)
+    tx, ty, s_p, s_t, at_end = _lookahead(path, px, py, L, s0, window)
+    return LookaheadPoint(np.array([tx, ty]), s_p, s_t, at_end)
+
+
+def _find_lookahead_vectorised(path: Path, position, lookahead: float, progress: float = 0.0,
+                               search_window: float | None = None) -> LookaheadPoint:
+    """:func:`find_lookahead` written with numpy over the whole window and path.
+
+    The same search, as array operations (:meth:`Path.project`,
+    :meth:`Path.point_at`, distances to every vertex ahead). It is the
+    reference the loop in :func:`_lookahead` is tested against; the loop is
+    several times faster for one robot because it stops at the first vertex
+    outside the lookahead circle and pays no per-call numpy overhead.
     """
     path = _check_path(path)
     P = _check_single("position", position, 2)
@@ -460,16 +591,22 @@ def pure_pursuit_step(path: Path, pose, progress: float, *, lookahead: float, sp
     (1.0, -0.5, False)
     """
     path = _check_path(path)
-    x = _check_single("pose", pose, 3)
-    L = check_positive("lookahead", lookahead)
-    v_cruise = check_nonnegative("speed", speed)
-    r = check_positive("wheel_radius", wheel_radius)
-    b = check_positive("wheel_base", wheel_base)
-    wmax = check_positive("max_wheel_speed", max_wheel_speed)
-    tol = check_positive("goal_tolerance", goal_tolerance)
+    px, py, th = _floats("pose", pose, 3)
+    L = _positive("lookahead", lookahead)
+    v_cruise = _nonnegative("speed", speed)
+    r = _positive("wheel_radius", wheel_radius)
+    b = _positive("wheel_base", wheel_base)
+    wmax = _positive("max_wheel_speed", max_wheel_speed)
+    tol = _positive("goal_tolerance", goal_tolerance)
+    s0 = min(_nonnegative("progress", progress), path.length)
+    window = 3.0 * L if search_window is None else _positive("search_window", search_window)
 
-    la = find_lookahead(path, x[:2], L, progress, search_window)
-    x_r, y_r = _to_robot_frame(x, la.target)
+    # One robot, so everything below is on Python floats: the same formulas as
+    # find_lookahead, pure_pursuit_curvature and saturate_wheel_speeds (tested equal).
+    tx, ty, s_p, _, at_end = _lookahead(path, px, py, L, s0, window)
+    c, s = math.cos(th), math.sin(th)
+    dx, dy = tx - px, ty - py
+    x_r, y_r = c * dx + s * dy, -s * dx + c * dy  # target in the robot's frame
     d = math.hypot(x_r, y_r)
     if x_r < 0.0 and d >= 1e-3:
         # Target behind: the arc through it widens as it moves straight behind
@@ -477,12 +614,20 @@ def pure_pursuit_step(path: Path, pose, progress: float, *, lookahead: float, sp
         # instead, the tightest pure pursuit arc at this distance; left on a tie.
         kappa = -2.0 / d if y_r < 0.0 else 2.0 / d
     else:
-        kappa = pure_pursuit_curvature(x, la.target)
-    d_end = float(np.hypot(*(path.points[-1] - x[:2])))
-    done = la.at_end and d_end <= tol
+        d2 = x_r**2 + y_r**2
+        kappa = 0.0 if d2 < 1e-3 * 1e-3 else 2.0 * y_r / d2  # Eq. (26), erratum 3
+    xs, ys = _path_table(path)[:2]
+    d_end = math.hypot(xs[-1] - px, ys[-1] - py)
+    done = at_end and d_end <= tol
     if done:
         v = omega = 0.0
     else:
-        v = v_cruise * min(1.0, d_end / L) if la.at_end else v_cruise
-        v, omega = saturate_wheel_speeds(v, v * kappa, r, b, wmax)
-    return PurePursuitCommand(v, omega, kappa, la.target, la.progress, la.at_end, done)
+        v = v_cruise * min(1.0, d_end / L) if at_end else v_cruise
+        omega = v * kappa
+        # saturate_wheel_speeds: scale v and omega together if a wheel is too fast
+        half_track = omega * b / 2.0
+        fastest = max(abs((v - half_track) / r), abs((v + half_track) / r))
+        if fastest > wmax:
+            scale = wmax / fastest
+            v, omega = v * scale, omega * scale
+    return PurePursuitCommand(v, omega, kappa, np.array([tx, ty]), s_p, at_end, done)

@@ -419,3 +419,95 @@ def test_step_accepts_a_csv_style_path_with_a_single_segment():
     p = Path([[0.0, 0.0], [3.0, 0.0]])
     cmd = pure_pursuit_step(p, [0.0, 0.0, 0.0], 0.0, lookahead=5.0, speed=1.0, **ROBOT)
     assert cmd.at_end and math.isclose(cmd.v, 3.0 / 5.0)
+
+
+# ------------------------------------------- the float fast path equals the array path
+
+
+def reference_step(path, pose, progress, *, lookahead, speed, wheel_radius, wheel_base,
+                   max_wheel_speed, goal_tolerance=0.1, search_window=None):
+    """pure_pursuit_step composed from the numpy functions, as it was written before the fast path."""
+    from lfteach.pure_pursuit import _find_lookahead_vectorised
+
+    x = np.asarray(pose, dtype=float)
+    la = _find_lookahead_vectorised(path, x[:2], lookahead, progress, search_window)
+    c, s = np.cos(x[2]), np.sin(x[2])
+    dx, dy = la.target - x[:2]
+    x_r, y_r = c * dx + s * dy, -s * dx + c * dy
+    d = math.hypot(x_r, y_r)
+    if x_r < 0.0 and d >= 1e-3:
+        kappa = -2.0 / d if y_r < 0.0 else 2.0 / d
+    else:
+        kappa = pure_pursuit_curvature(x, la.target)
+    d_end = float(np.hypot(*(path.points[-1] - x[:2])))
+    done = la.at_end and d_end <= goal_tolerance
+    if done:
+        v = omega = 0.0
+    else:
+        v = speed * min(1.0, d_end / lookahead) if la.at_end else speed
+        v, omega = saturate_wheel_speeds(v, v * kappa, wheel_radius, wheel_base, max_wheel_speed)
+    return v, omega, kappa, la.target, la.progress, la.at_end, done
+
+
+def random_situations(rng, path, n):
+    """Positions near and far from the path, progress anywhere along it (and beyond)."""
+    s_true = rng.uniform(0.0, path.length, n)
+    off = rng.choice([0.0, 0.3, 1.5, 4.0], n)[:, None] * rng.standard_normal((n, 2))
+    xy = path.point_at(s_true) + off
+    progress = np.clip(s_true - rng.uniform(-0.5, 2.0, n), 0.0, None)
+    progress[::17] = path.length + 1.0  # clamped to the end
+    progress[::13] = 0.0
+    return xy, progress
+
+
+PATHS = {
+    "figure_eight": figure_eight(),
+    "lane_change": lane_change(),
+    "straight": straight(),
+    "one_segment": Path([[0.0, 0.0], [3.0, 0.0]]),
+    "zigzag": Path(np.column_stack([np.arange(12.0), np.tile([0.0, 0.7], 6)])),
+}
+
+
+@pytest.mark.parametrize("name", PATHS)
+def test_find_lookahead_loop_equals_the_vectorised_search(name):
+    from lfteach.pure_pursuit import _find_lookahead_vectorised
+
+    path = PATHS[name]
+    rng = np.random.default_rng(len(name))
+    xy, progress = random_situations(rng, path, 300)
+    branches = set()
+    for P, s0, L in zip(xy, progress, rng.uniform(0.3, 5.0, len(xy)), strict=True):
+        window = None if rng.random() < 0.5 else float(rng.uniform(0.5, 10.0))
+        fast = find_lookahead(path, P, L, s0, window)
+        ref = _find_lookahead_vectorised(path, P, L, s0, window)
+        assert fast.at_end == ref.at_end
+        assert fast.progress == pytest.approx(ref.progress, abs=1e-12)
+        assert fast.target_progress == pytest.approx(ref.target_progress, abs=1e-9)
+        np.testing.assert_allclose(fast.target, ref.target, rtol=0, atol=1e-9)
+        assert type(fast.progress) is float and type(fast.target_progress) is float
+        branches.add("end" if fast.at_end else ("off" if fast.progress == fast.target_progress else "arc"))
+    assert branches == {"end", "off", "arc"}  # every branch of the search was compared
+
+
+@pytest.mark.parametrize("name", PATHS)
+def test_pure_pursuit_step_equals_the_array_composition(name):
+    path = PATHS[name]
+    rng = np.random.default_rng(100 + len(name))
+    xy, progress = random_situations(rng, path, 200)
+    theta = rng.uniform(-np.pi, np.pi, len(xy))
+    outcomes = set()
+    for P, s0, th in zip(xy, progress, theta, strict=True):
+        kw = {"lookahead": float(rng.uniform(0.5, 4.0)), "speed": float(rng.uniform(0.0, 2.5)),
+              "wheel_radius": R, "wheel_base": B, "max_wheel_speed": float(rng.choice([5.0, 30.0])),
+              "goal_tolerance": float(rng.choice([0.1, 1.0]))}
+        pose = np.array([*P, th])
+        cmd = pure_pursuit_step(path, pose, s0, **kw)
+        v, omega, kappa, target, prog, at_end, done = reference_step(path, pose, s0, **kw)
+        assert (cmd.at_end, cmd.done) == (at_end, done)
+        np.testing.assert_allclose([cmd.v, cmd.omega, cmd.kappa, cmd.progress], [v, omega, kappa, prog],
+                                   rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(cmd.target, target, rtol=0, atol=1e-9)
+        assert all(type(a) is float for a in (cmd.v, cmd.omega, cmd.kappa, cmd.progress))
+        outcomes.add((done, abs(omega) > 1e-9 and abs(v) < kw["speed"] - 1e-9 and not at_end))
+    assert (False, True) in outcomes  # wheel saturation was exercised (path permitting)
