@@ -321,6 +321,15 @@ def lowpass_angle_filter(thetas, alpha, initial=None) -> np.ndarray:
     return theta_f
 
 
+def _three_floats(value):
+    """A single pose as a list of three Python floats, or None if it is anything else."""
+    if type(value) is np.ndarray:
+        return value.tolist() if value.shape == (3,) and value.dtype == np.float64 else None
+    if type(value) in (list, tuple) and len(value) == 3 and all(type(v) is float for v in value):
+        return value
+    return None
+
+
 def lowpass_pose_step(previous_pose, pose, alpha) -> np.ndarray:
     """One step of Eq. (22) for a pose ``[x, y, theta]``: linear on x, y, circular on theta.
 
@@ -352,6 +361,15 @@ def lowpass_pose_step(previous_pose, pose, alpha) -> np.ndarray:
     >>> lowpass_pose_step([0.0, 0.0, 3.0], [1.0, 2.0, -2.9], 0.5).round(4)
     array([ 0.5   ,  1.    , -3.0916])
     """
+    if type(alpha) is float and 0.0 < alpha <= 1.0:
+        prev3, pose3 = _three_floats(previous_pose), _three_floats(pose)
+        if prev3 is not None and pose3 is not None:
+            # One pose and one alpha: the same arithmetic on Python floats, several times
+            # faster than numpy on arrays of three (tested equal).
+            (x0, y0, th0), (x1, y1, th1) = prev3, pose3
+            b = 1.0 - alpha
+            theta = wrap_angle(th0 + alpha * wrap_angle(th1 - th0))
+            return np.array([alpha * x1 + b * x0, alpha * y1 + b * y0, theta])
     alpha = _check_alpha(alpha)
     prev = check_vector("previous_pose", previous_pose, 3, finite=False)
     pose = check_vector("pose", pose, 3, finite=False)

@@ -261,3 +261,20 @@ def test_nan_propagates_and_is_not_hidden():
     assert math.isnan(lowpass_angle_step(0.0, math.inf, 0.5))
     pose = lowpass_pose_step([0.0, 0.0, 0.0], [np.nan, 1.0, np.nan], 0.5)
     assert np.isnan(pose[0]) and pose[1] == 0.5 and np.isnan(pose[2])
+
+
+def test_single_pose_fast_path_equals_the_array_path(rng, poses):
+    """One pose and a float alpha run on Python floats; a batch of one runs through numpy."""
+    raw = poses + rng.normal(0.0, [0.3, 0.3, 0.5], poses.shape)
+    raw[::25, 2] += 4 * np.pi  # an unwrapped heading
+    raw[3, 0], raw[7, 2], raw[11, 1] = np.nan, np.inf, -np.inf
+    alphas = rng.uniform(0.01, 1.0, len(poses))
+    alphas[::10] = 1.0
+    for prev, new, alpha in zip(poses, raw, alphas, strict=True):
+        alpha = float(alpha)
+        fast = lowpass_pose_step(prev, new, alpha)
+        ref = lowpass_pose_step(prev[None], new[None], alpha)[0]
+        np.testing.assert_array_equal(fast, ref)  # bit for bit, NaN where NaN
+        np.testing.assert_array_equal(lowpass_pose_step(prev.tolist(), tuple(new), alpha), ref)
+        assert fast.shape == (3,) and fast.dtype == np.float64
+        assert not np.isfinite(fast[2]) or -np.pi <= fast[2] < np.pi
