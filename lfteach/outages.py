@@ -1146,6 +1146,46 @@ def hold_init(initial=0.0) -> HoldState:
     return HoldState(last_valid=float(v) if v.ndim == 0 else v, time_invalid=0.0)
 
 
+def _hold_step_single(state, value, valid, dt, hold_time):
+    """:func:`hold_step` for one reading and one flag, on Python floats; None if it does not apply.
+
+    Applies when ``valid`` is a bool, ``dt`` and ``hold_time`` are ordinary floats
+    in range, the clock ``state.time_invalid`` is a float, and ``value`` is a
+    float (with a float ``state.last_valid``) or one 1-D float array (with a
+    float or an array of the same shape). Anything else, including every
+    input error, takes the general path, which checks and explains.
+    """
+    if not (type(valid) is bool and type(dt) is float and 0.0 < dt < math.inf
+            and type(hold_time) is float and 0.0 <= hold_time < math.inf):
+        return None
+    last, prev_invalid = state.last_valid, state.time_invalid
+    if type(prev_invalid) is not float:
+        return None
+    if type(value) is float or type(value) is int:
+        if type(last) is not float:
+            return None
+        if valid:
+            if not math.isfinite(value):
+                return None  # the general path raises
+            out = float(value)
+            return HoldState(out, 0.0), HoldOutput(out, False, False)
+        time_invalid = prev_invalid + dt
+        return HoldState(last, time_invalid), HoldOutput(last, True, time_invalid >= hold_time - _TIME_TOL)
+    if type(value) is not np.ndarray or value.ndim != 1 or value.dtype != np.float64:
+        return None
+    if type(last) is not float and not (type(last) is np.ndarray and last.shape == value.shape):
+        return None
+    if valid:
+        if not all(map(math.isfinite, value.tolist())):
+            return None
+        out = value.copy()
+        return HoldState(out, 0.0), HoldOutput(out.copy(), False, False)
+    out = np.full(value.shape, last) if type(last) is float else np.array(last, dtype=float)
+    time_invalid = prev_invalid + dt
+    return (HoldState(out, time_invalid),
+            HoldOutput(out.copy(), True, time_invalid >= hold_time - _TIME_TOL))
+
+
 def hold_step(
     state: HoldState, value, valid, dt: float, hold_time: float
 ) -> tuple[HoldState, HoldOutput]:
@@ -1196,6 +1236,9 @@ def hold_step(
     [10. 12.] True True
     [10. 12.] True True
     """
+    fast = _hold_step_single(state, value, valid, dt, hold_time)
+    if fast is not None:
+        return fast
     dt = check_positive("dt", dt)
     hold_time = check_nonnegative("hold_time", hold_time)
     ok = _check_bool_array("valid", valid)

@@ -637,3 +637,35 @@ BAD_INPUTS = [
 def test_bad_input_raises_value_error_naming_the_field(call, field):
     with pytest.raises(ValueError, match=rf"^{re.escape(field)}\b"):
         call()
+
+
+@pytest.mark.parametrize("initial, shape", [(0.0, ()), (0.0, (2,)), ([1.0, -1.0], (2,)), (3.0, (3,))])
+def test_hold_single_reading_fast_path_equals_the_general_path(initial, shape):
+    """A bool flag takes the float fast path; np.bool_ takes the array path: same results, same types."""
+    rng = np.random.default_rng(11)
+    fast, ref = hold_init(initial), hold_init(initial)
+    seen = set()
+    for k in range(300):
+        valid = bool(rng.random() < 0.6)
+        value = rng.normal(10.0, 2.0, shape) if shape else float(rng.normal(10.0, 2.0))
+        if not valid and k % 3 == 0:
+            value = value * np.nan  # an invalid reading may be garbage
+        dt, hold_time = float(rng.choice([0.1, 0.05])), float(rng.choice([0.0, 0.2, 0.5]))
+        fast, out_f = hold_step(fast, value, valid, dt, hold_time)
+        ref, out_r = hold_step(ref, value, np.bool_(valid), dt, hold_time)
+        for a, b in ((fast.last_valid, ref.last_valid), (fast.time_invalid, ref.time_invalid),
+                     (out_f.value, out_r.value), (out_f.held, out_r.held), (out_f.fault, out_r.fault)):
+            assert type(a) is type(b)
+            np.testing.assert_array_equal(a, b)
+        if shape:
+            assert not np.shares_memory(out_f.value, fast.last_valid)
+            assert not np.shares_memory(fast.last_valid, value)
+        seen.add((out_f.held, out_f.fault))
+    assert seen == {(False, False), (True, False), (True, True)}
+
+
+def test_hold_fast_path_still_rejects_a_nan_marked_valid():
+    with pytest.raises(ValueError, match="value must be finite"):
+        hold_step(hold_init(0.0), math.nan, True, 0.1, 1.0)
+    with pytest.raises(ValueError, match="value must be finite"):
+        hold_step(hold_init([0.0, 0.0]), np.array([1.0, np.inf]), True, 0.1, 1.0)
