@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from lfteach import sensors as s
+from lfteach.angles import angle_diff
 from lfteach.kinematics import body_to_wheel
 
 R_WHEEL, B_WHEEL = 0.05, 0.30
@@ -166,3 +167,44 @@ def test_same_seed_same_readings():
     c = s.read_gps([[1.0, 2.0]] * 10, np.random.default_rng(8))
     np.testing.assert_array_equal(a, b)
     assert not np.array_equal(a, c)
+
+
+
+def test_single_reading_fast_paths_equal_the_array_readers_and_draw_the_same(poses, leaders):
+    """One reading of one robot runs on Python floats; a batch of one runs through numpy.
+
+    Both must give the same readings from generators with the same seed, and leave the
+    generators in the same state (the same draws, in the same order).
+    """
+    flags = np.random.default_rng(5).random(len(poses)) < 0.8
+    wheels = np.random.default_rng(6).uniform(-35.0, 35.0, (len(poses), 2))
+    cases = [
+        ("gps", {}), ("gps", {"map_size": 50.0, "noise_std": 2.0}),
+        ("encoders", {}), ("encoders", {"max_wheel_speed": 30.0, "noise_std": 0.5}),
+        ("camera", {"bearing_std": 0.3}),
+    ]
+    for sensor, kw in cases:
+        g_fast, g_array = np.random.default_rng(1), np.random.default_rng(1)
+        fast, array = [], []
+        for pose, leader, wheel, ok in zip(poses, leaders, wheels, flags, strict=True):
+            if sensor == "gps":
+                fast.append(s.read_gps(pose, g_fast, available=bool(ok), **kw))
+                array.append(s.read_gps(pose[None], g_array, available=np.array([ok]), **kw)[0])
+            elif sensor == "encoders":
+                fast.append(s.read_encoders(wheel, g_fast, **kw))
+                array.append(s.read_encoders(wheel[None], g_array, **kw)[0])
+            else:
+                fast.append(s.read_camera(pose, leader, g_fast, available=bool(ok), **kw))
+                array.append(s.read_camera(pose[None], leader[None], g_array, available=np.array([ok]),
+                                           **kw)[0])
+        assert g_fast.bit_generator.state == g_array.bit_generator.state, sensor
+        assert g_fast.standard_normal() == g_array.standard_normal()
+        fast, array = np.array(fast), np.array(array)
+        if sensor == "camera":
+            # math.hypot and np.hypot may differ in the last bit; the bearing compared on the circle
+            np.testing.assert_allclose(fast[flags, 0], array[flags, 0], rtol=1e-15, atol=0)
+            assert np.abs(angle_diff(fast[flags, 1], array[flags, 1])).max() <= 1e-12
+        else:
+            np.testing.assert_array_equal(fast, array)  # bit for bit
+        if sensor != "encoders":
+            assert np.isnan(fast[~flags]).all() and np.isfinite(fast[flags]).all()
