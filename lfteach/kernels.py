@@ -341,7 +341,7 @@ def encoder_predict(x, P, omega_l: float, omega_r: float, dt: float, wheel_radiu
                     wheel_base: float, encoder_var, Q0) -> tuple[tuple, tuple]:
     """EKF prediction driven by the wheel encoders, their noise entering as ``V M V^T``.
 
-    Implements Eqs. (1)-(4) with the encoders (Eq. 6) as the input and the Eq. (8) correction (erratum 2).
+    Implements Eqs. (1)-(4) with the encoder readings of Eq. (6) as the input, correcting Eq. (8) (erratum 2).
 
     Design (a) of erratum 2: the measured wheel speeds give the body velocities
     (Eq. 1, :func:`lfteach.kinematics.wheel_to_body`),
