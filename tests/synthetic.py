@@ -3,6 +3,8 @@
 Loaded by the test modules as a pytest plugin (``pytest_plugins = ["synthetic"]``),
 which provides the fixtures below. (A plain ``import synthetic`` would trip
 ``tests/test_readme.py``'s check that every import is a declared dependency.)
+``--doctest-modules`` imports this file before the plugin is registered, so it
+opts out of assertion rewriting (PYTEST_DONT_REWRITE); it asserts nothing.
 
 The default run: ``n_steps`` samples at ``dt = 0.1`` s; the leader drives along
 ``y = 10`` m at 1 m/s from ``x = 5`` m (heading 0); follower k drives the same

@@ -1,0 +1,489 @@
+"""Figures of one run: trajectories, the low-pass zoom, estimation errors, following distance.
+
+This is the only module of the package that imports matplotlib. Every function
+takes a :class:`lfteach.result.SimResult` and returns the matplotlib ``Figure``
+it drew on; the single-axes ones also accept ``ax=`` to draw into a figure of
+your own. New figures come from ``matplotlib.pyplot.subplots`` with constrained
+layout, so they show inline in a notebook. Nothing here changes global
+``rcParams``.
+
+One plotting vocabulary throughout:
+
+* each robot keeps its colour in every figure (:func:`robot_color`);
+* true pose: solid line; EKF estimate: dashed; low-pass filtered estimate
+  (Eq. 22): dotted;
+* GPS outages are orange and link losses (a follower dead reckoning without
+  its predecessor's messages) purple, as shaded time spans or as a thick
+  translucent overlay on a trajectory.
+
+Every artist that carries data has a ``gid`` (``"leader:truth"``,
+``"follower_1:estimate"``, ``"gps_outage"``, ``"desired_distance"``...), so a
+test, or a curious learner, can find it with ``[a for a in ax.get_children() if
+a.get_gid() == ...]``.
+
+:func:`save_figures` writes all four figures (:data:`FIGURES`) to a folder, as
+the command line does after a run.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.backend_bases import FigureCanvasBase
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
+
+from lfteach._validate import check_nonnegative, check_positive
+from lfteach.outages import outage_runs
+from lfteach.result import SimResult
+
+__all__ = [
+    "FIGURES",
+    "GPS_OUTAGE_COLOR",
+    "LINK_LOSS_COLOR",
+    "ROBOT_COLORS",
+    "lowpass_zoom_window",
+    "plot_following_distance",
+    "plot_lowpass_zoom",
+    "plot_position_errors",
+    "plot_trajectories",
+    "robot_color",
+    "save_figures",
+]
+
+#: One colour per robot (robot ``i`` gets ``ROBOT_COLORS[i % len]``); none is orange or purple.
+ROBOT_COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#8c564b", "#e377c2", "#17becf", "#bcbd22", "#7f7f7f")
+#: Colour of GPS outages: shaded spans and trajectory overlays.
+GPS_OUTAGE_COLOR = "#ff7f0e"
+#: Colour of link losses (dead reckoning): shaded spans and trajectory overlays.
+LINK_LOSS_COLOR = "#7b3fb5"
+
+_SPAN_ALPHA = 0.22
+_TIME_TOL = 1e-9
+
+
+def robot_color(index: int) -> str:
+    """The colour of robot ``index`` in every figure, as a hex string.
+
+    Examples
+    --------
+    >>> robot_color(0), robot_color(1)
+    ('#1f77b4', '#d62728')
+    >>> robot_color(len(ROBOT_COLORS)) == robot_color(0)
+    True
+    """
+    return ROBOT_COLORS[int(index) % len(ROBOT_COLORS)]
+
+
+def _check_result(result) -> SimResult:
+    if not isinstance(result, SimResult):
+        raise ValueError(f"result must be a lfteach.result.SimResult, got {type(result).__name__}")
+    return result
+
+
+def _figure_axes(ax, figsize):
+    if ax is None:
+        fig, ax = plt.subplots(figsize=figsize, layout="constrained")
+        return fig, ax
+    if not hasattr(ax, "plot") or not hasattr(ax, "figure"):
+        raise ValueError(f"ax must be a matplotlib Axes or None, got {type(ax).__name__}")
+    return ax.figure, ax
+
+
+def _shade(ax, result: SimResult, mask, color: str, gid: str, label: str) -> bool:
+    """Shade the time spans of ``mask``; label only the first. True if anything was shaded."""
+    spans = result.intervals(mask)
+    for k, (a, b) in enumerate(spans):
+        ax.axvspan(a, b, color=color, alpha=_SPAN_ALPHA, lw=0, zorder=0, gid=gid,
+                   label=label if k == 0 else "_nolegend_")
+    return bool(spans)
+
+
+# ---------------------------------------------------------------------- trajectories
+
+
+def plot_trajectories(result: SimResult, ax=None):
+    """Every robot's true, estimated and filtered trajectory on the map.
+
+    The leader's path is a thin grey line. For each robot, in its own colour:
+    the true trajectory (solid), the EKF estimate (dashed), the low-pass
+    filtered estimate (dotted), and a circle where it started. Where a robot's
+    GPS was in an outage its true trajectory is overlaid by a thick translucent
+    orange band, and where it had lost its link (dead reckoning) by a purple
+    one; a band covers the samples of the outage plus the next one, the time
+    span ``[t_start, t_end)`` of :meth:`SimResult.intervals`. The axes have
+    equal aspect; if ``result.scenario["simulation"]["map_size"]`` is given
+    they show the whole map ``0..map_size``.
+
+    Parameters
+    ----------
+    result : SimResult
+        The run.
+    ax : matplotlib.axes.Axes, optional
+        Where to draw; a new figure (9 x 7 in, the legend to the right) if omitted.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> from lfteach.result import load_result
+    >>> fig = plot_trajectories(load_result("run.npz"))    # doctest: +SKIP
+    """
+    res = _check_result(result)
+    fig, ax = _figure_axes(ax, (9.0, 7.0))
+    ax.plot(res.path[:, 0], res.path[:, 1], color="0.6", lw=0.8, zorder=1, gid="path")
+    overlays = {"gps_outage": (res.gps_outage_mask, GPS_OUTAGE_COLOR),
+                "link_loss": (res.link_loss_mask, LINK_LOSS_COLOR)}
+    shown = set()
+    for i, name in enumerate(res.robots):
+        c = robot_color(i)
+        truth, est, filt = res.truth[:, i], res.estimate[:, i], res.filtered[:, i]
+        for kind, (mask_of, color) in overlays.items():
+            for start, n in outage_runs(mask_of(i)).tolist():
+                seg = truth[start:min(start + n + 1, res.n_steps)]
+                ax.plot(seg[:, 0], seg[:, 1], color=color, lw=8, alpha=0.35, solid_capstyle="butt",
+                        zorder=2, gid=f"{name}:{kind}")
+                shown.add(kind)
+        ax.plot(truth[:, 0], truth[:, 1], color=c, lw=1.6, zorder=3, gid=f"{name}:truth")
+        ax.plot(est[:, 0], est[:, 1], color=c, lw=1.0, ls="--", zorder=3, gid=f"{name}:estimate")
+        ax.plot(filt[:, 0], filt[:, 1], color=c, lw=1.3, ls=":", zorder=3, gid=f"{name}:filtered")
+        ax.plot(truth[0, 0], truth[0, 1], ls="none", marker="o", ms=7, mfc=c, mec="k", zorder=4,
+                gid=f"{name}:start")
+
+    handles = [Line2D([], [], color=robot_color(i), lw=2, label=name) for i, name in enumerate(res.robots)]
+    handles += [
+        Line2D([], [], color="k", lw=1.6, label="true"),
+        Line2D([], [], color="k", lw=1.0, ls="--", label="EKF estimate"),
+        Line2D([], [], color="k", lw=1.3, ls=":", label="low-pass filtered (Eq. 22)"),
+        Line2D([], [], color="0.6", lw=0.8, label="leader's path"),
+        Line2D([], [], ls="none", marker="o", mfc="w", mec="k", label="start"),
+    ]
+    if "gps_outage" in shown:
+        handles.append(Patch(color=GPS_OUTAGE_COLOR, alpha=0.35, label="GPS outage"))
+    if "link_loss" in shown:
+        handles.append(Patch(color=LINK_LOSS_COLOR, alpha=0.35, label="link loss (dead reckoning)"))
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize="small")
+
+    map_size = res.scenario.get("simulation", {}).get("map_size")
+    if isinstance(map_size, int | float) and not isinstance(map_size, bool) and map_size > 0:
+        ax.set_xlim(0.0, map_size)
+        ax.set_ylim(0.0, map_size)
+        ax.set_aspect("equal", adjustable="box")
+    else:
+        ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(f"Trajectories (seed {res.seed}, {res.duration:g} s)")
+    return fig
+
+
+# ---------------------------------------------------------------------- the low-pass zoom
+
+
+def lowpass_zoom_window(result: SimResult, robot="leader", width: float = 6.0, skip: float = 5.0):
+    """The ``width``-second window where a robot's raw EKF estimate jitters most, in normal operation.
+
+    The jitter of step ``k`` is the size of the second difference of the
+    estimated position, ``|p[k+1] - 2 p[k] + p[k-1]|`` (m): zero on a straight
+    line at constant speed, large where a correction kicks the estimate. The
+    window of ``round(width / dt)`` steps with the largest total jitter wins
+    (the earliest, on a tie within 1e-9 m). Normal operation means the window
+    holds no step of the first ``skip`` seconds (the filter converging), of a
+    GPS outage or link loss of the robot, or of the ``skip`` seconds after one
+    (the big corrections of a recovery); if no window qualifies, only the first
+    ``skip`` seconds are avoided, and if the run is too short for that either,
+    the window starts as late as it can.
+
+    Parameters
+    ----------
+    result : SimResult
+        The run.
+    robot : str or int
+        Robot name or index.
+    width : float
+        Length of the window, s (> 0). A shorter run gives the whole run.
+    skip : float
+        Seconds avoided at the start and after each outage or link loss, s (>= 0).
+
+    Returns
+    -------
+    (float, float)
+        ``(t0, t1)``, both sample times, ``t1 - t0`` = ``width`` to a step.
+    """
+    res = _check_result(result)
+    i = res.robot_index(robot)
+    width = check_positive("width", width)
+    skip = check_nonnegative("skip", skip)
+    n_win = max(1, round(width / res.dt))
+    N = res.n_steps
+    if n_win >= N - 1:
+        return 0.0, res.duration
+    p = res.estimate[:, i, :2]
+    jitter = np.zeros(N)
+    jitter[1:-1] = np.linalg.norm(p[2:] - 2.0 * p[1:-1] + p[:-2], axis=-1)
+    total = np.concatenate(([0.0], np.cumsum(jitter)))
+    score = total[n_win + 1:] - total[:N - n_win]           # score[k]: steps k .. k + n_win
+
+    early = res.t < skip - _TIME_TOL
+    disturbed = early | res.gps_outage_mask(i) | res.link_loss_mask(i)
+    for _, end in res.intervals(res.gps_outage_mask(i) | res.link_loss_mask(i)):
+        disturbed |= (res.t >= end - _TIME_TOL) & (res.t < end + skip - _TIME_TOL)
+    for bad in (disturbed, early):
+        n_bad = np.concatenate(([0], np.cumsum(bad)))
+        clean = (n_bad[n_win + 1:] - n_bad[:N - n_win]) == 0     # window k holds no bad step
+        if clean.any():
+            break
+    else:
+        clean = np.zeros(N - n_win, dtype=bool)
+        clean[-1] = True
+    best = score[clean].max()
+    # the earliest window within 1e-9 m of the best: rounding noise on a calm straight line is no jitter
+    k = int(np.flatnonzero(clean & (score >= best - 1e-9))[0])
+    return float(res.t[k]), float(res.t[k + n_win])
+
+
+def _check_window(window, result: SimResult) -> tuple[float, float]:
+    try:
+        t0, t1 = (float(w) for w in window)
+    except (TypeError, ValueError):
+        raise ValueError(f"window must be a pair (t0, t1) of times in s, got {window!r}") from None
+    if not (math.isfinite(t0) and math.isfinite(t1) and t0 < t1):
+        raise ValueError(f"window must have finite t0 < t1, got {window!r}")
+    inside = (result.t >= t0 - _TIME_TOL) & (result.t <= t1 + _TIME_TOL)
+    if inside.sum() < 2:
+        raise ValueError(
+            f"window must hold at least two samples of the run (0..{result.duration:g} s), got {window!r}"
+        )
+    return t0, t1
+
+
+def plot_lowpass_zoom(result: SimResult, robot="leader", window=None, ax=None):
+    """A close-up of a few seconds of one robot: truth, raw EKF estimate, filtered estimate.
+
+    The raw estimate jumps at each correction; the low-pass filter of Eq. (22)
+    smooths the jumps at the price of a lag. The view holds only the samples
+    with ``t0 <= t <= t1``: its limits are their bounding box plus a 10 %
+    margin, on equal axes.
+
+    Parameters
+    ----------
+    result : SimResult
+        The run.
+    robot : str or int
+        Robot name or index (default the leader).
+    window : (float, float), optional
+        ``(t0, t1)`` in s. Default: :func:`lowpass_zoom_window`, the 6 s where
+        the raw estimate jitters most in normal operation (not in the first
+        5 s, an outage or a link loss, nor in the 5 s after one).
+    ax : matplotlib.axes.Axes, optional
+        Where to draw; a new figure (6 x 6 in) if omitted.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> from lfteach.result import load_result
+    >>> fig = plot_lowpass_zoom(load_result("run.npz"), window=(30.0, 36.0))   # doctest: +SKIP
+    """
+    res = _check_result(result)
+    i = res.robot_index(robot)
+    name = res.robots[i]
+    t0, t1 = _check_window(lowpass_zoom_window(res, i) if window is None else window, res)
+    fig, ax = _figure_axes(ax, (6.0, 6.0))
+    sel = (res.t >= t0 - _TIME_TOL) & (res.t <= t1 + _TIME_TOL)
+    truth, est, filt = res.truth[sel, i, :2], res.estimate[sel, i, :2], res.filtered[sel, i, :2]
+    c = robot_color(i)
+    ax.plot(truth[:, 0], truth[:, 1], color=c, lw=2.0, label="true", gid=f"{name}:truth")
+    ax.plot(est[:, 0], est[:, 1], color=c, lw=0.8, ls="--", marker="o", ms=3.5, alpha=0.75,
+            label="EKF estimate (raw)", gid=f"{name}:estimate")
+    ax.plot(filt[:, 0], filt[:, 1], color="k", lw=1.5, ls=":", marker=".", ms=4,
+            label="low-pass filtered (Eq. 22)", gid=f"{name}:filtered")
+    pts = np.concatenate([truth, est, filt])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    centre, half = (lo + hi) / 2.0, max(float((hi - lo).max()) / 2.0, 0.05) * 1.1
+    ax.set_xlim(centre[0] - half, centre[0] + half)
+    ax.set_ylim(centre[1] - half, centre[1] + half)
+    ax.set_aspect("equal", adjustable="box")
+    alpha = res.scenario.get("estimator", {}).get("lowpass_alpha")
+    extra = f", alpha = {alpha:g}" if isinstance(alpha, int | float) and not isinstance(alpha, bool) else ""
+    ax.set_title(f"{name}: low-pass filter{extra}, t = {t0:.1f}–{t1:.1f} s")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.legend(loc="best", fontsize="small")
+    return fig
+
+
+# ---------------------------------------------------------------------- time series
+
+
+def plot_position_errors(result: SimResult):
+    """Each robot's x and y estimation error against time, inside its ±3σ band.
+
+    One row of axes per robot. The errors are truth minus EKF estimate (m);
+    the shaded band is ``±3 sqrt(P_xx)`` (the x error should stay inside it
+    about 99.7 % of the time if the filter is consistent) and the thin dashed
+    lines ``±3 sqrt(P_yy)``. Time spans of a GPS outage are shaded orange,
+    link losses purple.
+
+    Parameters
+    ----------
+    result : SimResult
+        The run.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        With ``R`` axes sharing the time axis.
+
+    Examples
+    --------
+    >>> from lfteach.result import load_result
+    >>> fig = plot_position_errors(load_result("run.npz"))    # doctest: +SKIP
+    """
+    res = _check_result(result)
+    R = res.n_robots
+    fig, axes = plt.subplots(R, 1, sharex=True, squeeze=False, layout="constrained",
+                             figsize=(9.0, 1.2 + 2.0 * R))
+    t = res.t
+    for i, (name, ax) in enumerate(zip(res.robots, axes[:, 0], strict=True)):
+        c = robot_color(i)
+        err = res.truth[:, i, :2] - res.estimate[:, i, :2]
+        three_sx = 3.0 * np.sqrt(np.maximum(res.covariance[:, i, 0, 0], 0.0))
+        three_sy = 3.0 * np.sqrt(np.maximum(res.covariance[:, i, 1, 1], 0.0))
+        _shade(ax, res, res.gps_outage_mask(i), GPS_OUTAGE_COLOR, "gps_outage", "GPS outage")
+        _shade(ax, res, res.link_loss_mask(i), LINK_LOSS_COLOR, "link_loss", "link loss")
+        ax.fill_between(t, -three_sx, three_sx, color=c, alpha=0.15, lw=0, label="±3σ x",
+                        gid=f"{name}:3sigma_x")
+        ax.plot(t, three_sy, color="0.3", lw=0.7, ls="--", label="±3σ y", gid=f"{name}:3sigma_y")
+        ax.plot(t, -three_sy, color="0.3", lw=0.7, ls="--", gid=f"{name}:3sigma_y")
+        ax.plot(t, err[:, 0], color=c, lw=1.0, label="x error", gid=f"{name}:x_error")
+        ax.plot(t, err[:, 1], color="k", lw=0.8, alpha=0.7, label="y error", gid=f"{name}:y_error")
+        ax.axhline(0.0, color="0.5", lw=0.5)
+        ax.set_ylabel("error [m]")
+        ax.set_title(f"{name}: truth − EKF estimate", loc="left", fontsize="medium")
+        ax.legend(loc="upper right", fontsize="x-small", ncols=3)
+    axes[-1, 0].set_xlabel("t [s]")
+    axes[-1, 0].set_xlim(t[0], t[-1] + (res.dt if res.n_steps > 1 else 1.0))
+    fig.suptitle("Position estimation error and its ±3σ band")
+    return fig
+
+
+def plot_following_distance(result: SimResult):
+    """Each follower's true distance to its predecessor against time.
+
+    One row of axes per follower: the true following distance (m), the desired
+    distance as a solid horizontal line, the safe distance (half the desired)
+    dashed, and the time spans of the follower's link losses shaded purple.
+    A run without followers gives one empty axes saying so.
+
+    Parameters
+    ----------
+    result : SimResult
+        The run.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> from lfteach.result import load_result
+    >>> fig = plot_following_distance(load_result("run.npz"))    # doctest: +SKIP
+    """
+    res = _check_result(result)
+    F = len(res.followers)
+    if F == 0:
+        fig, ax = plt.subplots(figsize=(9.0, 2.5), layout="constrained")
+        ax.text(0.5, 0.5, "no followers in this run", ha="center", va="center", transform=ax.transAxes)
+        ax.set_axis_off()
+        return fig
+    fig, axes = plt.subplots(F, 1, sharex=True, squeeze=False, layout="constrained",
+                             figsize=(9.0, 1.2 + 2.0 * F))
+    distance = res.following_distance()
+    d = res.desired_distance
+    for i, ax in enumerate(axes[:, 0], start=1):
+        name = res.robots[i]
+        _shade(ax, res, res.link_loss_mask(i), LINK_LOSS_COLOR, "link_loss", "link loss")
+        ax.plot(res.t, distance[:, i], color=robot_color(i), lw=1.2, label="true distance",
+                gid=f"{name}:distance")
+        ax.axhline(d, color="k", lw=1.0, label=f"desired {d:g} m", gid="desired_distance")
+        ax.axhline(d / 2.0, color="k", lw=1.0, ls="--", label=f"safe {d / 2.0:g} m", gid="safe_distance")
+        top = max(1.35 * d, 1.1 * float(np.max(distance[:, i])))     # room for the legend above the lines
+        ax.set_ylim(0.0, top)
+        ax.set_ylabel("distance [m]")
+        ax.set_title(f"{name} to {res.robots[i - 1]}", loc="left", fontsize="medium")
+        ax.legend(loc="upper right", fontsize="x-small", ncols=4)
+    axes[-1, 0].set_xlabel("t [s]")
+    axes[-1, 0].set_xlim(res.t[0], res.t[-1] + (res.dt if res.n_steps > 1 else 1.0))
+    fig.suptitle("Following distance")
+    return fig
+
+
+# ---------------------------------------------------------------------- saving
+
+
+FIGURES = {
+    "trajectories": plot_trajectories,
+    "lowpass_zoom": plot_lowpass_zoom,
+    "position_errors": plot_position_errors,
+    "following_distance": plot_following_distance,
+}
+
+
+def save_figures(result: SimResult, out_dir, *, dpi: float = 120, formats=("png",)) -> list[Path]:
+    """Draw every figure of :data:`FIGURES` and write it to ``out_dir/<name>.<format>``.
+
+    Each figure is closed once written (also if writing fails), so a long
+    session or a batch of runs does not pile up open figures.
+
+    Parameters
+    ----------
+    result : SimResult
+        The run.
+    out_dir : str or os.PathLike
+        Folder to write into; created (with its parents) if missing.
+    dpi : float
+        Resolution of raster formats, dots per inch (> 0).
+    formats : str or sequence of str
+        File formats matplotlib can write, e.g. ``("png", "pdf")``.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written, figure by figure, format by format.
+
+    Examples
+    --------
+    >>> from lfteach.result import load_result
+    >>> save_figures(load_result("run.npz"), "figures")    # doctest: +SKIP
+    [PosixPath('figures/trajectories.png'), PosixPath('figures/lowpass_zoom.png'), ...]
+    """
+    res = _check_result(result)
+    dpi = check_positive("dpi", dpi)
+    formats = (formats,) if isinstance(formats, str) else tuple(formats)
+    supported = FigureCanvasBase.get_supported_filetypes()
+    if not formats or any(not isinstance(f, str) or f not in supported for f in formats):
+        raise ValueError(f"formats must be a non-empty sequence of {sorted(supported)}, got {formats!r}")
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ValueError(f"out_dir {str(out)!r} cannot be created ({exc.strerror or exc})") from None
+    paths = []
+    for name, draw in FIGURES.items():
+        fig = draw(res)
+        try:
+            for fmt in formats:
+                path = out / f"{name}.{fmt}"
+                fig.savefig(path, dpi=dpi, format=fmt)
+                paths.append(path)
+        finally:
+            plt.close(fig)
+    return paths
