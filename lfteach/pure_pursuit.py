@@ -168,8 +168,14 @@ def _project(table, length: float, px: float, py: float, lo: float, hi: float) -
     i0 = min(bisect.bisect_left(cum, lo, 1) - 1, n_seg - 1)
     i1 = max(bisect.bisect_right(cum, hi, 0, n_seg) - 1, i0)
     best, s_best = math.inf, lo
+    reach = math.inf  # sqrt(best): the distance to beat
     for ax, ay, dx, dy, n, c in segments[i0 : i1 + 1]:
-        along = ((px - ax) * dx + (py - ay) * dy) / n  # foot of the perpendicular
+        ex, ey = px - ax, py - ay
+        # Every point of this segment is at least |e| - n from the robot: if that cannot
+        # beat the best so far (with a margin far above round-off), skip the segment.
+        if ex * ex + ey * ey > (n + reach) * (n + reach) * (1.0 + 1e-6):
+            continue
+        along = (ex * dx + ey * dy) / n  # foot of the perpendicular
         along = 0.0 if along < 0.0 else (n if along > n else along)
         s = c + along
         s = lo if s < lo else (hi if s > hi else s)
@@ -178,7 +184,7 @@ def _project(table, length: float, px: float, py: float, lo: float, hi: float) -
         ey = ay + t * dy - py
         d2 = ex * ex + ey * ey
         if d2 < best:  # strict: among equally close points the first (smallest s)
-            best, s_best = d2, s
+            best, s_best, reach = d2, s, math.sqrt(d2)
     return s_best
 
 
