@@ -34,8 +34,13 @@ def _as_float(name: str, value) -> float:
     return out
 
 
+_INF = math.inf
+
+
 def check_finite(name: str, value) -> float:
     """Return ``value`` as a float; raise ``ValueError`` naming ``name`` if NaN/inf."""
+    if type(value) is float and -_INF < value < _INF:   # the common case, checked first
+        return value
     out = _as_float(name, value)
     if not math.isfinite(out):
         raise ValueError(f"{name} must be finite, got {out!r}")
@@ -44,6 +49,8 @@ def check_finite(name: str, value) -> float:
 
 def check_positive(name: str, value) -> float:
     """Return ``value`` as a float; it must be finite and > 0."""
+    if type(value) is float and 0.0 < value < _INF:
+        return value
     out = check_finite(name, value)
     if out <= 0.0:
         raise ValueError(f"{name} must be > 0, got {out!r}")
@@ -52,6 +59,8 @@ def check_positive(name: str, value) -> float:
 
 def check_nonnegative(name: str, value) -> float:
     """Return ``value`` as a float; it must be finite and >= 0."""
+    if type(value) is float and 0.0 <= value < _INF:
+        return value
     out = check_finite(name, value)
     if out < 0.0:
         raise ValueError(f"{name} must be >= 0, got {out!r}")

@@ -121,6 +121,36 @@ def unicycle_derivative(x, u) -> np.ndarray:
     return np.stack(np.broadcast_arrays(v * np.cos(th), v * np.sin(th), u[..., 1]), axis=-1)
 
 
+def unicycle_step_floats(x, v: float, omega: float, dt: float) -> tuple[float, float, float]:
+    """:func:`unicycle_step` for one robot on Python floats (no arrays, no checks).
+
+    Implements Eq. (2) for a single pose; :func:`unicycle_step` uses it for one
+    robot, and the simulation moves the truth with it, so both are the same
+    arithmetic. It does not validate: give it finite floats and ``dt > 0``.
+
+    Parameters
+    ----------
+    x : sequence of 3 float
+        Pose ``[x, y, theta]`` in m, m, rad.
+    v, omega : float
+        Speed (m/s) and turn rate (rad/s) held over the step.
+    dt : float
+        Step length, s.
+
+    Returns
+    -------
+    tuple of 3 float
+        The next pose, heading wrapped to [-pi, pi).
+
+    Examples
+    --------
+    >>> unicycle_step_floats((0.0, 0.0, 0.0), 1.0, 0.5, 0.1)
+    (0.1, 0.0, 0.05)
+    """
+    px, py, th = x
+    return px + v * math.cos(th) * dt, py + v * math.sin(th) * dt, wrap_angle(th + omega * dt)
+
+
 def unicycle_step(x, u, dt: float) -> np.ndarray:
     """One forward-Euler step of the unicycle, Eq. (2), with the heading wrapped.
 
@@ -150,10 +180,8 @@ def unicycle_step(x, u, dt: float) -> np.ndarray:
     u = np.asarray(u, dtype=float)
     if x.ndim == 1 and u.ndim == 1:
         # One robot: the same formulas on Python floats, several times faster than 0-d arrays.
-        px, py, th = x[:3].tolist()
         v, w = u[:2].tolist()
-        return np.array([px + v * math.cos(th) * dt, py + v * math.sin(th) * dt,
-                         wrap_angle(th + w * dt)])
+        return np.array(unicycle_step_floats(x[:3].tolist(), v, w, dt))
     th = x[..., 2]
     v = u[..., 0]
     out = np.empty(_batch_shape(x, u) + (3,))
@@ -366,6 +394,8 @@ def body_to_wheel(v, omega, wheel_radius: float, wheel_base: float):
     """
     r = check_positive("wheel_radius", wheel_radius)
     b = check_positive("wheel_base", wheel_base)
+    if type(v) is float and type(omega) is float:       # one command: plain floats, same formula
+        return (v - omega * b / 2.0) / r, (v + omega * b / 2.0) / r
     v = np.asarray(v, dtype=float)
     w = np.asarray(omega, dtype=float)
     wl = (v - w * b / 2.0) / r

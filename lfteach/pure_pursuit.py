@@ -518,6 +518,16 @@ def saturate_wheel_speeds(v, omega, wheel_radius: float, wheel_base: float,
     >>> round(v, 4), round(w / v, 4), max(body_to_wheel(v, w, 0.05, 0.3))
     (0.8571, 5.0, 30.0)
     """
+    if type(v) is float and type(omega) is float:      # one command: plain floats, same rule
+        if not math.isfinite(v):
+            raise ValueError(f"v must be finite, got {v!r}")
+        if not math.isfinite(omega):
+            raise ValueError(f"omega must be finite, got {omega!r}")
+        wmax = check_positive("max_wheel_speed", max_wheel_speed)
+        wl, wr = body_to_wheel(v, omega, wheel_radius, wheel_base)
+        fastest = max(abs(wl), abs(wr))
+        scale = wmax / fastest if fastest > wmax else 1.0
+        return v * scale, omega * scale
     vv = np.asarray(v, dtype=float)
     ww = np.asarray(omega, dtype=float)
     if not np.isfinite(vv).all():

@@ -32,7 +32,7 @@ Examples
 --------
 >>> s = load_scenario()                      # the embedded default
 >>> s.sensors.gps_noise_std, s.sensors.comm_timeout, s.simulation.n_steps
-(0.5, 5.0, 1200)
+(0.5, 5.0, 1000)
 >>> s.robot_names
 ('leader', 'follower_1', 'follower_2')
 >>> s.path
@@ -592,7 +592,7 @@ class Scenario:
         >>> d = load_scenario().to_dict()
         >>> d["leader"], d["faults"][0]
         ({'path': 'figure_eight', 'speed': 1.0, 'lookahead': 2.0},
-         {'kind': 'gps_outage', 'robot': 'leader', 'start': 40.0, 'end': 60.0})
+         {'kind': 'gps_outage', 'robot': 'leader', 'start': 30.0, 'end': 50.0})
         """
         out = {name: {f.name: getattr(getattr(self, name), f.name) for f in fields(cls)}
                for name, cls in _SECTIONS.items()}
@@ -652,7 +652,7 @@ class Scenario:
         --------
         >>> s = load_scenario()
         >>> s.faults_for("leader", "gps_outage")
-        (Fault(kind='gps_outage', robot='leader', start=40.0, end=60.0),)
+        (Fault(kind='gps_outage', robot='leader', start=30.0, end=50.0),)
         >>> s.faults_for("follower_2", "camera_loss")
         ()
         """

@@ -235,6 +235,19 @@ def read_gps(
     return np.where(avail[..., None], z, np.nan)
 
 
+def _gps_fix_valid_single(p, map_size, margin) -> bool:
+    """:func:`gps_fix_valid` for one fix of Python floats (the same rules)."""
+    if map_size is not None:
+        check_positive("map_size", map_size)
+        check_nonnegative("margin", margin)
+    for c in p:
+        if not (math.isfinite(c) and abs(c) < ABSURD_POSITION_M):
+            return False
+        if map_size is not None and not (-margin <= c <= map_size + margin):
+            return False
+    return True
+
+
 def gps_fix_valid(z, map_size: float | None = None, margin: float = 10.0):
     """Whether a GPS fix may be fused: finite, not absurd, and near the map.
 
@@ -264,6 +277,9 @@ def gps_fix_valid(z, map_size: float | None = None, margin: float = 10.0):
     >>> gps_fix_valid([1.0, 2.0]), gps_fix_valid([np.nan, 2.0]), gps_fix_valid([1e7, 0.0])
     (True, False, False)
     """
+    p = _point(z, 2, exact=True)
+    if p is not None and (map_size is None or type(map_size) is float) and type(margin) is float:
+        return _gps_fix_valid_single(p, map_size, margin)
     z = np.asarray(z, dtype=float)
     with np.errstate(invalid="ignore"):
         ok = np.isfinite(z).all(axis=-1) & (np.abs(z) < ABSURD_POSITION_M).all(axis=-1)
@@ -533,6 +549,9 @@ def encoder_reading_valid(z, max_wheel_speed: float):
     array([False, False, False])
     """
     m = check_positive("max_wheel_speed", max_wheel_speed)
+    p = _point(z, 2, exact=True)
+    if p is not None:                       # one reading of floats: the same test, no arrays
+        return all(math.isfinite(c) and abs(c) <= m for c in p)
     zz = check_vector("z", z, finite=False)
     with np.errstate(invalid="ignore"):
         ok = np.isfinite(zz) & (np.abs(zz) <= m)
@@ -747,6 +766,11 @@ def camera_reading_valid(
     """
     dmin = check_nonnegative("min_range", min_range)
     fov = check_positive("field_of_view", field_of_view)
+    p = _point(z, 2, exact=True)
+    if p is not None:                       # one reading of floats: the same test, no arrays
+        d, a = p
+        return (math.isfinite(d) and math.isfinite(a) and dmin < d <= max_range
+                and abs(a) <= fov / 2.0)
     z = np.asarray(z, dtype=float)
     with np.errstate(invalid="ignore"):
         ok = np.isfinite(z).all(axis=-1)

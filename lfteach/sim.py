@@ -74,7 +74,7 @@ from lfteach.angles import wrap_angle
 from lfteach.ekf import chi2_gate_threshold
 from lfteach.ekf import predict as ekf_predict
 from lfteach.ekf import update as ekf_update
-from lfteach.kinematics import body_to_wheel, unicycle_cv_jacobian, unicycle_cv_step, unicycle_step
+from lfteach.kinematics import body_to_wheel, unicycle_cv_jacobian, unicycle_cv_step, unicycle_step_floats
 from lfteach.lowpass import lowpass_pose_step
 from lfteach.outages import (
     gps_monitor_init,
@@ -306,8 +306,9 @@ class _Robot:
     truth: tuple
     filtered: tuple
     rng: dict
-    gps_outage: np.ndarray | None  # (N,) random outage mask
-    link_drop: np.ndarray | None  # (N,) random message drops
+    gps_off: list  # (N,) bool per step: no GPS fix (scripted or random outage)
+    link_off: list  # (N,) bool per step: no message (scripted loss or random drop)
+    camera_off: list  # (N,) bool per step: scripted camera loss
     wheels: tuple = (0.0, 0.0)  # true wheel speeds being driven
     enc_hold: object = None
     enc_fault: bool = False
@@ -410,6 +411,20 @@ class _Run:
         pid_cfg = replace(distance_keeping_config(fol.max_speed), kp=fol.kp, ki=fol.ki, kd=fol.kd)
         self.pid_cfg = pid_cfg
         p_std = (est.initial_position_std, est.initial_position_std, est.initial_heading_std)
+        # scripted faults as per-step masks
+        ts = np.arange(self.N) * self.dt
+        self.t = ts
+        scripted = {}
+        for f in sc.faults:
+            if f.start > ts[-1] + 1e-9:  # after the end of this run: nothing happens
+                continue
+            m = scripted.setdefault((f.kind, f.robot), np.zeros(self.N, dtype=bool))
+            m |= f.active(ts)
+            what = f"{f.kind} scripted from {f.start:g} s to {f.end:g} s"
+            self._event(f.start, f.robot, "fault_start", what)
+            if f.end <= ts[-1] + 1e-9:
+                self._event(f.end, f.robot, "fault_end", what)
+        none = np.zeros(self.N, dtype=bool)
         streams = np.random.default_rng(seed).spawn(len(self.names))
         self.robots: list[_Robot] = []
         for i, (name, pose) in enumerate(zip(self.names, _initial_poses(sc), strict=True)):
@@ -430,7 +445,7 @@ class _Run:
                     + [est.process_heading_std**2, est.process_speed_std**2, est.process_yaw_rate_std**2]
                 )
                 ekf = _AugmentedEKF(x0, P0, Q, rob.wheel_radius, rob.wheel_base, enc_var)
-            gps_mask = None
+            gps_mask = none
             if has_gps and sen.gps_outage_probability > 0:
                 gps_mask = outage_mask_bursty(
                     self.N,
@@ -439,7 +454,7 @@ class _Run:
                     sen.gps_outage_mean_duration,
                     rngs["gps_outages"],
                 )
-            drop = None
+            drop = none
             if i > 0 and sen.comm_drop_probability > 0:
                 drop = outage_mask_independent(self.N, sen.comm_drop_probability, rngs["link"])
             r = _Robot(
@@ -450,30 +465,15 @@ class _Run:
                 truth=pose,
                 filtered=x0,
                 rng=rngs,
-                gps_outage=gps_mask,
-                link_drop=drop,
+                gps_off=(gps_mask | scripted.get(("gps_outage", name), none)).tolist(),
+                link_off=(drop | scripted.get(("comm_loss", name), none)).tolist(),
+                camera_off=scripted.get(("camera_loss", name), none).tolist(),
             )
             r.enc_hold = hold_init((0.0, 0.0))
             r.gps_mon = gps_monitor_init(0.0) if has_gps else None
             r.link_mon = link_monitor_init(0.0) if i > 0 else None
             r.pid = pid_init(pid_cfg) if i > 0 else None
             self.robots.append(r)
-        # scripted faults as per-step masks
-        ts = np.arange(self.N) * self.dt
-        self.t = ts
-        self.fault = {}
-        for f in sc.faults:
-            if f.start > ts[-1] + 1e-9:  # after the end of this run: nothing happens
-                continue
-            m = self.fault.setdefault((f.kind, f.robot), np.zeros(self.N, dtype=bool))
-            m |= (ts >= f.start - 1e-9) & (ts < f.end - 1e-9)
-            self._event(
-                f.start, f.robot, "fault_start", f"{f.kind} scripted from {f.start:g} s to {f.end:g} s"
-            )
-            if f.end <= ts[-1] + 1e-9:
-                self._event(
-                    f.end, f.robot, "fault_end", f"{f.kind} scripted from {f.start:g} s to {f.end:g} s"
-                )
         self.log = {
             key: []
             for key in (
@@ -496,10 +496,6 @@ class _Run:
     def _event(self, t, robot, kind, detail=""):
         self.events.append(Event(float(t), robot, kind, detail))
 
-    def _faulty(self, kind, robot, k):
-        m = self.fault.get((kind, robot))
-        return m is not None and bool(m[k])
-
     # ------------------------------------------------------------------ sensing + estimation
     def _estimate(self, r: _Robot, k: int, t: float, prev: _Robot | None):
         sc, dt = self.sc, self.dt
@@ -508,23 +504,21 @@ class _Run:
         z_enc = read_encoders(
             r.wheels, r.rng["encoders"], noise_std=sen.encoder_noise_std, max_wheel_speed=rob.max_wheel_speed
         )
-        valid = bool(encoder_reading_valid(z_enc, rob.max_wheel_speed))
+        valid = encoder_reading_valid(z_enc, rob.max_wheel_speed)
         if not valid:
             self._event(t, r.name, "measurement_rejected", "encoders: reading not finite or above the limit")
         r.enc_hold, held = hold_step(r.enc_hold, z_enc, valid, dt, ENCODER_HOLD_TIME)
         if held.fault and not r.enc_fault:
             self._event(t, r.name, "encoder_fault", f"no valid encoder reading for {ENCODER_HOLD_TIME:g} s")
         r.enc_fault = bool(held.fault)
-        wl, wr = (float(v) for v in held.value)
+        wl, wr = held.value.tolist()
         r.ekf.predict(wl, wr, dt, ENCODER_FAULT_INFLATION if r.enc_fault else 1.0)
 
         gps_nis = math.nan
         z_gps = (math.nan, math.nan)
         gps_mode = GPS_NONE
         if r.has_gps:
-            out = self._faulty("gps_outage", r.name, k) or (
-                r.gps_outage is not None and bool(r.gps_outage[k])
-            )
+            out = r.gps_off[k]
             zg = read_gps(
                 r.truth,
                 r.rng["gps"],
@@ -532,8 +526,8 @@ class _Run:
                 map_size=sc.simulation.map_size,
                 available=not out,
             )
-            z_gps = (float(zg[0]), float(zg[1]))
-            fix_ok = not out and bool(gps_fix_valid(zg, sc.simulation.map_size))
+            z_gps = zg.tolist()
+            fix_ok = not out and gps_fix_valid(z_gps, sc.simulation.map_size)
             if not out and not fix_ok:
                 self._event(t, r.name, "measurement_rejected", "gps: fix not finite, absurd or off the map")
             if fix_ok:
@@ -567,7 +561,7 @@ class _Run:
         link_mode = LINK_NONE
         if prev is not None:
             # the predecessor's broadcast of this step, through the link
-            lost = self._faulty("comm_loss", r.name, k) or (r.link_drop is not None and bool(r.link_drop[k]))
+            lost = r.link_off[k]
             msg = None if lost else prev.message
             r.link_mon, link = link_monitor_step(
                 r.link_mon, t, None if msg is None else msg.t, sen.comm_timeout, r.name
@@ -577,7 +571,7 @@ class _Run:
             if link.event is not None:
                 self._event(t, r.name, link.event, f"last message {link.time_since_message:.1f} s ago")
             link_mode = LINK_DEAD_RECKONING if link.mode == "dead_reckoning" else LINK_OK
-            cam_off = self._faulty("camera_loss", r.name, k)
+            cam_off = r.camera_off[k]
             zc = read_camera(
                 r.truth,
                 prev.truth[:2],
@@ -586,7 +580,7 @@ class _Run:
                 bearing_std=sen.camera_bearing_std,
                 available=not cam_off,
             )
-            z_cam = (float(zc[0]), float(zc[1]))
+            z_cam = zc.tolist()
             if not cam_off:
                 if not camera_reading_valid(
                     zc,
@@ -600,13 +594,13 @@ class _Run:
                     if not ok:
                         self._event(t, r.name, "measurement_rejected", f"camera: gated (NIS {cam_nis:.1f})")
         pose = r.ekf.pose()
-        r.filtered = tuple(float(v) for v in lowpass_pose_step(r.filtered, pose, sc.estimator.lowpass_alpha))
+        r.filtered = tuple(lowpass_pose_step(r.filtered, pose, sc.estimator.lowpass_alpha).tolist())
         P = r.ekf.cov()
         v, w = r.ekf.velocity()
         r.message = Message(t, pose, r.filtered, v, w, (P[0], P[1], P[4]))
         lg = self.log
         lg["gps"].append(z_gps)
-        lg["enc"].append((float(z_enc[0]), float(z_enc[1])))
+        lg["enc"].append(z_enc.tolist())
         lg["cam"].append(z_cam)
         lg["gps_mode"].append(gps_mode)
         lg["link_mode"].append(link_mode)
@@ -676,7 +670,7 @@ class _Run:
                 lg["cov"].append(r.ekf.cov())
                 lg["cmd"].append((v, w))
                 # Eq. (2): the truth moves with the true wheel speeds, nothing else
-                r.truth = _truth_step(r.truth, v, w, dt)
+                r.truth = unicycle_step_floats(r.truth, v, w, dt)
         if progress is not None and (self.N - 1) % 100:
             progress((self.N - 1) % 100)
         return self._result()
@@ -729,6 +723,3 @@ class _Run:
         )
 
 
-def _truth_step(x, v, w, dt):
-    """Eq. (2) on plain floats (the same forward Euler as :func:`lfteach.kinematics.unicycle_step`)."""
-    return tuple(float(c) for c in unicycle_step(x, (v, w), dt))

@@ -26,7 +26,7 @@ EXAMPLES = sorted((ROOT / "data" / "scenarios").glob("*.toml"))
 
 # The schema of the task's contract, written out by hand: names and default values.
 CONTRACT = {
-    "simulation": {"dt": 0.1, "duration": 120.0, "seed": 0, "map_size": 50.0},
+    "simulation": {"dt": 0.1, "duration": 100.0, "seed": 0, "map_size": 50.0},
     "robot": {"wheel_radius": 0.05, "wheel_base": 0.30, "max_wheel_speed": 30.0},
     "leader": {"path": "figure_eight", "speed": 1.0, "lookahead": 2.0},
     "followers": {"count": 2, "desired_distance": 3.0, "kp": 1.0, "ki": 0.1, "kd": 0.0,
@@ -42,9 +42,9 @@ CONTRACT = {
                   "process_speed_std": 0.05, "process_yaw_rate_std": 0.05,
                   "gate_probability": 0.9999, "reseed_after_rejections": 5},
     "faults": [
-        {"kind": "gps_outage", "robot": "leader", "start": 40.0, "end": 60.0},
-        {"kind": "comm_loss", "robot": "follower_1", "start": 70.0, "end": 78.0},
-        {"kind": "comm_loss", "robot": "follower_2", "start": 90.0, "end": 98.0},
+        {"kind": "gps_outage", "robot": "leader", "start": 30.0, "end": 50.0},
+        {"kind": "comm_loss", "robot": "follower_1", "start": 55.0, "end": 63.0},
+        {"kind": "comm_loss", "robot": "follower_2", "start": 70.0, "end": 78.0},
     ],
 }
 
@@ -94,7 +94,7 @@ def test_default_objects():
     s = load_scenario()
     assert isinstance(s.robot, DifferentialDrive)
     assert math.isclose(s.robot.max_speed, 0.05 * 30.0)
-    assert s.simulation.n_steps == 1200
+    assert s.simulation.n_steps == 1000
     assert s.robot_names == ("leader", "follower_1", "follower_2")
     assert s.path.name == "figure_eight"
     np.testing.assert_allclose(s.path.points, paths.figure_eight(50.0).points)
@@ -588,7 +588,7 @@ def test_scenario_objects_are_frozen():
     with pytest.raises(dataclasses.FrozenInstanceError):
         s.leader.speed = 2.0
     assert isinstance(s.faults, tuple)
-    assert repr(s) == "Scenario(source='<default>', robots=3, duration=120.0, path='figure_eight', faults=3)"
+    assert repr(s) == "Scenario(source='<default>', robots=3, duration=100.0, path='figure_eight', faults=3)"
 
 
 def test_scenario_checks_its_parts():

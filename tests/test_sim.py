@@ -56,8 +56,10 @@ def test_log_det_p_never_decreases_in_the_persistent_outage(runs, scenario):
         t = res.t
         persistent = (res.gps_mode[:, 0] == GPS_PERSISTENT) & _window(t, f.start, f.end)
         idx = np.flatnonzero(persistent)
-        # persistent from start + timeout (within a step) to the end of the window
-        assert abs(t[idx[0]] - (f.start + timeout)) <= res.dt + 1e-9
+        # persistent from the last valid fix + timeout (within a step; a random outage just
+        # before the scripted one makes it earlier) to the end of the window
+        t_last_fix = t[(t < f.start - 1e-9) & (res.gps_mode[:, 0] == GPS_OK)][-1]
+        assert abs(t[idx[0]] - (t_last_fix + timeout)) <= res.dt + 1e-9
         assert abs(t[idx[-1]] - (f.end - res.dt)) <= 1e-9
         logdet = np.linalg.slogdet(res.covariance[idx, 0, :2, :2])[1]
         assert np.all(np.diff(logdet) >= -1e-9)
@@ -90,8 +92,9 @@ def test_persistent_outage_events_once_each(runs, scenario):
     f = _gps_fault(scenario)
     timeout = scenario.sensors.gps_outage_timeout
     for res in runs:
-        pers = [e for e in res.events_of("gps_outage_persistent", "leader") if f.start <= e.t <= f.end]
-        assert len(pers) == 1 and abs(pers[0].t - (f.start + timeout)) <= res.dt + 1e-9
+        t_last_fix = res.t[(res.t < f.start - 1e-9) & (res.gps_mode[:, 0] == GPS_OK)][-1]
+        pers = [e for e in res.events_of("gps_outage_persistent", "leader") if t_last_fix < e.t <= f.end]
+        assert len(pers) == 1 and abs(pers[0].t - (t_last_fix + timeout)) <= res.dt + 1e-9
         # restored on the first valid fix after the window (a random outage may delay it)
         first_fix = res.t[(res.t >= f.end - 1e-9) & (res.gps_mode[:, 0] == GPS_OK)][0]
         restored = [e for e in res.events_of("gps_restored", "leader") if f.end - 1e-9 <= e.t]

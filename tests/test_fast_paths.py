@@ -1,0 +1,122 @@
+"""One-reading float fast lanes give exactly what the array code gives.
+
+Several functions take a shortcut on Python floats for a single pose or reading
+(the simulation calls them thousands of times per run). Each shortcut must give
+the same answer as the general array path, including at the edges (NaN, inf,
+values exactly on a limit), and must still reject bad input by name.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from lfteach import _validate, kinematics, pure_pursuit, sensors
+
+EDGE = [
+    0.0,
+    -0.0,
+    1.0,
+    -1.0,
+    30.0,
+    -30.0,
+    30.000000001,
+    1e6,
+    -1e6,
+    1e7,
+    math.nan,
+    math.inf,
+    -math.inf,
+    0.2,
+    math.pi,
+    -math.pi,
+    55.0,
+    -12.0,
+]
+
+
+def _pairs(rng, n=300):
+    picks = rng.choice(EDGE, size=(n, 2))
+    mix = rng.uniform(-70, 70, size=(n, 2))
+    use_edge = rng.random((n, 2)) < 0.4
+    return np.where(use_edge, picks, mix)
+
+
+def test_encoder_reading_valid_single_equals_batch(rng):
+    zs = _pairs(rng)
+    batch = sensors.encoder_reading_valid(zs, 30.0)
+    for z, b in zip(zs, batch, strict=True):
+        assert sensors.encoder_reading_valid(z.tolist(), 30.0) is bool(b)
+        assert sensors.encoder_reading_valid(z, 30.0) is bool(b)
+
+
+@pytest.mark.parametrize("map_size", [None, 50.0])
+def test_gps_fix_valid_single_equals_batch(rng, map_size):
+    zs = _pairs(rng)
+    batch = sensors.gps_fix_valid(zs, map_size)
+    for z, b in zip(zs, batch, strict=True):
+        assert sensors.gps_fix_valid(z.tolist(), map_size) is bool(b)
+        assert sensors.gps_fix_valid(tuple(z.tolist()), map_size, 0.0) is bool(
+            sensors.gps_fix_valid(z[None], map_size, 0.0)[0]
+        )
+
+
+def test_camera_reading_valid_single_equals_batch(rng):
+    zs = np.abs(_pairs(rng)) * np.array([1.0, 0.05])
+    zs[::3, 1] *= -1
+    for fov in (2 * math.pi, math.radians(90.0)):
+        batch = sensors.camera_reading_valid(zs, min_range=0.2, max_range=30.0, field_of_view=fov)
+        for z, b in zip(zs, batch, strict=True):
+            got = sensors.camera_reading_valid(z.tolist(), min_range=0.2, max_range=30.0, field_of_view=fov)
+            assert got is bool(b)
+
+
+def test_body_to_wheel_single_equals_batch(rng):
+    v, w = rng.uniform(-2, 2, 300), rng.uniform(-3, 3, 300)
+    wl, wr = kinematics.body_to_wheel(v, w, 0.05, 0.3)
+    for i in range(300):
+        assert kinematics.body_to_wheel(float(v[i]), float(w[i]), 0.05, 0.3) == (wl[i], wr[i])
+    with pytest.raises(ValueError, match="wheel_radius"):
+        kinematics.body_to_wheel(1.0, 0.0, -0.05, 0.3)
+
+
+def test_saturate_wheel_speeds_single_equals_batch(rng):
+    v, w = rng.uniform(-3, 3, 300), rng.uniform(-20, 20, 300)
+    vb, wb = pure_pursuit.saturate_wheel_speeds(v, w, 0.05, 0.3, 30.0)
+    for i in range(300):
+        vs, ws = pure_pursuit.saturate_wheel_speeds(float(v[i]), float(w[i]), 0.05, 0.3, 30.0)
+        assert (vs, ws) == (vb[i], wb[i])
+        assert type(vs) is float and type(ws) is float
+    for bad in (math.nan, math.inf):
+        with pytest.raises(ValueError, match=r"^v must be finite"):
+            pure_pursuit.saturate_wheel_speeds(bad, 0.0, 0.05, 0.3, 30.0)
+        with pytest.raises(ValueError, match=r"^omega must be finite"):
+            pure_pursuit.saturate_wheel_speeds(1.0, bad, 0.05, 0.3, 30.0)
+
+
+def test_unicycle_step_floats_equals_the_array_step(poses, rng):
+    u = rng.uniform([-2, -3], [2, 3], size=(len(poses), 2))
+    batch = kinematics.unicycle_step(poses, u, 0.1)
+    for x, ui, b in zip(poses, u, batch, strict=True):
+        assert kinematics.unicycle_step_floats(x.tolist(), float(ui[0]), float(ui[1]), 0.1) == tuple(b)
+
+
+@pytest.mark.parametrize(
+    "check", [_validate.check_finite, _validate.check_positive, _validate.check_nonnegative]
+)
+def test_validators_float_shortcut_keeps_every_rule(check):
+    for value in (1.5, 1e-300, 2.0**60):
+        assert check("x", value) == value
+    for bad in (math.nan, math.inf, -math.inf):
+        with pytest.raises(ValueError, match=r"^x must be finite"):
+            check("x", bad)
+    if check is not _validate.check_finite:
+        with pytest.raises(ValueError, match=r"^x must be"):
+            check("x", -1.0)
+    if check is not _validate.check_positive:
+        assert check("x", 0.0) == 0.0
+    else:
+        with pytest.raises(ValueError, match=r"^x must be > 0"):
+            check("x", 0.0)
