@@ -13,7 +13,9 @@ cannot write) are one line on stderr and exit code 2; there is no traceback.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import logging
 import sys
 from pathlib import Path
 
@@ -87,6 +89,11 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="do not draw the figures (faster; metrics.json and result.npz are still written)",
     )
+    run.add_argument(
+        "--quiet",
+        action="store_true",
+        help="do not print the run's messages (persistent GPS outage, link lost, ...) as they happen",
+    )
     prog = run.add_mutually_exclusive_group()
     prog.add_argument("--progress", action="store_true", help="always show a progress bar")
     prog.add_argument("--no-progress", action="store_true", help="never show a progress bar")
@@ -99,6 +106,30 @@ def build_parser() -> argparse.ArgumentParser:
     )
     scen.add_argument("--out", metavar="FILE", help="write to FILE instead of standard output")
     return parser
+
+
+@contextlib.contextmanager
+def _messages_to_stderr(enabled: bool):
+    """Print the library's log messages (the monitors of §VII-VIII) as ``lfteach: ...`` lines."""
+    logger = logging.getLogger("lfteach")
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("lfteach: %(message)s"))
+    saved = logger.level, logger.propagate
+    if enabled:
+        logger.addHandler(handler)
+        logger.setLevel(logging.INFO)
+    else:
+        logger.addHandler(logging.NullHandler())
+        logger.setLevel(logging.CRITICAL + 1)
+    logger.propagate = False
+    try:
+        yield
+    finally:
+        logger.handlers = [
+            h for h in logger.handlers if h is not handler and not isinstance(h, logging.NullHandler)
+        ]
+        logger.setLevel(saved[0])
+        logger.propagate = saved[1]
 
 
 def _run(args) -> int:
@@ -116,13 +147,14 @@ def _run(args) -> int:
         raise _UsageError(f"--out {out}: not a folder")
     n_steps = scenario.simulation.n_steps
     show = args.progress or (not args.no_progress and n_steps >= PROGRESS_MIN_STEPS and sys.stderr.isatty())
-    if show:
-        from tqdm import tqdm
+    with _messages_to_stderr(not args.quiet):
+        if show:
+            from tqdm import tqdm
 
-        with tqdm(total=n_steps, unit="step", desc="simulating", leave=False, file=sys.stderr) as bar:
-            result = simulate(scenario, seed=args.seed, progress=bar.update)
-    else:
-        result = simulate(scenario, seed=args.seed)
+            with tqdm(total=n_steps, unit="step", desc="simulating", leave=False, file=sys.stderr) as bar:
+                result = simulate(scenario, seed=args.seed, progress=bar.update)
+        else:
+            result = simulate(scenario, seed=args.seed)
     metrics = result.metrics()
     written = []
     try:

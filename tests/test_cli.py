@@ -154,3 +154,22 @@ def test_console_script_runs_without_traceback(tmp_path):
     assert proc.returncode == 2
     assert len(proc.stderr.strip().splitlines()) == 1 and "dt" in proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_run_messages_progress_and_quiet(tmp_path, capsys):
+    """The monitors' messages reach stderr as ``lfteach: ...`` lines unless --quiet; --progress draws a bar."""
+    p = tmp_path / "lossy.toml"
+    p.write_text(
+        "[simulation]\nduration = 12.0\n"
+        '[[faults]]\nkind = "comm_loss"\nrobot = "follower_1"\nstart = 2.0\nend = 9.0\n'
+    )
+    assert main(["run", str(p), "--out", str(tmp_path / "a"), "--no-plots", "--progress"]) == 0
+    err = capsys.readouterr().err
+    assert "lfteach: follower_1: communication lost" in err
+    assert "lfteach: follower_1: communication restored" in err
+    assert "simulating" in err                      # the tqdm bar
+    assert main(["run", str(p), "--out", str(tmp_path / "b"), "--no-plots", "--quiet"]) == 0
+    assert capsys.readouterr().err == ""
+    import logging
+
+    assert not logging.getLogger("lfteach").handlers   # nothing left behind

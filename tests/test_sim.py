@@ -283,3 +283,17 @@ def test_progress_callback_counts_every_step(scenario):
     seen = []
     simulate(sc, seed=0, progress=seen.append)
     assert sum(seen) == sc.simulation.n_steps
+
+
+def test_invalid_camera_readings_are_rejected_and_counted(scenario):
+    """A narrow field of view (reliability case 12): readings outside it are skipped, counted, and
+    the run stays finite; the followers keep their distance on the encoders and later readings."""
+    sc = _short(scenario, sensors={"camera_field_of_view": math.radians(8.0)})
+    res = simulate(sc, seed=3)
+    rejected = res.events_of("measurement_rejected")
+    assert rejected and all("camera" in e.detail for e in rejected)
+    half = math.radians(4.0)
+    outside = np.abs(res.camera[:, 1:, 1]) > half
+    assert np.all(np.isnan(res.camera_nis[:, 1:][outside]))
+    assert res.metrics()["event_counts"]["measurement_rejected"] == len(rejected) == outside.sum()
+    assert np.isfinite(res.estimate).all()
