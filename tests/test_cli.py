@@ -157,7 +157,7 @@ def test_console_script_runs_without_traceback(tmp_path):
 
 
 def test_run_messages_progress_and_quiet(tmp_path, capsys):
-    """The monitors' messages reach stderr as ``lfteach: ...`` lines unless --quiet; --progress draws a bar."""
+    """Monitor messages reach stderr as ``lfteach: ...`` lines unless --quiet; --progress draws a bar."""
     p = tmp_path / "lossy.toml"
     p.write_text(
         "[simulation]\nduration = 12.0\n"
