@@ -45,6 +45,11 @@ __all__ = [
     "GPS_OUTAGE_COLOR",
     "LINK_LOSS_COLOR",
     "ROBOT_COLORS",
+    "animate_poses",
+    "animate_result",
+    "animation_html",
+    "covariance_ellipse",
+    "draw_robot",
     "lowpass_zoom_window",
     "plot_following_distance",
     "plot_lowpass_zoom",
@@ -487,3 +492,161 @@ def save_figures(result: SimResult, out_dir, *, dpi: float = 120, formats=("png"
         finally:
             plt.close(fig)
     return paths
+
+
+# ----------------------------------------------------------------- building blocks for the notebooks
+def covariance_ellipse(ax, mean, cov, *, nsigma: float = 3.0, **style):
+    """Draw the ``nsigma`` ellipse of a 2-D Gaussian (position block of P) on ``ax``.
+
+    The ellipse's axes are the eigenvectors of ``cov`` with half-lengths
+    ``nsigma * sqrt(eigenvalue)``: the region a ``nsigma``-sigma error stays in.
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+    mean : array_like, shape (2,) or more
+        Centre, m (only the first two entries are used).
+    cov : array_like, shape (2, 2) or larger
+        Covariance, m^2 (only the top-left 2x2 block is used).
+    nsigma : float, optional
+        How many standard deviations, > 0.
+    **style
+        Passed to :class:`matplotlib.patches.Ellipse` (``edgecolor``, ``alpha``...).
+
+    Returns
+    -------
+    matplotlib.patches.Ellipse
+    """
+    from matplotlib.patches import Ellipse
+
+    nsigma = check_positive("nsigma", nsigma)
+    m = np.asarray(mean, dtype=float)[:2]
+    C = np.asarray(cov, dtype=float)[:2, :2]
+    if not (np.isfinite(m).all() and np.isfinite(C).all()):
+        raise ValueError("mean and cov must be finite")
+    vals, vecs = np.linalg.eigh(0.5 * (C + C.T))
+    vals = np.clip(vals, 0.0, None)
+    angle = math.degrees(math.atan2(vecs[1, 1], vecs[0, 1]))
+    style.setdefault("facecolor", "none")
+    style.setdefault("edgecolor", "C0")
+    e = Ellipse(m, 2 * nsigma * math.sqrt(vals[1]), 2 * nsigma * math.sqrt(vals[0]), angle=angle, **style)
+    ax.add_patch(e)
+    return e
+
+
+def draw_robot(ax, pose, *, size: float = 0.6, color: str = "C0", **style):
+    """Draw a robot as a triangle pointing along its heading; returns the Polygon."""
+    from matplotlib.patches import Polygon
+
+    x, y, th = (float(v) for v in np.asarray(pose, dtype=float)[:3])
+    size = check_positive("size", size)
+    c, s_ = math.cos(th), math.sin(th)
+    local = np.array([[1.0, 0.0], [-0.6, 0.5], [-0.6, -0.5]]) * size
+    pts = local @ np.array([[c, s_], [-s_, c]]) + [x, y]
+    style.setdefault("alpha", 0.9)
+    poly = Polygon(pts, closed=True, facecolor=color, edgecolor="black", linewidth=0.6, **style)
+    ax.add_patch(poly)
+    return poly
+
+
+def animate_poses(ts, poses, *, path=None, estimates=None, labels=None, frames: int = 40,
+                  trail: float = 10.0, figsize=(6.0, 6.0), limits=None, interval: int = 100):
+    """An animation of robots moving: triangles at their poses, with a fading trail.
+
+    Parameters
+    ----------
+    ts : array_like, shape (N,)
+        Times, s.
+    poses : array_like, shape (N, R, 3) or (N, 3)
+        True poses of R robots.
+    path : array_like, shape (M, 2), optional
+        A path to draw underneath (grey).
+    estimates : array_like, shape like ``poses``, optional
+        Estimated poses, drawn as dashed trails.
+    labels : sequence of str, optional
+        One label per robot.
+    frames : int, optional
+        Number of frames (evenly spaced over the run); keep it small, each is drawn.
+    trail : float, optional
+        Seconds of trail behind each robot.
+    figsize, limits, interval
+        Figure size (in), axis limits ``((x0, x1), (y0, y1))`` (default: fit
+        the data), milliseconds between frames.
+
+    Returns
+    -------
+    matplotlib.animation.FuncAnimation
+        Show it in a notebook with :func:`animation_html` (``to_jshtml``: no ffmpeg needed).
+    """
+    from matplotlib.animation import FuncAnimation
+
+    ts = np.asarray(ts, dtype=float)
+    X = np.asarray(poses, dtype=float)
+    if X.ndim == 2:
+        X = X[:, None, :]
+    if X.ndim != 3 or X.shape[0] != ts.shape[0] or X.shape[2] < 3:
+        raise ValueError(f"poses must have shape (N, R, 3) with N = len(ts) = {ts.shape[0]}, got {X.shape}")
+    E = None
+    if estimates is not None:
+        E = np.asarray(estimates, dtype=float)
+        E = E[:, None, :] if E.ndim == 2 else E
+        if E.shape[:2] != X.shape[:2]:
+            raise ValueError(f"estimates must have the shape of poses {X.shape}, got {E.shape}")
+    n_frames = int(check_positive("frames", frames))
+    idx = np.unique(np.linspace(0, len(ts) - 1, n_frames).round().astype(int))
+    fig, ax = plt.subplots(figsize=figsize, layout="constrained")
+    plt.close(fig)                      # the animation shows it; no stray static copy
+    if path is not None:
+        P = np.asarray(path, dtype=float)
+        ax.plot(P[:, 0], P[:, 1], color="0.75", lw=1, zorder=0)
+    if limits is None:
+        pts = X[:, :, :2].reshape(-1, 2)
+        lo, hi = pts.min(axis=0) - 2, pts.max(axis=0) + 2
+        limits = ((lo[0], hi[0]), (lo[1], hi[1]))
+    ax.set_xlim(*limits[0])
+    ax.set_ylim(*limits[1])
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    names = list(labels) if labels is not None else [f"robot {i}" for i in range(X.shape[1])]
+    trails = [ax.plot([], [], color=robot_color(i), lw=2, label=names[i])[0] for i in range(X.shape[1])]
+    est_trails = ([ax.plot([], [], color=robot_color(i), lw=1, ls="--")[0] for i in range(X.shape[1])]
+                  if E is not None else [])
+    title = ax.set_title("")
+    bodies: list = []
+    dt = ts[1] - ts[0] if len(ts) > 1 else 1.0
+    n_trail = max(1, round(trail / dt))
+    ax.legend(loc="upper right", fontsize=8)
+
+    def update(frame):
+        k = idx[frame]
+        for b in bodies:
+            b.remove()
+        bodies.clear()
+        k0 = max(0, k - n_trail)
+        for i, line in enumerate(trails):
+            line.set_data(X[k0:k + 1, i, 0], X[k0:k + 1, i, 1])
+            bodies.append(draw_robot(ax, X[k, i], color=robot_color(i)))
+        for i, line in enumerate(est_trails):
+            line.set_data(E[k0:k + 1, i, 0], E[k0:k + 1, i, 1])
+        title.set_text(f"t = {ts[k]:.1f} s")
+        return [*trails, *est_trails, *bodies, title]
+
+    return FuncAnimation(fig, update, frames=len(idx), interval=interval, blit=False)
+
+
+def animate_result(result: SimResult, *, frames: int = 40, trail: float = 10.0, **kw):
+    """:func:`animate_poses` for a run: every robot's true pose, estimates dashed, over the path."""
+    result = _check_result(result)
+    size = result.scenario.get("simulation", {}).get("map_size")
+    limits = ((0.0, float(size)), (0.0, float(size))) if size else None
+    return animate_poses(result.t, result.truth, path=result.path, estimates=result.estimate,
+                         labels=result.robots, frames=frames, trail=trail, limits=limits, **kw)
+
+
+def animation_html(anim) -> str:
+    """The animation as self-contained HTML/JavaScript (``to_jshtml``; needs no ffmpeg).
+
+    In a notebook: ``IPython.display.HTML(animation_html(anim))``.
+    """
+    return anim.to_jshtml(default_mode="once")

@@ -1,0 +1,318 @@
+"""Exercise checks: specific feedback for a learner's attempt, and kindness for no attempt.
+
+Every course notebook ends with a few exercises. Each exercise cell is followed
+by a check cell that calls a function from ``lfteach.exercises.<topic>``, e.g.
+``check_unicycle_step(my_unicycle_step)``. A check never raises; it returns a
+:class:`Feedback` that the notebook displays:
+
+* ``correct``: what was verified (so the learner knows the check is not empty);
+* ``incorrect``: *which* case failed, expected against got, and, where the
+  mistake is a known one, what it is ("the sign of d(alpha)/dx is flipped:
+  differentiate atan2(dy, dx) with respect to x again");
+* ``not attempted``: the exercise still holds its placeholder (a function that
+  raises ``NotImplementedError``, or a value that is ``None``/``...``). This is
+  reported kindly and is not a failure, so the exercise notebooks run in CI.
+
+This package holds the shared machinery; one module per notebook holds the checks
+(:mod:`lfteach.exercises.kinematics` and so on).
+
+Examples
+--------
+>>> import numpy as np
+>>> def double(x):
+...     return 2 * x
+>>> check_function(double, lambda x: 2 * x, [(1.0,), (np.array([1.0, 2.0]),)], name="double").status
+'correct'
+>>> def todo(x):
+...     raise NotImplementedError
+>>> print(check_function(todo, lambda x: 2 * x, [(1.0,)], name="double"))
+[not attempted] double: not attempted yet. Write your code in the exercise cell (replace the
+``raise NotImplementedError`` line), run it, then run this check again.
+"""
+
+from __future__ import annotations
+
+import html
+from collections.abc import Callable, Iterable, Sequence
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from lfteach.testing import JacobianMismatch, check_jacobian
+
+__all__ = [
+    "CORRECT",
+    "INCORRECT",
+    "NOT_ATTEMPTED",
+    "Feedback",
+    "NotAttempted",
+    "attempted",
+    "call_attempt",
+    "check_function",
+    "check_jacobian_attempt",
+    "check_value",
+    "correct",
+    "incorrect",
+    "not_attempted",
+]
+
+CORRECT, INCORRECT, NOT_ATTEMPTED = "correct", "incorrect", "not attempted"
+_ICON = {CORRECT: "✅", INCORRECT: "❌", NOT_ATTEMPTED: "✏️"}
+_COLOUR = {CORRECT: "#1a7f37", INCORRECT: "#cf222e", NOT_ATTEMPTED: "#6e7781"}
+
+
+class Feedback(NamedTuple):
+    """The outcome of one exercise check.
+
+    Attributes
+    ----------
+    status : str
+        ``"correct"``, ``"incorrect"`` or ``"not attempted"``.
+    exercise : str
+        Which exercise (a short name).
+    message : str
+        What was checked, or what is wrong and how to find it.
+    """
+
+    status: str
+    exercise: str
+    message: str
+
+    @property
+    def ok(self) -> bool:
+        """True when correct (``not attempted`` is not ok, but it is not a failure either)."""
+        return self.status == CORRECT
+
+    def __str__(self) -> str:
+        return f"[{self.status}] {self.exercise}: {self.message}"
+
+    def _repr_html_(self) -> str:
+        colour = _COLOUR[self.status]
+        body = html.escape(self.message).replace("\n", "<br>")
+        return (
+            f'<div style="border-left:4px solid {colour};padding:4px 10px;margin:4px 0">'
+            f"{_ICON[self.status]} <b>{html.escape(self.exercise)}</b> "
+            f'<span style="color:{colour}">({self.status})</span><br>{body}</div>'
+        )
+
+    def _repr_pretty_(self, p, cycle) -> None:  # IPython's plain-text display
+        p.text(str(self))
+
+
+def correct(exercise: str, message: str) -> Feedback:
+    """A passed check; ``message`` says what was verified."""
+    return Feedback(CORRECT, exercise, message)
+
+
+def incorrect(exercise: str, message: str) -> Feedback:
+    """A failed check; ``message`` says what is wrong and how to find it."""
+    return Feedback(INCORRECT, exercise, message)
+
+
+def not_attempted(exercise: str, what: str = "") -> Feedback:
+    """The kind reply to an exercise that still holds its placeholder."""
+    where = what or (
+        "Write your code in the exercise cell (replace the\n``raise NotImplementedError`` "
+        "line), run it, then run this check again."
+    )
+    return Feedback(NOT_ATTEMPTED, exercise, f"not attempted yet. {where}")
+
+
+class NotAttempted(Exception):
+    """Raised by :func:`call_attempt` when the learner's code is still the placeholder."""
+
+
+def attempted(value) -> bool:
+    """Whether a value answer has been filled in (``None`` and ``...`` are placeholders).
+
+    >>> attempted(None), attempted(...), attempted(0.0)
+    (False, False, True)
+    """
+    return value is not None and value is not Ellipsis
+
+
+def call_attempt(fn: Callable, *args, **kwargs):
+    """Call the learner's function; :class:`NotAttempted` if it is still the placeholder.
+
+    The placeholder raises ``NotImplementedError`` or returns ``None``/``...``.
+    Any other exception propagates, so :func:`check_function` can report it.
+    """
+    if fn is None or fn is Ellipsis:
+        raise NotAttempted
+    try:
+        out = fn(*args, **kwargs)
+    except NotImplementedError:
+        raise NotAttempted from None
+    if not attempted(out):
+        raise NotAttempted
+    return out
+
+
+def _fmt(value) -> str:
+    arr = np.asarray(value, dtype=float) if _numeric(value) else None
+    if arr is None:
+        return repr(value)
+    if arr.ndim == 0:
+        return f"{float(arr):.6g}"
+    return np.array2string(arr, precision=5, suppress_small=True, separator=", ")
+
+
+def _numeric(value) -> bool:
+    try:
+        np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return False
+    return True
+
+
+def _args_text(args: Sequence) -> str:
+    return ", ".join(_fmt(a) for a in args)
+
+
+def check_function(
+    fn: Callable,
+    reference: Callable,
+    cases: Iterable[Sequence],
+    *,
+    name: str,
+    rtol: float = 1e-9,
+    atol: float = 1e-9,
+    diagnose: Callable[[Any, Any, Sequence], str | None] | None = None,
+    what: str | None = None,
+) -> Feedback:
+    """Compare a learner's function with a reference on a list of argument tuples.
+
+    Parameters
+    ----------
+    fn : callable
+        The learner's function.
+    reference : callable
+        The library's version (or any trusted reference) with the same signature.
+    cases : iterable of tuple
+        Positional arguments of each call.
+    name : str
+        The exercise's name, used in the feedback.
+    rtol, atol : float
+        Tolerances of ``numpy.allclose``.
+    diagnose : callable, optional
+        ``diagnose(got, expected, args) -> str or None``: for a mismatch, a
+        sentence naming a known mistake (a flipped sign, a missing wrap).
+    what : str, optional
+        What a pass means, for the ``correct`` message.
+
+    Returns
+    -------
+    Feedback
+    """
+    cases = [tuple(c) for c in cases]
+    for args in cases:
+        expected = reference(*args)
+        try:
+            got = call_attempt(fn, *args)
+        except NotAttempted:
+            return not_attempted(name)
+        except Exception as exc:  # the learner's code failed: say how, do not crash the notebook
+            return incorrect(name, f"calling it with ({_args_text(args)}) raised {type(exc).__name__}: {exc}")
+        try:
+            g = np.asarray(got, dtype=float)
+            e = np.asarray(expected, dtype=float)
+        except (TypeError, ValueError):
+            return incorrect(
+                name,
+                f"for ({_args_text(args)}) it returned {got!r}, which is not a number "
+                f"or an array of numbers; expected {_fmt(expected)}",
+            )
+        if g.shape != e.shape:
+            return incorrect(
+                name,
+                f"for ({_args_text(args)}) the result has shape {g.shape}; "
+                f"expected shape {e.shape} ({_fmt(expected)})",
+            )
+        if not np.allclose(g, e, rtol=rtol, atol=atol, equal_nan=True):
+            msg = f"for ({_args_text(args)}) expected {_fmt(expected)}, got {_fmt(got)}."
+            hint = diagnose(got, expected, args) if diagnose is not None else None
+            if hint:
+                msg += f"\n{hint}"
+            return incorrect(name, msg)
+    return correct(name, what or f"matches the reference on all {len(cases)} test cases.")
+
+
+def check_value(
+    value,
+    expected,
+    *,
+    name: str,
+    rtol: float = 1e-6,
+    atol: float = 1e-9,
+    hint: str | None = None,
+    what: str = "",
+) -> Feedback:
+    """Compare a learner's numeric answer with the expected one.
+
+    >>> check_value(0.25, 0.25, name="variance").status
+    'correct'
+    >>> print(check_value(0.5, 0.25, name="variance", hint="a variance is a std squared"))
+    [incorrect] variance: expected 0.25, got 0.5.
+    a variance is a std squared
+    """
+    if not attempted(value):
+        return not_attempted(
+            name, "Replace ``None`` with your answer, run the cell, then run this check again."
+        )
+    try:
+        ok = np.allclose(
+            np.asarray(value, dtype=float), np.asarray(expected, dtype=float), rtol=rtol, atol=atol
+        )
+    except (TypeError, ValueError):
+        return incorrect(name, f"expected a number like {_fmt(expected)}, got {value!r}")
+    if not ok:
+        msg = f"expected {_fmt(expected)}, got {_fmt(value)}."
+        return incorrect(name, msg + (f"\n{hint}" if hint else ""))
+    return correct(name, what or f"{_fmt(value)} is right.")
+
+
+def check_jacobian_attempt(
+    jacobian: Callable,
+    model: Callable,
+    points: Iterable,
+    *,
+    name: str,
+    args: Sequence = (),
+    angular_outputs: Sequence[int] = (),
+    output_names: Sequence[str] | None = None,
+    input_names: Sequence[str] | None = None,
+    hints: dict[tuple[int, int], str] | None = None,
+) -> Feedback:
+    """Check a learner's Jacobian against central finite differences of ``model``.
+
+    Uses :func:`lfteach.testing.check_jacobian`; on a mismatch the feedback
+    names the entry, says whether its sign is flipped, and adds ``hints[(row,
+    col)]`` when there is one for that entry.
+    """
+    pts = [np.asarray(p, dtype=float) for p in points]
+    for x in pts:
+        try:
+            J = call_attempt(jacobian, x, *args)
+        except NotAttempted:
+            return not_attempted(name)
+        except Exception as exc:
+            return incorrect(name, f"calling it at x = {_fmt(x)} raised {type(exc).__name__}: {exc}")
+        try:
+            check_jacobian(
+                model,
+                lambda x_, *a, J=J: np.asarray(J, dtype=float),
+                x,
+                args=tuple(args),
+                angular_outputs=tuple(angular_outputs),
+                output_names=output_names,
+                input_names=input_names,
+            )
+        except JacobianMismatch as exc:
+            msg = f"at x = {_fmt(x)}: {exc}"
+            extra = (hints or {}).get((exc.row, exc.col))
+            if extra:
+                msg += f"\n{extra}"
+            return incorrect(name, msg)
+        except ValueError as exc:
+            return incorrect(name, f"at x = {_fmt(x)}: {exc}")
+    return correct(name, f"agrees with central finite differences at {len(pts)} states.")
