@@ -5,6 +5,7 @@
     lfteach run                          # the embedded default scenario
     lfteach run my.toml --seed 3 --out results/ --no-plots
     lfteach scenario > my.toml           # start a scenario of your own from the default
+    lfteach lab                          # open the course notebooks in JupyterLab
 
 Errors in what you give it (a bad scenario file, a bad seed, an output folder it
 cannot write) are one line on stderr and exit code 2; there is no traceback.
@@ -105,6 +106,20 @@ def build_parser() -> argparse.ArgumentParser:
         "`lfteach run`.",
     )
     scen.add_argument("--out", metavar="FILE", help="write to FILE instead of standard output")
+    lab = sub.add_parser(
+        "lab",
+        help="open the course notebooks in JupyterLab",
+        description="Start JupyterLab on the course's notebooks/ folder: work in notebooks/exercises/, "
+        "compare with notebooks/solutions/. (Reset an exercise notebook with "
+        "`python tools/make_exercises.py` or git.) Extra arguments after -- go to JupyterLab.",
+    )
+    lab.add_argument(
+        "--dir",
+        metavar="DIR",
+        help="open this folder instead of the repository's notebooks/ (e.g. a copy of your own)",
+    )
+    lab.add_argument("--dry-run", action="store_true", help="print the command instead of running it")
+    lab.add_argument("jupyter_args", nargs=argparse.REMAINDER, metavar="...", help="passed on to JupyterLab")
     return parser
 
 
@@ -195,6 +210,33 @@ def _scenario(args) -> int:
     return 0
 
 
+def course_folder() -> Path:
+    """The repository's ``notebooks/`` folder (the course comes with a clone of the repository)."""
+    folder = Path(__file__).resolve().parents[1] / "notebooks"
+    if not (folder / "exercises").is_dir():
+        raise _UsageError(
+            f"lab: the course notebooks are not next to this installation ({folder} has no exercises/): "
+            "clone the repository and install it with `pip install -e .` (see the README), or pass --dir"
+        )
+    return folder
+
+
+def _lab(args) -> int:
+    import os
+    import shlex
+
+    folder = Path(args.dir) if args.dir else course_folder()
+    if not folder.is_dir():
+        raise _UsageError(f"lab: --dir {folder}: not a folder")
+    extra = [a for a in args.jupyter_args if a != "--"]
+    cmd = [sys.executable, "-m", "jupyterlab", f"--notebook-dir={folder}", *extra]
+    if args.dry_run:
+        print(shlex.join(cmd))
+        return 0
+    os.execv(sys.executable, cmd)  # pragma: no cover - replaces this process with JupyterLab
+    return 0  # pragma: no cover
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``lfteach`` command; returns the exit code.
 
@@ -209,7 +251,7 @@ def main(argv: list[str] | None = None) -> int:
     """
     try:
         args = build_parser().parse_args(argv)
-        return _run(args) if args.command == "run" else _scenario(args)
+        return {"run": _run, "scenario": _scenario, "lab": _lab}[args.command](args)
     except (_UsageError, ScenarioError) as exc:
         message = " ".join(str(exc).split())  # one line, whatever the message
         if not message.startswith("lfteach"):
