@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-__all__ = ["ALWAYS_ALLOWED", "COURSE", "Lesson", "lesson", "taught_before"]
+__all__ = ["ALWAYS_ALLOWED", "COURSE", "Lesson", "course_map_markdown", "lesson", "taught_before"]
 
 
 class Lesson(NamedTuple):
@@ -184,3 +184,17 @@ def taught_before(number: str) -> set[str]:
         if les is target:
             break
     return allowed
+
+
+def course_map_markdown() -> str:
+    """The course map as a Markdown table (the README's, kept in sync by a test).
+
+    >>> print(course_map_markdown().splitlines()[0])
+    | notebook | idea | paper | introduces |
+    """
+    rows = ["| notebook | idea | paper | introduces |", "|---|---|---|---|"]
+    for les in COURSE:
+        link = f"[{les.number} {les.title}](notebooks/solutions/{les.slug}.ipynb)"
+        modules = ", ".join(f"`{m}`" for m in les.modules) or "—"
+        rows.append(f"| {link} | {les.idea} | {les.paper} | {modules} |")
+    return "\n".join(rows)

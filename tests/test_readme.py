@@ -117,3 +117,10 @@ def test_no_global_random_state():
         assert not legacy.search(text), f"{path.name} uses the global numpy RNG"
         assert not re.search(r"^\s*import random\b", text, flags=re.M), f"{path.name} imports random"
         assert "default_rng()" not in text.replace(">>> ", ""), f"{path.name} seeds from entropy"
+
+
+def test_readme_course_map_is_the_course():
+    from lfteach.course import course_map_markdown
+
+    block = README.split("<!-- course-map:begin -->")[1].split("<!-- course-map:end -->")[0]
+    assert block.strip() == course_map_markdown().strip(), "regenerate the README course map"
