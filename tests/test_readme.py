@@ -85,9 +85,12 @@ def test_every_import_is_declared_in_pyproject():
     meta = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
     declared = {re.split(r"[<>=!~ \[]", d)[0].lower() for d in meta["dependencies"]}
     declared |= {re.split(r"[<>=!~ \[]", d)[0].lower() for d in meta["optional-dependencies"]["test"]}
-    provided_by = {"scipy": "filterpy"}    # scipy arrives with filterpy (design card)
-    allowed = set(sys.stdlib_module_names) | {"lfteach", "conftest"} | declared
-    for path in [*ROOT.glob("lfteach/**/*.py"), *ROOT.glob("tests/**/*.py")]:
+    # arrives with a declared dependency: scipy with filterpy (design card), IPython with
+    # ipywidgets, nbformat with nbval
+    provided_by = {"scipy": "filterpy", "IPython": "ipywidgets", "nbformat": "nbval"}
+    local = {"lfteach", "conftest", "synthetic", "make_exercises", "nb"}   # the repo's own modules
+    allowed = set(sys.stdlib_module_names) | local | declared
+    for path in [*ROOT.glob("lfteach/**/*.py"), *ROOT.glob("tests/**/*.py"), *ROOT.glob("tools/*.py")]:
         for name in _imported_top_levels(path):
             ok = name in allowed or provided_by.get(name) in declared
             assert ok, f"{path.relative_to(ROOT)} imports {name!r}, which pyproject.toml does not declare"
