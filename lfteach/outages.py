@@ -789,7 +789,13 @@ def gps_monitor_init(t0: float = 0.0) -> GpsMonitorState:
 
 
 def gps_monitor_step(
-    state: GpsMonitorState, t: float, fix_valid: bool, timeout: float, robot: str = "leader"
+    state: GpsMonitorState,
+    t: float,
+    fix_valid: bool,
+    timeout: float,
+    robot: str = "leader",
+    *,
+    log: bool = True,
 ) -> tuple[GpsMonitorState, GpsStatus]:
     """Advance the persistent-GPS-outage monitor by one step.
 
@@ -814,18 +820,33 @@ def gps_monitor_step(
         From :func:`gps_monitor_init` or the previous step.
     t : float
         Time of this step in seconds, finite, not earlier than the previous step.
-    fix_valid : bool
+    fix_valid : bool or ndarray of bool, shape (B,)
         Whether this step brought a valid fix (a reader returns NaN when there
-        is none, so typically ``bool(np.isfinite(z).all())``).
+        is none, so typically ``bool(np.isfinite(z).all())``). An array runs a
+        batch of ``B`` monitors on one clock (see Notes).
     timeout : float
         GPS outage timeout in seconds, > 0 (the paper gives no value).
     robot : str, optional
         Name used in the log messages.
+    log : bool, optional
+        Whether to log the warning and the info message (default True). A
+        Monte Carlo batch passes False and counts the events instead.
 
     Returns
     -------
     state : GpsMonitorState
     status : GpsStatus
+
+    Notes
+    -----
+    **Batch.** With ``fix_valid`` an array of shape (B,) (or a state whose
+    ``t_last_valid`` and ``persistent`` are such arrays), every row is a
+    monitor of its own, all on the clock ``t``: the state's ``t_last_valid``
+    and ``persistent`` become arrays (its ``t`` stays a float), and the status
+    fields are arrays: ``status`` of str, ``event`` of str with ``""`` where
+    the single path gives None, ``time_since_fix`` of float. Row ``i`` equals
+    the single path fed row ``i`` alone (tested). With ``log`` one message is
+    logged per row with an event.
 
     Examples
     --------
@@ -836,7 +857,13 @@ def gps_monitor_step(
     ...         print(round(0.1 * k, 1), st.status, st.event)
     2.2 persistent gps_outage_persistent
     2.4 ok gps_restored
+    >>> s, st = gps_monitor_step(gps_monitor_init(), 2.0, np.array([True, False]), timeout=2.0,
+    ...                          log=False)               # two monitors at once
+    >>> st.status.tolist(), st.event.tolist()
+    (['ok', 'persistent'], ['', 'gps_outage_persistent'])
     """
+    if isinstance(fix_valid, np.ndarray) or isinstance(state.persistent, np.ndarray):
+        return _gps_monitor_batch(state, t, fix_valid, timeout, robot, log)
     t = _check_clock(t, state.t)
     valid = _check_flag("fix_valid", fix_valid)
     timeout = check_positive("timeout", timeout)
@@ -846,30 +873,84 @@ def gps_monitor_step(
         event = None
         if state.persistent:
             event = "gps_restored"
-            _log.info(
-                "%s: GPS restored at t=%.3f s after %.3f s without a valid fix",
-                robot,
-                t,
-                t - state.t_last_valid,
-            )
+            if log:
+                _log.info(
+                    "%s: GPS restored at t=%.3f s after %.3f s without a valid fix",
+                    robot,
+                    t,
+                    t - state.t_last_valid,
+                )
         return GpsMonitorState(t, False, t), GpsStatus("ok", event, 0.0)
 
     since = float(t - state.t_last_valid)
     if state.persistent:
         return GpsMonitorState(state.t_last_valid, True, t), GpsStatus("persistent", None, since)
     if since >= timeout - _TIME_TOL:
-        _log.warning(
-            "%s: persistent GPS outage at t=%.3f s (no valid fix for %.3f s, timeout %.3f s)",
-            robot,
-            t,
-            since,
-            timeout,
-        )
+        if log:
+            _log.warning(
+                "%s: persistent GPS outage at t=%.3f s (no valid fix for %.3f s, timeout %.3f s)",
+                robot,
+                t,
+                since,
+                timeout,
+            )
         return (
             GpsMonitorState(state.t_last_valid, True, t),
             GpsStatus("persistent", "gps_outage_persistent", since),
         )
     return GpsMonitorState(state.t_last_valid, False, t), GpsStatus("outage", None, since)
+
+
+def _batch_shape(name: str, shape: tuple, state, fields: tuple) -> tuple:
+    """The batch shape of a monitor step: the input's, which every state field must fit."""
+    out = shape
+    for field in fields:
+        try:
+            out = np.broadcast_shapes(out, np.shape(getattr(state, field)))
+        except ValueError:
+            raise ValueError(
+                f"state.{field} has shape {np.shape(getattr(state, field))}, which does not fit "
+                f"{name} {shape}"
+            ) from None
+    return out
+
+
+def _state_rows(name: str, value, shape: tuple, dtype) -> np.ndarray:
+    """A monitor state field as an array of the batch's shape (a scalar broadcasts)."""
+    arr = np.asarray(value, dtype=dtype)
+    try:
+        return np.broadcast_to(arr, shape)
+    except ValueError:
+        raise ValueError(f"{name} has shape {arr.shape}, which does not fit the batch {shape}") from None
+
+
+def _gps_monitor_batch(state, t, fix_valid, timeout, robot, log):
+    """:func:`gps_monitor_step` for a batch of monitors on one clock (array state and flags)."""
+    t = _check_clock(t, state.t)
+    valid = _check_bool_array("fix_valid", fix_valid)
+    timeout = check_positive("timeout", timeout)
+    robot = _check_robot(robot)
+    shape = _batch_shape("fix_valid", valid.shape, state, ("t_last_valid", "persistent"))
+    valid = np.broadcast_to(valid, shape)
+    last = _state_rows("state.t_last_valid", state.t_last_valid, shape, float)
+    was = _state_rows("state.persistent", state.persistent, shape, bool)
+    elapsed = t - last
+    becomes = ~valid & ~was & (elapsed >= timeout - _TIME_TOL)
+    restored = valid & was
+    persistent = ~valid & (was | becomes)
+    if log:
+        for i in zip(*np.nonzero(becomes), strict=True):
+            _log.warning(
+                "%s: persistent GPS outage at t=%.3f s (no valid fix for %.3f s, timeout %.3f s)",
+                robot, t, float(elapsed[i]), timeout,
+            )
+        for i in zip(*np.nonzero(restored), strict=True):
+            _log.info("%s: GPS restored at t=%.3f s after %.3f s without a valid fix", robot, t,
+                      float(elapsed[i]))
+    status = np.where(valid, "ok", np.where(persistent, "persistent", "outage"))
+    event = np.where(becomes, "gps_outage_persistent", np.where(restored, "gps_restored", ""))
+    new = GpsMonitorState(np.where(valid, t, last), persistent, t)
+    return new, GpsStatus(status, event, np.where(valid, 0.0, elapsed))
 
 
 # ------------------------------------------------------------ link monitor (§VIII)
@@ -980,6 +1061,8 @@ def link_monitor_step(
     message_stamp: float | None,
     timeout: float = PAPER_LINK_TIMEOUT,
     robot: str = "follower_1",
+    *,
+    log: bool = True,
 ) -> tuple[LinkMonitorState, LinkStatus]:
     """Advance a follower's communication-loss monitor by one step.
 
@@ -1011,18 +1094,33 @@ def link_monitor_step(
     t : float
         Time of this step (receive time), s; finite, not earlier than the
         previous step.
-    message_stamp : float or None
+    message_stamp : float or None, or ndarray of float, shape (B,)
         Time stamp of the message received this step, s, or None if none came.
+        An array runs a batch of ``B`` monitors (see Notes); there NaN stands
+        for "no message".
     timeout : float, optional
         Seconds of silence before the link is declared lost, > 0. Default 5 s,
         the paper's value.
     robot : str, optional
         Name used in the log messages.
+    log : bool, optional
+        Whether to log (default True). A Monte Carlo batch passes False.
 
     Returns
     -------
     state : LinkMonitorState
     status : LinkStatus
+
+    Notes
+    -----
+    **Batch.** With ``message_stamp`` an array of shape (B,) (or a state whose
+    fields other than ``t`` are such arrays), every row is a monitor of its
+    own, all on the clock ``t``. A NaN stamp means no message came (reason
+    ``"no_message"``: an array has no None; the single path calls a NaN stamp
+    ``"not_finite"``, with the same effect). The state's fields become arrays
+    (``t`` stays a float) and so do the status fields: ``mode``, ``event`` and
+    ``reason`` of str, with ``""`` where the single path gives None. Row ``i``
+    equals the single path fed row ``i`` alone (tested).
 
     Examples
     --------
@@ -1039,7 +1137,12 @@ def link_monitor_step(
     >>> s, st = link_monitor_step(s, 6.0, 5.9)
     >>> st.mode, st.event, round(st.message_age, 3)
     ('ok', 'comm_restored', 0.1)
+    >>> s, st = link_monitor_step(link_monitor_init(), 0.1, np.array([0.1, np.nan]), log=False)
+    >>> st.accepted.tolist(), st.reason.tolist()        # two links, the second heard nothing
+    ([True, False], ['', 'no_message'])
     """
+    if isinstance(message_stamp, np.ndarray) or isinstance(state.dead_reckoning, np.ndarray):
+        return _link_monitor_batch(state, t, message_stamp, timeout, robot, log)
     t = _check_clock(t, state.t)
     timeout = check_positive("timeout", timeout)
     robot = _check_robot(robot)
@@ -1049,16 +1152,17 @@ def link_monitor_step(
         event = None
         if state.dead_reckoning:
             event = "comm_restored"
-            _log.info(
-                "%s: communication restored at t=%.3f s (message stamped %.3f s)",
-                robot,
-                t,
-                stamp,
-            )
+            if log:
+                _log.info(
+                    "%s: communication restored at t=%.3f s (message stamped %.3f s)",
+                    robot,
+                    t,
+                    stamp,
+                )
         new = LinkMonitorState(t, stamp, False, t)
         return new, LinkStatus("ok", True, event, None, 0.0, max(0.0, t - stamp))
 
-    if reason != "no_message":
+    if reason != "no_message" and log:
         _log.debug("%s: ignored a message stamped %r at t=%.3f s (%s)", robot, stamp, t, reason)
     since = float(t - state.t_last_message)
     age = float(t - state.last_message_stamp)
@@ -1069,19 +1173,76 @@ def link_monitor_step(
             LinkStatus("dead_reckoning", False, None, reason, since, age),
         )
     if since >= timeout - _TIME_TOL:
-        _log.warning(
-            "%s: communication lost at t=%.3f s (no message for %.3f s, timeout %.3f s); "
-            "dead reckoning",
-            robot,
-            t,
-            since,
-            timeout,
-        )
+        if log:
+            _log.warning(
+                "%s: communication lost at t=%.3f s (no message for %.3f s, timeout %.3f s); "
+                "dead reckoning",
+                robot,
+                t,
+                since,
+                timeout,
+            )
         return (
             LinkMonitorState(*keep, True, t),
             LinkStatus("dead_reckoning", False, "comm_lost", reason, since, age),
         )
     return LinkMonitorState(*keep, False, t), LinkStatus("ok", False, None, reason, since, age)
+
+
+def _link_monitor_batch(state, t, message_stamp, timeout, robot, log):
+    """:func:`link_monitor_step` for a batch of monitors on one clock (NaN stamp: no message)."""
+    t = _check_clock(t, state.t)
+    timeout = check_positive("timeout", timeout)
+    robot = _check_robot(robot)
+    if message_stamp is None:
+        raise ValueError("message_stamp must be an array of stamps (NaN: no message) for a batch of monitors")
+    stamp = np.asarray(message_stamp)
+    if stamp.dtype.kind not in "iuf":
+        raise ValueError(f"message_stamp must be an array of numbers (NaN: no message), got {stamp.dtype}")
+    stamp = stamp.astype(float)
+    shape = _batch_shape("message_stamp", stamp.shape, state,
+                         ("t_last_message", "last_message_stamp", "dead_reckoning"))
+    stamp = np.broadcast_to(stamp, shape)
+    last_t = _state_rows("state.t_last_message", state.t_last_message, shape, float)
+    last_s = _state_rows("state.last_message_stamp", state.last_message_stamp, shape, float)
+    was = _state_rows("state.dead_reckoning", state.dead_reckoning, shape, bool)
+    with np.errstate(invalid="ignore"):
+        finite = np.isfinite(stamp)
+        future = finite & (stamp > t + _TIME_TOL)
+        old = finite & ~future & (stamp <= last_s + _TIME_TOL)
+        duplicate = old & (stamp >= last_s - _TIME_TOL)
+    accepted = finite & ~future & ~old
+    reason = np.where(
+        accepted, "",
+        np.where(np.isnan(stamp), "no_message",
+                 np.where(~finite, "not_finite",
+                          np.where(future, "from_future", np.where(duplicate, "duplicate", "out_of_order")))),
+    )
+    since = np.where(accepted, 0.0, t - last_t)
+    with np.errstate(invalid="ignore"):
+        age = np.where(accepted, np.maximum(0.0, t - np.where(accepted, stamp, 0.0)), t - last_s)
+    lost = ~accepted & ~was & (since >= timeout - _TIME_TOL)
+    restored = accepted & was
+    dead = ~accepted & (was | lost)
+    if log:
+        for i in zip(*np.nonzero(lost), strict=True):
+            _log.warning(
+                "%s: communication lost at t=%.3f s (no message for %.3f s, timeout %.3f s); "
+                "dead reckoning", robot, t, float(since[i]), timeout,
+            )
+        for i in zip(*np.nonzero(restored), strict=True):
+            _log.info("%s: communication restored at t=%.3f s (message stamped %.3f s)", robot, t,
+                      float(stamp[i]))
+    new = LinkMonitorState(np.where(accepted, t, last_t), np.where(accepted, stamp, last_s), dead, t)
+    status = LinkStatus(
+        np.where(dead, "dead_reckoning", "ok"),
+        accepted,
+        np.where(lost, "comm_lost", np.where(restored, "comm_restored", "")),
+        reason,
+        since,
+        age,
+    )
+    return new, status
 
 
 # ------------------------------------------------- encoder validity hold (§VII.3)

@@ -55,6 +55,8 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
+import numpy as np
+
 from lfteach._validate import _as_float, check_finite, check_nonnegative, check_positive
 
 __all__ = [
@@ -303,6 +305,15 @@ def pid_step(
     ValueError
         If ``dt`` is not > 0 and finite, or ``setpoint`` / ``feedforward`` is not finite.
 
+    Notes
+    -----
+    **Batch.** ``measurement`` (and ``setpoint``, ``feedforward``) may be
+    arrays of shape (B,), and the state's fields arrays of that shape (a
+    state from :func:`pid_init` broadcasts): then ``B`` controllers with the
+    same configuration step at once, every field of the returned state and
+    terms is an array, and row ``i`` equals the single path fed row ``i``
+    alone (tested). A Monte Carlo batch of followers uses this.
+
     Examples
     --------
     >>> cfg = PIDConfig(kp=2.0, ki=1.0, kd=0.5, output_min=-10.0, output_max=10.0)
@@ -312,7 +323,12 @@ def pid_step(
     >>> state, terms = pid_step(cfg, state, setpoint=1.0, measurement=0.2, dt=0.1)
     >>> round(terms.d, 12)                        # -K_d * 0.2 m / 0.1 s
     -1.0
+    >>> _, terms = pid_step(cfg, pid_init(cfg), 1.0, np.array([0.0, 0.5, np.nan]), 0.1)  # a batch
+    >>> terms.u, terms.held
+    (array([2.1 , 1.05, 0.  ]), array([False, False,  True]))
     """
+    if isinstance(measurement, np.ndarray) or isinstance(state.integral, np.ndarray):
+        return _pid_step_batch(config, state, setpoint, measurement, dt, feedforward)
     dt = check_positive("dt", dt)
     r = check_finite("setpoint", setpoint)
     ff = check_finite("feedforward", feedforward)
@@ -350,6 +366,65 @@ def pid_step(
     saturated = u != v
     new_state = PIDState(integral=i, previous_measurement=y, last_output=u, time_since_valid=0.0)
     return new_state, PIDTerms(u, p, i, d, ff, e, saturated, False, False)
+
+
+def _finite_array(name: str, value) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number or an array of numbers, got {value!r}") from None
+    if not np.isfinite(arr).all():
+        raise ValueError(f"{name} must be finite, got {arr.tolist()!r}")
+    return arr
+
+
+def _pid_step_batch(config, state, setpoint, measurement, dt, feedforward):
+    """:func:`pid_step` for a batch of controllers: the same arithmetic, row by row, as arrays."""
+    dt = check_positive("dt", dt)
+    r = _finite_array("setpoint", setpoint)
+    ff = _finite_array("feedforward", feedforward)
+    try:
+        y = np.asarray(measurement, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"measurement must be an array of numbers, got {measurement!r}") from None
+    I_prev, y_prev, u_prev, t_prev = (np.asarray(v, dtype=float) for v in state)
+    shape = np.broadcast_shapes(r.shape, ff.shape, y.shape, I_prev.shape, y_prev.shape, u_prev.shape,
+                                t_prev.shape)
+    r, ff, y, I_prev, y_prev, u_prev, t_prev = (
+        np.broadcast_to(a, shape) for a in (r, ff, y, I_prev, y_prev, u_prev, t_prev)
+    )
+    lo, hi = config.output_min, config.output_max
+    ok = np.isfinite(y)
+    # No measurement: hold the last command for hold_time, then stop.
+    t_missing = t_prev + dt
+    held = ~ok & (t_missing <= config.hold_time + 1e-9 * dt)
+    stopped = ~ok & ~held
+    with np.errstate(invalid="ignore", over="ignore"):  # rows without a measurement are replaced below
+        # Eq. (23): the error, P, D on the measurement, clamped I with conditional integration
+        e = r - y
+        p = config.kp * e
+        first = np.isnan(y_prev)
+        d = np.where(first, 0.0, -config.kd * (y - np.where(first, 0.0, y_prev)) / t_missing)
+        lim = config.integral_limit
+        i = np.clip(I_prev + config.ki * e * dt, -lim, lim)
+        v = ff + p + i + d
+        wind = ((v > hi) & (e > 0.0)) | ((v < lo) & (e < 0.0))
+        i = np.where(wind, I_prev, i)
+        v = np.where(wind, ff + p + i + d, v)
+        u_ok = np.clip(v, lo, hi)
+    u = np.where(ok, u_ok, np.where(held, u_prev, config.stop_output))
+    nan = np.nan
+    new_state = PIDState(
+        integral=np.where(ok, i, I_prev),
+        previous_measurement=np.where(ok, y, y_prev),
+        last_output=u,
+        time_since_valid=np.where(ok, 0.0, t_missing),
+    )
+    terms = PIDTerms(
+        u, np.where(ok, p, nan), np.where(ok, i, nan), np.where(ok, d, nan), ff.copy(),
+        np.where(ok, e, nan), ok & (u_ok != v), held, stopped,
+    )
+    return new_state, terms
 
 
 def distance_keeping_config(v_max: float = 2.0) -> PIDConfig:
@@ -449,6 +524,9 @@ def distance_keeping_step(
     dt : float
         Time step in seconds, > 0.
 
+    ``d_actual`` and ``v_leader`` may be arrays of shape (B,) with an array
+    state: a batch of followers, as in :func:`pid_step` (Notes there).
+
     Returns
     -------
     state : PIDState
@@ -473,6 +551,14 @@ def distance_keeping_step(
     >>> round(terms.u, 3)                       # slower than the leader
     0.495
     """
+    if isinstance(d_actual, np.ndarray) or isinstance(state.integral, np.ndarray):
+        d_des = check_positive("d_desired", d_desired)
+        d_act = np.asarray(d_actual, dtype=float)
+        with np.errstate(invalid="ignore"):
+            if (np.isfinite(d_act) & (d_act < 0.0)).any():
+                raise ValueError(f"d_actual must be >= 0, got {d_act[d_act < 0.0][0]!r}")
+        v_l = _finite_array("v_leader", v_leader)
+        return _pid_step_batch(config, state, -d_des, -d_act, dt, v_l)
     d_des = check_positive("d_desired", d_desired)
     d_act = _as_float("d_actual", d_actual)
     if math.isfinite(d_act) and d_act < 0.0:  # NaN/inf: a missing measurement, held

@@ -121,6 +121,25 @@ def _point(value, n: int, exact: bool = False):
     return None
 
 
+def _draws(name: str, rng, noise, shape: tuple) -> np.ndarray:
+    """The standard normal draws of a reader: from ``rng``, or the ``noise`` supplied instead.
+
+    ``noise`` lets a batch (:mod:`lfteach.montecarlo`) draw every run's noise from
+    that run's own generator up front and pass it in: the reading is the same as
+    with a generator that would have drawn exactly these numbers.
+    """
+    if noise is None:
+        return check_rng(rng).standard_normal(shape)
+    if rng is not None:
+        raise ValueError(f"{name}: give either rng or noise, not both")
+    n = np.asarray(noise, dtype=float)
+    if n.shape != shape:
+        raise ValueError(f"noise must have the shape of the reading {shape}, got {n.shape}")
+    if not np.isfinite(n).all():
+        raise ValueError("noise must be finite (standard normal draws)")
+    return n
+
+
 # --------------------------------------------------------------------------- GPS
 
 
@@ -175,11 +194,12 @@ def gps_jacobian(x) -> np.ndarray:
 
 def read_gps(
     xy_true,
-    rng: np.random.Generator,
+    rng: np.random.Generator | None = None,
     *,
     noise_std: float = 0.5,
     map_size: float | None = None,
     available=True,
+    noise=None,
 ) -> np.ndarray:
     """A noisy GPS fix of the true position, or NaN during an outage.
 
@@ -195,13 +215,17 @@ def read_gps(
     xy_true : array_like, shape (..., 2) or (..., n)
         True position in metres (only the first two entries are used).
     rng : numpy.random.Generator
-        Source of the noise.
+        Source of the noise (one ``standard_normal`` draw of shape (..., 2),
+        made whether or not the fix is available). None when ``noise`` is given.
     noise_std : float, optional
         Standard deviation of the noise on each axis, m (paper: 0.5).
     map_size : float, optional
         Side of the square map in metres; fixes are clamped to it when given.
     available : bool or array_like of bool, shape (...), optional
         False where there is no fix (an outage).
+    noise : array_like, shape (..., 2), optional
+        Standard normal draws to use instead of drawing from ``rng`` (a batch
+        that pre-draws each run's noise); the same draws give the same fix.
 
     Returns
     -------
@@ -215,8 +239,10 @@ def read_gps(
     array([10., 20.])
     >>> read_gps([10.0, 20.0], rng, available=False)
     array([nan, nan])
+    >>> read_gps([[10.0, 20.0]], noise=[[1.0, -2.0]], noise_std=0.5)   # draws given
+    array([[10.5, 19. ]])
     """
-    if (type(available) is bool and _std_ok(noise_std) and type(rng) is np.random.Generator
+    if (noise is None and type(available) is bool and _std_ok(noise_std) and type(rng) is np.random.Generator
             and (map_size is None or (isinstance(map_size, float) and 0.0 < map_size < math.inf))):
         xy1 = _point(xy_true, 2)
         if xy1 is not None:  # one fix, on floats
@@ -228,7 +254,7 @@ def read_gps(
             return np.array([z0, z1]) if available else np.array([np.nan, np.nan])
     sigma = check_nonnegative("noise_std", noise_std)
     xy = np.asarray(xy_true, dtype=float)[..., :2]
-    z = xy + sigma * check_rng(rng).standard_normal(xy.shape)
+    z = xy + sigma * _draws("read_gps", rng, noise, xy.shape)
     if map_size is not None:
         z = np.clip(z, 0.0, check_positive("map_size", map_size))
     avail = np.asarray(available, dtype=bool)
@@ -464,10 +490,11 @@ def encoder_jacobian(x, wheel_radius: float, wheel_base: float) -> np.ndarray:
 
 def read_encoders(
     wheel_speeds_true,
-    rng: np.random.Generator,
+    rng: np.random.Generator | None = None,
     *,
     noise_std: float = 0.05,
     max_wheel_speed: float | None = None,
+    noise=None,
 ) -> np.ndarray:
     """Noisy wheel-encoder readings, clamped to what the hardware can report.
 
@@ -479,11 +506,14 @@ def read_encoders(
         True ``[omega_l, omega_r]`` in rad/s (the paper's ``v / r`` for a robot
         driving straight; :func:`lfteach.kinematics.body_to_wheel` in general).
     rng : numpy.random.Generator
-        Source of the noise.
+        Source of the noise (one ``standard_normal`` draw of shape (..., 2)).
+        None when ``noise`` is given.
     noise_std : float, optional
         Standard deviation of each reading, rad/s (paper: 0.05).
     max_wheel_speed : float, optional
         Readings are clamped to ``[-max, max]`` rad/s (Eq. 29) when given.
+    noise : array_like, shape (..., 2), optional
+        Standard normal draws to use instead of drawing from ``rng``.
 
     Returns
     -------
@@ -495,7 +525,7 @@ def read_encoders(
     >>> read_encoders([5.0, 40.0], np.random.default_rng(0), noise_std=0.0, max_wheel_speed=30.0)
     array([ 5., 30.])
     """
-    if (_std_ok(noise_std) and type(rng) is np.random.Generator
+    if (noise is None and _std_ok(noise_std) and type(rng) is np.random.Generator
             and (max_wheel_speed is None
                  or (isinstance(max_wheel_speed, float) and 0.0 < max_wheel_speed < math.inf))):
         w1 = _point(wheel_speeds_true, 2, exact=True)
@@ -511,7 +541,7 @@ def read_encoders(
     w = np.asarray(wheel_speeds_true, dtype=float)
     if w.shape[-1:] != (2,):
         raise ValueError(f"wheel_speeds_true must have shape (..., 2), got {w.shape}")
-    z = w + sigma * check_rng(rng).standard_normal(w.shape)
+    z = w + sigma * _draws("read_encoders", rng, noise, w.shape)
     if max_wheel_speed is not None:
         wmax = check_positive("max_wheel_speed", max_wheel_speed)
         z = np.clip(z, -wmax, wmax)
@@ -782,11 +812,12 @@ def camera_reading_valid(
 def read_camera(
     x_true,
     leader_xy_true,
-    rng: np.random.Generator,
+    rng: np.random.Generator | None = None,
     *,
     range_std: float = 0.05,
     bearing_std: float = np.radians(1.0),
     available=True,
+    noise=None,
 ) -> np.ndarray:
     """A noisy range-and-bearing reading of the robot ahead, or NaN.
 
@@ -803,13 +834,16 @@ def read_camera(
     leader_xy_true : array_like, shape (..., 2)
         True position of the robot ahead, m.
     rng : numpy.random.Generator
-        Source of the noise.
+        Source of the noise (one ``standard_normal`` draw of shape (..., 2),
+        made whether or not the reading is available). None when ``noise`` is given.
     range_std : float, optional
         Range noise, m.
     bearing_std : float, optional
         Bearing noise, rad (default 1 degree).
     available : bool or array_like of bool, shape (...), optional
         False where the camera gives nothing (a camera fault).
+    noise : array_like, shape (..., 2), optional
+        Standard normal draws ``[range, bearing]`` to use instead of drawing from ``rng``.
 
     Returns
     -------
@@ -822,7 +856,7 @@ def read_camera(
     ...             bearing_std=0.0).round(4)
     array([5.    , 0.9273])
     """
-    if (type(available) is bool and _std_ok(range_std) and _std_ok(bearing_std)
+    if (noise is None and type(available) is bool and _std_ok(range_std) and _std_ok(bearing_std)
             and type(rng) is np.random.Generator):
         x1, l1 = _point(x_true, 3), _point(leader_xy_true, 2)
         if x1 is not None and l1 is not None:  # one reading, on floats
@@ -836,9 +870,9 @@ def read_camera(
     sr = check_nonnegative("range_std", range_std)
     sb = check_nonnegative("bearing_std", bearing_std)
     z_true = camera_model(x_true, leader_xy_true)
-    noise = check_rng(rng).standard_normal(z_true.shape) * np.array([sr, sb])
+    n = _draws("read_camera", rng, noise, z_true.shape) * np.array([sr, sb])
     z = np.empty_like(z_true)
-    z[..., 0] = np.abs(z_true[..., 0] + noise[..., 0])
-    z[..., 1] = wrap_angle(z_true[..., 1] + noise[..., 1])
+    z[..., 0] = np.abs(z_true[..., 0] + n[..., 0])
+    z[..., 1] = wrap_angle(z_true[..., 1] + n[..., 1])
     avail = np.asarray(available, dtype=bool)
     return np.where(avail[..., None], z, np.nan)

@@ -669,3 +669,102 @@ def test_hold_fast_path_still_rejects_a_nan_marked_valid():
         hold_step(hold_init(0.0), math.nan, True, 0.1, 1.0)
     with pytest.raises(ValueError, match="value must be finite"):
         hold_step(hold_init([0.0, 0.0]), np.array([1.0, np.inf]), True, 0.1, 1.0)
+
+
+# ------------------------------------------------------------------ batch monitors
+
+
+def test_gps_monitor_batch_equals_one_monitor_per_row(caplog):
+    from lfteach.outages import gps_monitor_init, gps_monitor_step
+
+    rng = np.random.default_rng(3)
+    B, n = 40, 120
+    # bursty fix flags so that many rows reach the 1 s timeout and recover
+    flags = np.ones((n, B), dtype=bool)
+    for b in range(B):
+        for _ in range(3):
+            start = rng.integers(0, n)
+            flags[start : start + rng.integers(1, 30), b] = False
+    singles = [gps_monitor_init() for _ in range(B)]
+    batch = gps_monitor_init()
+    seen = set()
+    with caplog.at_level(logging.INFO, logger="lfteach.outages"):
+        for k in range(n):
+            t = 0.1 * (k + 1)
+            batch, st = gps_monitor_step(batch, t, flags[k], 1.0, log=False)
+            assert not caplog.records  # a batch with log=False logs nothing
+            for b in range(B):
+                singles[b], one = gps_monitor_step(singles[b], t, bool(flags[k, b]), 1.0, log=False)
+                assert st.status[b] == one.status
+                assert st.event[b] == (one.event or "")
+                assert st.time_since_fix[b] == one.time_since_fix
+                assert batch.t_last_valid[b] == singles[b].t_last_valid
+                assert batch.persistent[b] == singles[b].persistent
+            seen |= set(st.event.tolist())
+    assert isinstance(batch.t, float)
+    assert {"gps_outage_persistent", "gps_restored"} <= seen
+
+
+def test_gps_monitor_batch_logs_one_message_per_row_event(caplog):
+    from lfteach.outages import gps_monitor_init, gps_monitor_step
+
+    s = gps_monitor_init()
+    with caplog.at_level(logging.INFO, logger="lfteach.outages"):
+        s, st = gps_monitor_step(s, 2.0, np.array([False, True, False]), 2.0, robot="leader")
+    assert st.event.tolist() == ["gps_outage_persistent", "", "gps_outage_persistent"]
+    assert [r.levelname for r in caplog.records] == ["WARNING", "WARNING"]
+    with pytest.raises(ValueError, match="fix_valid"):
+        gps_monitor_step(s, 2.1, np.array([1, 0]), 2.0)
+    with pytest.raises(ValueError, match="t_last_valid"):
+        gps_monitor_step(s, 2.1, np.array([True, False]), 2.0)
+
+
+def test_link_monitor_batch_equals_one_monitor_per_row(caplog):
+    from lfteach.outages import link_monitor_init, link_monitor_step
+
+    rng = np.random.default_rng(4)
+    B, n = 30, 150
+    received = rng.random((n, B)) > 0.1
+    for b in range(0, B, 3):       # a long silence on every third link: dead reckoning
+        start = rng.integers(0, n - 60)
+        received[start : start + 40, b] = False
+    late = rng.random((n, B)) < 0.05  # some messages stamped a step late (duplicates, out of order)
+    singles = [link_monitor_init() for _ in range(B)]
+    batch = link_monitor_init()
+    seen = set()
+    with caplog.at_level(logging.DEBUG, logger="lfteach.outages"):
+        for k in range(n):
+            t = 0.1 * (k + 1)
+            stamps = np.where(received[k], np.where(late[k], t - 0.1 * (1 + k % 2), t), np.nan)
+            batch, st = link_monitor_step(batch, t, stamps, 2.0, log=False)
+            assert not caplog.records
+            for b in range(B):
+                stamp = None if not received[k, b] else float(stamps[b])
+                singles[b], one = link_monitor_step(singles[b], t, stamp, 2.0, log=False)
+                assert st.mode[b] == one.mode
+                assert st.accepted[b] == one.accepted
+                assert st.event[b] == (one.event or "")
+                assert st.reason[b] == (one.reason or "")
+                assert st.time_since_message[b] == one.time_since_message
+                assert st.message_age[b] == one.message_age
+                assert batch.t_last_message[b] == singles[b].t_last_message
+                assert batch.last_message_stamp[b] == singles[b].last_message_stamp
+                assert batch.dead_reckoning[b] == singles[b].dead_reckoning
+            seen |= set(st.event.tolist()) | set(st.reason.tolist())
+    assert {"comm_lost", "comm_restored", "duplicate", "out_of_order", "no_message"} <= seen
+
+
+def test_link_monitor_batch_reports_its_events_and_logs_them(caplog):
+    from lfteach.outages import link_monitor_init, link_monitor_step
+
+    s = link_monitor_init()
+    with caplog.at_level(logging.INFO, logger="lfteach.outages"):
+        s, st = link_monitor_step(s, 5.0, np.array([np.nan, 4.9, np.inf, 6.0]), 5.0)
+        assert st.event.tolist() == ["comm_lost", "", "comm_lost", "comm_lost"]
+        assert st.reason.tolist() == ["no_message", "", "not_finite", "from_future"]
+        s, st = link_monitor_step(s, 5.1, np.array([5.1, 4.9, 5.0, np.nan]), 5.0)
+        assert st.event.tolist() == ["comm_restored", "", "comm_restored", ""]
+        assert st.reason.tolist() == ["", "duplicate", "", "no_message"]
+    assert [r.levelname for r in caplog.records] == ["WARNING"] * 3 + ["INFO"] * 2
+    with pytest.raises(ValueError, match="message_stamp"):
+        link_monitor_step(s, 5.2, np.array(["a", "b"]), 5.0)

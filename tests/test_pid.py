@@ -339,3 +339,52 @@ def test_defaults():
     assert math.isnan(state.previous_measurement) and state.last_output == 0.0
     dk = distance_keeping_config()
     assert (dk.output_min, dk.output_max) == (0.0, 2.0)
+
+
+# ------------------------------------------------------------------ batch
+
+
+@pytest.mark.parametrize("distance", [False, True])
+def test_batch_equals_one_controller_per_row(distance):
+    # every branch: first step, derivative after a gap, hold, stop, clamp, conditional integration
+    from lfteach.pid import distance_keeping_step
+
+    rng = np.random.default_rng(11)
+    B, n, dt = 25, 80, 0.1
+    cfg = PIDConfig(kp=1.5, ki=0.8, kd=0.2, integral_limit=0.6, output_min=0.0, output_max=2.0,
+                    hold_time=0.3)
+    meas = rng.uniform(0.0, 6.0, (n, B))
+    meas[rng.random((n, B)) < 0.15] = np.nan
+    meas[20:30, ::4] = np.inf          # long gaps: held, then stopped
+    ff = rng.uniform(0.0, 1.5, (n, B))
+    singles = [pid_init(cfg, integral=0.1 * b % 0.5) for b in range(B)]
+    batch = PIDState(*(np.array([getattr(s, f) for s in singles]) for f in PIDState._fields))
+    for k in range(n):
+        if distance:
+            batch, terms = distance_keeping_step(cfg, batch, 3.0, meas[k], ff[k], dt)
+        else:
+            batch, terms = pid_step(cfg, batch, 3.0, meas[k], dt, feedforward=ff[k])
+        for b in range(B):
+            if distance:
+                singles[b], one = distance_keeping_step(cfg, singles[b], 3.0, float(meas[k, b]),
+                                                        float(ff[k, b]), dt)
+            else:
+                singles[b], one = pid_step(cfg, singles[b], 3.0, float(meas[k, b]), dt,
+                                           feedforward=float(ff[k, b]))
+            for name, value in one._asdict().items():
+                np.testing.assert_equal(getattr(terms, name)[b], value, err_msg=f"{name} step {k}")
+            for name, value in singles[b]._asdict().items():
+                np.testing.assert_equal(getattr(batch, name)[b], value, err_msg=f"state {name} step {k}")
+    assert terms.u.shape == (B,)
+
+
+def test_batch_refuses_bad_input_naming_the_field():
+    from lfteach.pid import distance_keeping_config, distance_keeping_step
+
+    cfg = distance_keeping_config()
+    with pytest.raises(ValueError, match="d_actual"):
+        distance_keeping_step(cfg, pid_init(cfg), 3.0, np.array([1.0, -1.0]), np.zeros(2), 0.1)
+    with pytest.raises(ValueError, match="v_leader"):
+        distance_keeping_step(cfg, pid_init(cfg), 3.0, np.array([1.0, 2.0]), np.array([0.0, np.nan]), 0.1)
+    with pytest.raises(ValueError, match="feedforward"):
+        pid_step(cfg, pid_init(cfg), 1.0, np.array([1.0]), 0.1, feedforward=np.array([np.inf]))

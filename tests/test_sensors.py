@@ -208,3 +208,61 @@ def test_single_reading_fast_paths_equal_the_array_readers_and_draw_the_same(pos
             np.testing.assert_array_equal(fast, array)  # bit for bit
         if sensor != "encoders":
             assert np.isnan(fast[~flags]).all() and np.isfinite(fast[flags]).all()
+
+
+def test_readers_with_supplied_noise_equal_readers_drawing_it():
+    # noise= (a batch's pre-drawn standard normals) gives the reading a generator that drew
+    # the same numbers gives: per reading and stacked, with outages and clamping
+    rng = np.random.default_rng(5)
+    n_read = 50
+    poses = np.column_stack([rng.uniform(-1, 51, (n_read, 2)), rng.uniform(-4, 4, n_read)])
+    leaders = poses[:, :2] + rng.uniform(-5, 5, (n_read, 2))
+    wheels = rng.uniform(-31, 31, (n_read, 2))
+    flags = rng.random(n_read) < 0.7
+    draws = np.random.default_rng(9).standard_normal((n_read, 2))
+    cases = [
+        ("gps", {"map_size": 50.0, "noise_std": 2.0}),
+        ("encoders", {"max_wheel_speed": 30.0, "noise_std": 0.5}),
+        ("camera", {"bearing_std": 0.3, "range_std": 0.2}),
+    ]
+    for sensor, kw in cases:
+        g = np.random.default_rng(9)   # draws the same numbers, one reading at a time
+        one = []
+        for pose, leader, wheel, ok in zip(poses, leaders, wheels, flags, strict=True):
+            if sensor == "gps":
+                one.append(s.read_gps(pose, g, available=bool(ok), **kw))
+            elif sensor == "encoders":
+                one.append(s.read_encoders(wheel, g, **kw))
+            else:
+                one.append(s.read_camera(pose, leader, g, available=bool(ok), **kw))
+        one = np.array(one)
+        if sensor == "gps":
+            batch = s.read_gps(poses, noise=draws, available=flags, **kw)
+        elif sensor == "encoders":
+            batch = s.read_encoders(wheels, noise=draws, **kw)
+        else:
+            batch = s.read_camera(poses, leaders, noise=draws, available=flags, **kw)
+        assert batch.shape == (n_read, 2)
+        if sensor == "camera":
+            np.testing.assert_allclose(batch[flags, 0], one[flags, 0], rtol=1e-15, atol=0)
+            assert np.abs(angle_diff(batch[flags, 1], one[flags, 1])).max() <= 1e-12
+            assert np.isnan(batch[~flags]).all()
+        else:
+            np.testing.assert_array_equal(batch, one)
+    # by hand: 0.5 m noise, draws (1, -2) move the fix by (+0.5, -1.0)
+    np.testing.assert_array_equal(s.read_gps([[3.0, 4.0]], noise=[[1.0, -2.0]]), [[3.5, 3.0]])
+
+
+@pytest.mark.parametrize(
+    ("call", "field"),
+    [
+        (lambda: s.read_gps([[0.0, 0.0]], noise=[[0.0, 0.0, 0.0]]), "noise"),
+        (lambda: s.read_gps([[0.0, 0.0]], np.random.default_rng(0), noise=[[0.0, 0.0]]), "read_gps"),
+        (lambda: s.read_encoders([[0.0, 0.0]], noise=[[np.nan, 0.0]]), "noise"),
+        (lambda: s.read_camera([[0.0, 0.0, 0.0]], [[1.0, 1.0]], noise=[0.0, 0.0]), "noise"),
+        (lambda: s.read_camera([[0.0, 0.0, 0.0]], [[1.0, 1.0]]), "rng"),
+    ],
+)
+def test_readers_refuse_bad_supplied_noise(call, field):
+    with pytest.raises(ValueError, match=field):
+        call()
