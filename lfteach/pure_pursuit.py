@@ -223,6 +223,88 @@ def _lookahead(path: Path, px: float, py: float, L: float, s0: float, window: fl
     return Ax + t * Dx, Ay + t * Dy, s_p, s_A + t * math.sqrt(a), False
 
 
+@functools.lru_cache(maxsize=32)
+def _path_arrays(path: Path):
+    """The table of :func:`_path_table` as numpy arrays, for a batch of robots: (xs, ys, cum, seg)."""
+    xs, ys, cum, segments = _path_table(path)
+    return np.array(xs), np.array(ys), np.array(cum), np.array(segments).T.copy()
+
+
+def _first_true(mask: np.ndarray) -> np.ndarray:
+    """Index of the first True along the last axis (the axis length where there is none)."""
+    return np.where(mask.any(axis=-1), mask.argmax(axis=-1), mask.shape[-1])
+
+
+def _lookahead_batch(path: Path, px, py, L: float, s0, window: float):
+    """:func:`_lookahead` for B robots at once: the same search and formulas, as arrays (B,)."""
+    xs, ys, cum, (sax, say, sdx, sdy, sn, sc) = _path_arrays(path)
+    length = path.length
+    n_seg, n_pts = sn.size, xs.size
+    B = px.shape[0]
+    rows = np.arange(B)
+    # the projection on the window [lo, hi]: every overlapping segment at once (_project)
+    lo = np.minimum(np.maximum(s0, 0.0), length)
+    hi = np.minimum(np.maximum(s0 + window, 0.0), length)
+    i0 = np.minimum(np.searchsorted(cum[1:], lo, side="left"), n_seg - 1)
+    i1 = np.maximum(np.searchsorted(cum[:n_seg], hi, side="right") - 1, i0)
+    width = int((i1 - i0).max()) + 1 if B else 1
+    idx = i0[:, None] + np.arange(width)
+    inside = idx <= i1[:, None]
+    idx = np.minimum(idx, n_seg - 1)
+    ax, ay, dx, dy, n, c = sax[idx], say[idx], sdx[idx], sdy[idx], sn[idx], sc[idx]
+    ex, ey = px[:, None] - ax, py[:, None] - ay
+    along = np.clip((ex * dx + ey * dy) / n, 0.0, n)
+    s = np.clip(c + along, lo[:, None], hi[:, None])
+    t = (s - c) / n
+    ex = ax + t * dx - px[:, None]
+    ey = ay + t * dy - py[:, None]
+    d2 = np.where(inside, ex * ex + ey * ey, np.inf)
+    s_p = s[rows, d2.argmin(axis=1)]  # the first of equally close points, as the loop
+    # the projection's point (Path.point_at)
+    i = np.minimum(np.maximum(np.searchsorted(cum, s_p, side="right") - 1, 0), n_seg - 1)
+    t = (s_p - sc[i]) / sn[i]
+    qx, qy = sax[i] + t * sdx[i], say[i] + t * sdy[i]
+    off_path = np.hypot(qx - px, qy - py) >= L
+    # the first vertex after the projection at or beyond L, a few vertices at a time
+    k0 = np.searchsorted(cum, s_p, side="right")
+    k = np.full(B, n_pts)
+    todo = ~off_path
+    start = k0.copy()
+    chunk = 8
+    while todo.any():
+        r = np.flatnonzero(todo)
+        kk = start[r, None] + np.arange(chunk)
+        ok = kk < n_pts
+        kk = np.minimum(kk, n_pts - 1)
+        out = ok & (np.hypot(xs[kk] - px[r, None], ys[kk] - py[r, None]) >= L)
+        j = _first_true(out)
+        found = j < chunk
+        k[r[found]] = start[r[found]] + j[found]
+        spent = ~found & ~ok[:, -1]  # ran past the last vertex: the rest of the path is inside
+        todo[r[found | spent]] = False
+        start[r] += chunk
+        chunk *= 2
+    at_end = ~off_path & (k == n_pts)
+    kc = np.minimum(k, n_pts - 1)
+    first = k == k0
+    Ax = np.where(first, qx, xs[kc - 1])
+    Ay = np.where(first, qy, ys[kc - 1])
+    s_A = np.where(first, s_p, cum[kc - 1])
+    Dx, Dy = xs[kc] - Ax, ys[kc] - Ay
+    ex, ey = Ax - px, Ay - py
+    a = Dx * Dx + Dy * Dy
+    b = 2.0 * (Dx * ex + Dy * ey)
+    cq = ex * ex + ey * ey - L * L
+    cross = ~off_path & ~at_end
+    a_safe = np.where(cross, a, 1.0)
+    tt = (-b + np.sqrt(np.maximum(b * b - 4.0 * a_safe * cq, 0.0))) / (2.0 * a_safe)
+    tt = np.minimum(np.maximum(tt, 0.0), 1.0)
+    tx = np.where(off_path, qx, np.where(at_end, xs[-1], Ax + tt * Dx))
+    ty = np.where(off_path, qy, np.where(at_end, ys[-1], Ay + tt * Dy))
+    s_t = np.where(off_path, s_p, np.where(at_end, length, s_A + tt * np.sqrt(a_safe)))
+    return tx, ty, s_p, s_t, at_end
+
+
 def _to_robot_frame(pose: np.ndarray, target: np.ndarray):
     """Target coordinates ``(x_r, y_r)`` in the robot's frame: x forward, y to the left."""
     th = pose[..., 2]
@@ -575,10 +657,15 @@ def pure_pursuit_step(path: Path, pose, progress: float, *, lookahead: float, sp
     ----------
     path : Path
         The path to follow.
-    pose : array_like, shape (3,)
+    pose : array_like, shape (3,) or (B, 3)
         Robot pose ``[x, y, theta]`` (m, m, rad): the estimate, for a real robot.
-    progress : float
-        Progress from the previous step (m), >= 0; 0 at the start.
+        Poses ``(B, 3)`` with progresses ``(B,)`` run ``B`` robots on the same
+        path at once (a Monte Carlo batch): every field of the command is then
+        an array with the batch axis first, and row ``i`` equals the step of
+        robot ``i`` alone (tested).
+    progress : float or array_like, shape (B,)
+        Progress from the previous step (m), >= 0; 0 at the start. An array
+        of one progress per robot selects the batch.
     lookahead : float
         Lookahead distance ``L_d`` (m), > 0. The project default is 2 m.
     speed : float
@@ -605,7 +692,15 @@ def pure_pursuit_step(path: Path, pose, progress: float, *, lookahead: float, sp
     ...                         max_wheel_speed=30.0)
     >>> cmd.v, round(cmd.kappa, 4), cmd.done      # 1 m left of the path: turn right
     (1.0, -0.5, False)
+    >>> cmds = pure_pursuit_step(straight(), [[10.0, 26.0, 0.0], [10.0, 24.0, 0.0]], [0.0, 0.0],
+    ...                          lookahead=2.0, speed=1.0, wheel_radius=0.05, wheel_base=0.3,
+    ...                          max_wheel_speed=30.0)
+    >>> cmds.kappa.round(4)                       # a batch: one robot left of the path, one right
+    array([-0.5,  0.5])
     """
+    if not isinstance(progress, float | int) and np.ndim(progress) == 1:
+        return _pure_pursuit_batch(path, pose, progress, lookahead, speed, wheel_radius, wheel_base,
+                                   max_wheel_speed, goal_tolerance, search_window)
     path = _check_path(path)
     px, py, th = _floats("pose", pose, 3)
     L = _positive("lookahead", lookahead)
@@ -647,3 +742,48 @@ def pure_pursuit_step(path: Path, pose, progress: float, *, lookahead: float, sp
             scale = wmax / fastest
             v, omega = v * scale, omega * scale
     return PurePursuitCommand(v, omega, kappa, np.array([tx, ty]), s_p, at_end, done)
+
+
+def _pure_pursuit_batch(path, pose, progress, lookahead, speed, wheel_radius, wheel_base,
+                        max_wheel_speed, goal_tolerance, search_window) -> PurePursuitCommand:
+    """:func:`pure_pursuit_step` for poses (B, 3): the same formulas, as arrays."""
+    path = _check_path(path)
+    x = check_vector("pose", pose, 3)
+    B = x.shape[0]
+    prog = np.asarray(progress, dtype=float)
+    if x.ndim != 2 or prog.shape != (B,):
+        raise ValueError(f"pose must have shape (B, 3) with progress (B,), got {x.shape} and {prog.shape}")
+    if not (np.isfinite(prog).all() and (prog >= 0.0).all()):
+        raise ValueError(f"progress must be finite and >= 0, got {prog.tolist()!r}")
+    L = check_positive("lookahead", lookahead)
+    v_cruise = check_nonnegative("speed", speed)
+    r = check_positive("wheel_radius", wheel_radius)
+    b = check_positive("wheel_base", wheel_base)
+    wmax = check_positive("max_wheel_speed", max_wheel_speed)
+    tol = check_positive("goal_tolerance", goal_tolerance)
+    window = 3.0 * L if search_window is None else check_positive("search_window", search_window)
+    s0 = np.minimum(np.broadcast_to(prog, (B,)), path.length)
+    px, py, th = x[:, 0], x[:, 1], x[:, 2]
+    tx, ty, s_p, _, at_end = _lookahead_batch(path, px, py, L, s0, window)
+    c, s = np.cos(th), np.sin(th)
+    dx, dy = tx - px, ty - py
+    x_r, y_r = c * dx + s * dy, -s * dx + c * dy
+    d = np.hypot(x_r, y_r)
+    behind = (x_r < 0.0) & (d >= 1e-3)
+    d2 = x_r**2 + y_r**2
+    near = d2 < 1e-3 * 1e-3
+    with np.errstate(divide="ignore", invalid="ignore"):  # the rows where d is 0 are replaced
+        ahead = np.where(near, 0.0, 2.0 * y_r / np.where(near, 1.0, d2))  # Eq. (26), erratum 3
+        kappa = np.where(behind, np.where(y_r < 0.0, -2.0 / d, 2.0 / d), ahead)
+    xs, ys = _path_table(path)[:2]
+    d_end = np.hypot(xs[-1] - px, ys[-1] - py)
+    done = at_end & (d_end <= tol)
+    v = np.where(at_end, v_cruise * np.minimum(1.0, d_end / L), v_cruise)
+    omega = v * kappa
+    half_track = omega * b / 2.0
+    fastest = np.maximum(np.abs((v - half_track) / r), np.abs((v + half_track) / r))
+    scale = np.where(fastest > wmax, wmax / np.where(fastest > wmax, fastest, 1.0), 1.0)
+    fast = fastest > wmax
+    v = np.where(done, 0.0, np.where(fast, v * scale, v))
+    omega = np.where(done, 0.0, np.where(fast, omega * scale, omega))
+    return PurePursuitCommand(v, omega, kappa, np.stack([tx, ty], axis=-1), s_p, at_end, done)

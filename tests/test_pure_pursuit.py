@@ -511,3 +511,50 @@ def test_pure_pursuit_step_equals_the_array_composition(name):
         assert all(type(a) is float for a in (cmd.v, cmd.omega, cmd.kappa, cmd.progress))
         outcomes.add((done, abs(omega) > 1e-9 and abs(v) < kw["speed"] - 1e-9 and not at_end))
     assert (False, True) in outcomes  # wheel saturation was exercised (path permitting)
+
+
+# ------------------------------------------------------------------ batch
+
+
+@pytest.mark.parametrize("make", [figure_eight, lane_change, straight])
+def test_batch_step_equals_one_step_per_robot(make):
+    # poses near the path, far off it, facing backwards, near the end; progress anywhere
+    path = make()
+    rng = np.random.default_rng(21)
+    B = 300
+    s = rng.uniform(0.0, path.length, B)
+    xy = np.array([path.point_at(v) for v in s]) + rng.normal(0.0, 1.0, (B, 2))
+    xy[::10] += rng.normal(0.0, 6.0, (len(xy[::10]), 2))            # far off the path
+    theta = rng.uniform(-np.pi, np.pi, B)
+    progress = np.maximum(s - rng.uniform(0.0, 2.0, B), 0.0)
+    progress[::7] = path.length - rng.uniform(0.0, 1.5, len(progress[::7]))   # the final approach
+    xy[::7] = path.points[-1] + rng.normal(0.0, 0.3, (len(xy[::7]), 2))
+    poses = np.column_stack([xy, theta])
+    kw = dict(lookahead=2.0, speed=1.4, wheel_radius=0.05, wheel_base=0.3, max_wheel_speed=30.0,
+              goal_tolerance=0.2)
+    batch = pure_pursuit_step(path, poses, progress, **kw)
+    assert batch.v.shape == (B,) and batch.target.shape == (B, 2)
+    seen = set()
+    for i in range(B):
+        one = pure_pursuit_step(path, poses[i], float(progress[i]), **kw)
+        for name in ("v", "omega", "kappa", "progress"):
+            np.testing.assert_allclose(getattr(batch, name)[i], getattr(one, name), rtol=1e-12, atol=1e-12,
+                                       err_msg=f"{name} of robot {i}")
+        np.testing.assert_allclose(batch.target[i], one.target, rtol=1e-12, atol=1e-12)
+        assert batch.at_end[i] == one.at_end and batch.done[i] == one.done
+        seen |= {("at_end", one.at_end), ("done", one.done), ("behind", one.target is not None and (
+            (one.target - poses[i, :2]) @ [np.cos(poses[i, 2]), np.sin(poses[i, 2])] < 0))}
+        seen.add(("saturated", abs(one.v) < 1.4 and not one.at_end))
+    # every branch met at least once
+    assert {("at_end", True), ("done", True), ("behind", True), ("saturated", True)} <= seen
+
+
+def test_batch_step_refuses_bad_input_by_name():
+    p = straight()
+    kw = dict(lookahead=2.0, speed=1.0, wheel_radius=0.05, wheel_base=0.3, max_wheel_speed=30.0)
+    with pytest.raises(ValueError, match="progress"):
+        pure_pursuit_step(p, np.zeros((2, 3)), np.array([0.0, -1.0]), **kw)
+    with pytest.raises(ValueError, match="pose"):
+        pure_pursuit_step(p, np.zeros((2, 3)), np.zeros(3), **kw)
+    with pytest.raises(ValueError, match="pose"):
+        pure_pursuit_step(p, [[0.0, np.nan, 0.0]], np.zeros(1), **kw)
