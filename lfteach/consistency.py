@@ -37,7 +37,9 @@ verdict (:func:`consistency_verdict`) allows for both:
 
 NEES catches faults that NIS misses. With a flipped sign of ``d alpha / d y``
 the camera innovations still look plausible, yet the state errors do not match
-``P``. The reverse also happens: NIS is all a robot has outside simulation.
+``P``. The reverse happens too: with ``Q`` ten times too large the NEES can
+still scrape through while the NIS sits below its band. And NIS is all a robot
+has outside simulation.
 
 The wheel encoders give no NIS in the simulation's default design (erratum 2,
 design a): they are the prediction's *input*, not a measurement, so there is no
