@@ -254,6 +254,12 @@ class SimResult:
         copied through JSON, so tuples become lists. If it has ``"faults"``,
         that is a list of ``{"kind", "robot", "start", "end"}`` dicts
         (scripted windows ``start <= t < end``, s).
+    spawn_key : tuple of int, optional
+        Spawn key of the run's ``numpy.random.SeedSequence``: ``()`` (the
+        default) for a run seeded with the int ``seed``, ``(i,)`` for run ``i``
+        of a Monte Carlo batch (:mod:`lfteach.montecarlo`), which
+        ``simulate(scenario, numpy.random.SeedSequence(seed, spawn_key=(i,)))``
+        reproduces. Each entry >= 0.
 
     Raises
     ------
@@ -313,6 +319,7 @@ class SimResult:
     seed: int
     events: tuple[Event, ...]
     scenario: dict
+    spawn_key: tuple[int, ...] = ()
 
     # ------------------------------------------------------------------ validation
 
@@ -322,6 +329,10 @@ class SimResult:
         put(self, "dt", dt)
         put(self, "desired_distance", check_positive("desired_distance", self.desired_distance))
         put(self, "seed", check_count("seed", self.seed))
+        key = self.spawn_key
+        if isinstance(key, str | bytes) or not hasattr(key, "__iter__"):
+            raise ValueError(f"spawn_key must be a tuple of integers >= 0, got {key!r}")
+        put(self, "spawn_key", tuple(check_count(f"spawn_key[{i}]", k) for i, k in enumerate(key)))
 
         robots = self.robots
         if isinstance(robots, str) or not all(isinstance(r, str) for r in robots):
@@ -440,9 +451,10 @@ class SimResult:
         return copy
 
     def __repr__(self) -> str:
+        key = f", spawn_key={self.spawn_key}" if self.spawn_key else ""
         return (
             f"SimResult(robots={self.robots}, n_steps={self.n_steps}, dt={self.dt}, "
-            f"seed={self.seed}, events={len(self.events)})"
+            f"seed={self.seed}{key}, events={len(self.events)})"
         )
 
     # ------------------------------------------------------------------ basics
@@ -699,8 +711,10 @@ class SimResult:
         Every array is stored as it is; the events as four arrays
         (``event_t`` float, ``event_robot``/``event_kind``/``event_detail``
         fixed-width unicode), ``robots`` as a unicode array, the scenario as a
-        JSON string in a 0-d unicode array, the scalars as 0-d arrays, and a
-        ``format_version``. No array has object dtype.
+        JSON string in a 0-d unicode array, the scalars as 0-d arrays, the
+        ``spawn_key`` as an int64 array (only when it is not empty, so a file
+        of an int-seeded run is as before), and a ``format_version``. No array
+        has object dtype.
 
         Parameters
         ----------
@@ -734,6 +748,8 @@ class SimResult:
             event_detail=np.array([e.detail for e in ev], dtype=str),
             scenario=np.array(json.dumps(self.scenario), dtype=str),
         )
+        if self.spawn_key:
+            arrays["spawn_key"] = np.array(self.spawn_key, dtype=np.int64)
         try:
             np.savez_compressed(p, **arrays)
         except OSError as exc:
@@ -778,6 +794,12 @@ class SimResult:
                     values[key] = data[key]
                 except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
                     raise ValueError(f"{p}: cannot read key {key!r} ({exc})") from None
+            spawn_key = ()
+            if "spawn_key" in data.files:
+                raw = data["spawn_key"]
+                if raw.ndim != 1 or raw.dtype.kind not in "iu":
+                    raise ValueError(f"{p}: spawn_key must be a 1-D integer array, got {raw.dtype}")
+                spawn_key = tuple(raw.tolist())
         version = values.pop("format_version")
         if version.shape != () or version.dtype.kind not in "iu" or int(version) != FORMAT_VERSION:
             raise ValueError(f"{p}: format_version must be {FORMAT_VERSION}, got {version!r}")
@@ -797,6 +819,7 @@ class SimResult:
                 seed=int(values.pop("seed")),
                 events=events,
                 scenario=scenario,
+                spawn_key=spawn_key,
                 **values,
             )
         except (TypeError, ValueError) as exc:

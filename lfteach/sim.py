@@ -117,7 +117,7 @@ from lfteach.sensors import (
     read_gps,
 )
 
-__all__ = ["ENCODER_FAULT_INFLATION", "ENCODER_HOLD_TIME", "Message", "simulate"]
+__all__ = ["ENCODER_FAULT_INFLATION", "ENCODER_HOLD_TIME", "STREAMS", "Message", "robot_streams", "simulate"]
 
 #: How long (s) an invalid encoder reading is bridged by the last valid one (§VII.3).
 ENCODER_HOLD_TIME = 0.5
@@ -126,7 +126,8 @@ ENCODER_HOLD_TIME = 0.5
 ENCODER_FAULT_INFLATION = 100.0
 
 _GPS_CODES = {"ok": GPS_OK, "outage": GPS_OUTAGE, "persistent": GPS_PERSISTENT}
-_STREAMS = ("init", "encoders", "gps", "gps_outages", "camera", "link")
+#: The random streams of each robot, in the order they are spawned (:func:`robot_streams`).
+STREAMS = ("init", "encoders", "gps", "gps_outages", "camera", "link")
 
 
 @dataclass(frozen=True, slots=True)
@@ -322,6 +323,24 @@ class _Robot:
     message: Message | None = None  # this step's broadcast
 
 
+def robot_streams(seed: int, spawn_key: tuple[int, ...], n_robots: int) -> list[dict]:
+    """The random streams of one run: per robot a dict of Generators named as in ``STREAMS``.
+
+    ``numpy.random.default_rng(SeedSequence(seed, spawn_key=spawn_key))`` spawns
+    one generator per robot, and each of those one per stream, so each robot's
+    sensors, outages and link draw from their own stream. Not validated:
+    :func:`simulate` and :func:`lfteach.montecarlo.run` check the seed first.
+
+    Examples
+    --------
+    >>> streams = robot_streams(0, (), 3)
+    >>> len(streams), sorted(streams[0]) == sorted(STREAMS)
+    (3, True)
+    """
+    root = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=spawn_key))
+    return [dict(zip(STREAMS, g.spawn(len(STREAMS)), strict=True)) for g in root.spawn(n_robots)]
+
+
 def _initial_poses(scenario: Scenario) -> list[tuple[float, float, float]]:
     """Leader at the start of its path; follower k a distance k d behind it, same heading."""
     path = scenario.path
@@ -334,15 +353,25 @@ def _initial_poses(scenario: Scenario) -> list[tuple[float, float, float]]:
     ]
 
 
-def _check_seed(seed) -> int:
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+def _check_seed(seed) -> tuple[int, tuple[int, ...]]:
+    """``(entropy, spawn_key)`` of a seed: a non-negative int, or a SeedSequence made from one."""
+    if isinstance(seed, np.random.SeedSequence):
+        entropy, key = seed.entropy, tuple(seed.spawn_key)
+        if (isinstance(entropy, bool) or not isinstance(entropy, int | np.integer)
+                or not 0 <= entropy < 2**63 or seed.pool_size != np.random.SeedSequence().pool_size):
+            raise ValueError(
+                "seed must be a non-negative integer or a SeedSequence made from one "
+                f"(SeedSequence(seed) or its spawn), got entropy {entropy!r}"
+            )
+        return int(entropy), tuple(int(k) for k in key)
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
-    return int(seed)
+    return int(seed), ()
 
 
 def simulate(
     scenario: Scenario | None = None,
-    seed: int | None = None,
+    seed: int | np.random.SeedSequence | None = None,
     *,
     progress: Callable[[int], object] | None = None,
 ) -> SimResult:
@@ -358,8 +387,14 @@ def simulate(
     ----------
     scenario : Scenario, optional
         From :func:`lfteach.load_scenario`; default: the embedded default scenario.
-    seed : int, optional
+    seed : int or numpy.random.SeedSequence, optional
         Seed of every random draw, >= 0. Default: ``scenario.simulation.seed``.
+        A ``SeedSequence`` made from an int seed, such as run ``i`` of a Monte
+        Carlo batch, ``SeedSequence(seed).spawn(n_runs)[i]``
+        (:func:`lfteach.montecarlo.run`), is used through its entropy and
+        spawn key only (as ``SeedSequence(entropy, spawn_key=key)``), and the
+        result records both (``SimResult.seed``, ``SimResult.spawn_key``). An
+        int seed is the same as ``SeedSequence(seed)``.
     progress : callable, optional
         Called now and then with the number of steps done since the last call
         (``tqdm``'s ``update`` fits).
@@ -383,6 +418,9 @@ def simulate(
     (201, 3, 3)
     >>> bool((result.position_error()[:, 0] < 1.5).all())
     True
+    >>> run_3 = simulate(sc, seed=np.random.SeedSequence(1).spawn(10)[3])   # run 3 of a batch
+    >>> run_3.seed, run_3.spawn_key
+    (1, (3,))
     """
     if scenario is None:
         scenario = load_scenario()
@@ -390,15 +428,15 @@ def simulate(
         raise ValueError(
             f"scenario must be a lfteach Scenario (see load_scenario), got {type(scenario).__name__}"
         )
-    seed = scenario.simulation.seed if seed is None else _check_seed(seed)
-    return _Run(scenario, seed).run(progress)
+    seed, key = (scenario.simulation.seed, ()) if seed is None else _check_seed(seed)
+    return _Run(scenario, seed, key).run(progress)
 
 
 class _Run:
     """The state of one run; :meth:`run` is the time loop."""
 
-    def __init__(self, sc: Scenario, seed: int):
-        self.sc, self.seed = sc, seed
+    def __init__(self, sc: Scenario, seed: int, spawn_key: tuple[int, ...] = ()):
+        self.sc, self.seed, self.spawn_key = sc, seed, spawn_key
         sim, rob, sen, est, fol = sc.simulation, sc.robot, sc.sensors, sc.estimator, sc.followers
         self.dt, self.N = sim.dt, sim.n_steps + 1
         self.names = sc.robot_names
@@ -425,10 +463,10 @@ class _Run:
             if f.end <= ts[-1] + 1e-9:
                 self._event(f.end, f.robot, "fault_end", what)
         none = np.zeros(self.N, dtype=bool)
-        streams = np.random.default_rng(seed).spawn(len(self.names))
+        streams = robot_streams(seed, spawn_key, len(self.names))
         self.robots: list[_Robot] = []
         for i, (name, pose) in enumerate(zip(self.names, _initial_poses(sc), strict=True)):
-            rngs = dict(zip(_STREAMS, streams[i].spawn(len(_STREAMS)), strict=True))
+            rngs = streams[i]
             x0 = tuple(
                 p + s * n for p, s, n in zip(pose, p_std, rngs["init"].standard_normal(3), strict=True)
             )
@@ -720,6 +758,7 @@ class _Run:
             seed=self.seed,
             events=events,
             scenario=self.sc.to_dict(),
+            spawn_key=self.spawn_key,
         )
 
 

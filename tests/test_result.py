@@ -542,3 +542,19 @@ def test_summary_table_rejects_something_else():
         summary_table({"seed": 0, "duration_s": 1.0, "dt_s": 0.1, "n_steps": 2, "event_counts": {}})
     with pytest.raises(ValueError, match=r"^metrics must be the dict"):
         summary_table([1, 2])
+
+
+def test_spawn_key_is_kept_checked_and_round_trips(tmp_path, make_fields):
+    fields = make_fields()
+    plain = SimResult(**fields)
+    assert plain.spawn_key == ()
+    keyed = SimResult(**fields, spawn_key=[4])
+    assert keyed.spawn_key == (4,) and "spawn_key=(4,)" in repr(keyed)
+    back = load_result(keyed.save(tmp_path / "keyed"))
+    assert back.spawn_key == (4,)
+    with np.load(plain.save(tmp_path / "plain"), allow_pickle=False) as data:
+        assert "spawn_key" not in data.files        # an int-seeded run's file is as before
+    assert load_result(tmp_path / "plain.npz").spawn_key == ()
+    for bad in ([-1], "3", [1.5], 7):
+        with pytest.raises(ValueError, match="spawn_key"):
+            SimResult(**fields, spawn_key=bad)

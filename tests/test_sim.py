@@ -297,3 +297,27 @@ def test_invalid_camera_readings_are_rejected_and_counted(scenario):
     assert np.all(np.isnan(res.camera_nis[:, 1:][outside]))
     assert res.metrics()["event_counts"]["measurement_rejected"] == len(rejected) == outside.sum()
     assert np.isfinite(res.estimate).all()
+
+
+def test_a_seed_sequence_seed_is_its_entropy_and_spawn_key(scenario):
+    short = scenario.with_values({"simulation": {"duration": 3.0}})
+    plain = simulate(short, seed=5)
+    same = simulate(short, seed=np.random.SeedSequence(5))
+    assert same.seed == 5 and same.spawn_key == () and np.array_equal(same.estimate, plain.estimate)
+    child = np.random.SeedSequence(5).spawn(4)[2]
+    run = simulate(short, seed=child)
+    assert (run.seed, run.spawn_key) == (5, (2,))
+    again = simulate(short, seed=np.random.SeedSequence(5, spawn_key=(2,)))
+    assert np.array_equal(run.estimate, again.estimate) and np.array_equal(run.gps, again.gps, equal_nan=True)
+    assert not np.array_equal(run.estimate, plain.estimate)
+    # a SeedSequence that already spawned children still gives the run of its (entropy, key)
+    used = np.random.SeedSequence(5, spawn_key=(2,))
+    used.spawn(3)
+    assert np.array_equal(simulate(short, seed=used).estimate, run.estimate)
+
+
+@pytest.mark.parametrize("seed", [np.random.SeedSequence(), np.random.SeedSequence([1, 2]),
+                                  np.random.SeedSequence(3, pool_size=8)])
+def test_bad_seed_sequence(scenario, seed):
+    with pytest.raises(ValueError, match="seed"):
+        simulate(scenario, seed=seed)
