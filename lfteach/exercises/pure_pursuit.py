@@ -1,0 +1,224 @@
+"""Checks for the exercises of notebook 09 (pure pursuit, Eq. 26 and erratum 3).
+
+The curvature is compared with :func:`lfteach.pure_pursuit.pure_pursuit_curvature`;
+the checks name the usual mistakes: the paper's bicycle steering angle where a
+differential drive needs a curvature, a flipped sign, a target left in the world
+frame, a missing square.
+
+Examples
+--------
+>>> from lfteach.pure_pursuit import pure_pursuit_curvature
+>>> check_curvature(pure_pursuit_curvature).status
+'correct'
+>>> def world_frame(pose, target):
+...     dx, dy = target[0] - pose[0], target[1] - pose[1]
+...     return 2 * dy / (dx**2 + dy**2)
+>>> print(check_curvature(world_frame).message)     # doctest: +ELLIPSIS
+for ([0., 0., 2.], [2., 1.]) expected -0.893897, got 0.4.
+The target is still in the world frame: ...
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from lfteach.exercises import Feedback, attempted, check_function, check_value, incorrect
+from lfteach.pure_pursuit import pure_pursuit_curvature
+
+__all__ = ["check_curvature", "check_robot_frame", "check_target_curvature", "robot_frame"]
+
+
+def robot_frame(pose, point) -> np.ndarray:
+    """A world point in the robot's frame: x forward, y to the left.
+
+    ``[x_r, y_r] = R(-theta) (point - position)``, with ``R(-theta)`` the rotation
+    by minus the heading.
+
+    Parameters
+    ----------
+    pose : array_like, shape (3,)
+        Robot pose ``[x, y, theta]`` (m, m, rad).
+    point : array_like, shape (2,)
+        Point ``[x, y]`` in the world frame, m.
+
+    Returns
+    -------
+    ndarray, shape (2,)
+        ``[x_r, y_r]``, m.
+
+    Examples
+    --------
+    >>> robot_frame([1.0, 2.0, np.pi / 2], [0.0, 4.0]).round(12)   # 2 m ahead, 1 m to the left
+    array([2., 1.])
+    """
+    x, y, th = (float(v) for v in np.asarray(pose, dtype=float)[:3])
+    dx, dy = np.asarray(point, dtype=float)[:2] - (x, y)
+    c, s = math.cos(th), math.sin(th)
+    return np.array([c * dx + s * dy, -s * dx + c * dy])
+
+
+def _close(a, b) -> bool:
+    try:
+        return bool(np.allclose(np.asarray(a, dtype=float), np.asarray(b, dtype=float),
+                                rtol=1e-9, atol=1e-9))
+    except (TypeError, ValueError):
+        return False
+
+
+# Headings away from 0 (so a target left in the world frame shows), both sides, a
+# distance != 1 (so a missing square shows), a target straight ahead.
+_CURVATURE_CASES = [
+    (np.array([0.0, 0.0, 2.0]), np.array([2.0, 1.0])),
+    (np.array([1.0, 2.0, 0.3]), np.array([4.0, 2.0])),
+    (np.array([5.0, 5.0, -2.5]), np.array([3.0, 2.0])),
+    (np.array([0.0, 0.0, 0.0]), np.array([3.0, 0.0])),
+    (np.array([-1.0, 4.0, 3.0]), np.array([-4.0, 5.0])),
+]
+
+
+def _diagnose_curvature(got, expected, args):
+    pose, target = args
+    x_r, y_r = robot_frame(pose, target)
+    d2 = x_r**2 + y_r**2
+    dx, dy = target - pose[:2]
+    g = float(np.asarray(got, dtype=float))
+    if _close(g, -expected):
+        return ("The sign is flipped: in the robot's frame y points to the LEFT, and a target on "
+                "the left needs a left turn, kappa > 0.")
+    if _close(g, 2 * dy / (dx**2 + dy**2)) or _close(g, 2 * dx / (dx**2 + dy**2)):
+        return ("The target is still in the world frame: rotate (target - position) by minus the "
+                "heading first, y_r = -sin(theta) dx + cos(theta) dy.")
+    for L in (1.0, 0.3, 0.5, 2.0):
+        if abs(g) < math.pi / 2 and _close(g, math.atan(L * expected)):
+            return ("This is the steering angle of Eq. (26), delta = atan(2 L sin(alpha) / L_d): the "
+                    "bicycle law (erratum 3). A differential drive has no steering wheel; it needs "
+                    "the curvature itself, kappa = 2 sin(alpha) / L_d = 2 y_r / L_d^2.")
+    if _close(g, 2 * y_r / math.sqrt(d2)):
+        return "Divide by the squared distance: kappa = 2 y_r / (x_r^2 + y_r^2), a length to the power -1."
+    if _close(g, 2 * x_r / d2):
+        return "x_r and y_r are swapped: the curvature comes from the sideways offset y_r."
+    if _close(g, y_r / d2):
+        return "The factor 2 is missing: kappa = 2 y_r / L_d^2."
+    return None
+
+
+def check_curvature(fn) -> Feedback:
+    """Check ``fn(pose, target)``: the pure pursuit curvature from a world-frame target.
+
+    Parameters
+    ----------
+    fn : callable
+        The learner's ``my_curvature(pose, target)`` with ``pose`` ``[x, y,
+        theta]`` and ``target`` ``[x, y]`` (m, rad); returns ``kappa`` in 1/m.
+
+    Returns
+    -------
+    Feedback
+        Compared with :func:`lfteach.pure_pursuit.pure_pursuit_curvature` for
+        headings all round, targets on both sides and one straight ahead.
+    """
+    return check_function(
+        fn, pure_pursuit_curvature, _CURVATURE_CASES, name="pure pursuit curvature",
+        diagnose=_diagnose_curvature,
+        what=f"matches pure_pursuit_curvature on all {len(_CURVATURE_CASES)} cases "
+             "(left, right, straight ahead, headings all round).",
+    )
+
+
+_FRAME_CASES = [
+    (np.array([1.0, 2.0, np.pi / 2]), np.array([0.0, 4.0])),
+    (np.array([0.0, 0.0, 0.0]), np.array([3.0, -1.0])),
+    (np.array([5.0, 5.0, -2.5]), np.array([3.0, 2.0])),
+    (np.array([-1.0, 4.0, 3.0]), np.array([-4.0, 5.0])),
+]
+
+
+def _diagnose_frame(got, expected, args):
+    pose, point = args
+    th = pose[2]
+    c, s = math.cos(th), math.sin(th)
+    dx, dy = point - pose[:2]
+    g = np.asarray(got, dtype=float).ravel()
+    if g.shape != (2,):
+        return None
+    if _close(g, [c * dx - s * dy, s * dx + c * dy]):
+        return ("The rotation goes the wrong way (by +theta): to express a world vector in the "
+                "robot's frame, rotate it by -theta: x_r = cos dx + sin dy, y_r = -sin dx + cos dy.")
+    x0, y0 = point
+    if _close(g, [c * x0 + s * y0, -s * x0 + c * y0]):
+        return "Subtract the robot's position first: the frame's origin is the robot."
+    if _close(g, [expected[1], expected[0]]):
+        return "x_r and y_r are swapped: x_r is along the heading (forward), y_r to the left."
+    if _close(g, [expected[0], -expected[1]]):
+        return "y_r has the wrong sign: the robot's y axis points to its LEFT (counter-clockwise from x)."
+    if _close(g, [dx, dy]):
+        return "The rotation is missing: (dx, dy) is still along the world axes."
+    return None
+
+
+def check_robot_frame(fn) -> Feedback:
+    """Check ``fn(pose, point)``: a world point in the robot's frame, ``[x_r, y_r]``.
+
+    Parameters
+    ----------
+    fn : callable
+        The learner's ``my_robot_frame(pose, point)``; returns an array ``(2,)`` in m.
+
+    Returns
+    -------
+    Feedback
+        Compared with :func:`robot_frame` for four poses facing all round.
+    """
+    return check_function(
+        fn, robot_frame, _FRAME_CASES, name="robot-frame transform", diagnose=_diagnose_frame,
+        what="x_r forward and y_r to the left, for headings all round.",
+    )
+
+
+def check_target_curvature(value, pose=(1.0, 2.0, math.pi / 2), target=(0.0, 4.0)) -> Feedback:
+    """Check a value of ``kappa`` for one robot pose and target (defaults: the notebook's).
+
+    Parameters
+    ----------
+    value : float or None
+        The learner's curvature in 1/m (``None``: not attempted).
+    pose : sequence of 3 float, optional
+        The robot pose ``[x, y, theta]`` (m, m, rad).
+    target : sequence of 2 float, optional
+        The target ``[x, y]``, m.
+
+    Returns
+    -------
+    Feedback
+    """
+    name = "curvature for the given target"
+    expected = pure_pursuit_curvature(np.asarray(pose, dtype=float), np.asarray(target, dtype=float))
+    if not attempted(value):
+        return check_value(value, expected, name=name)
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        return check_value(value, expected, name=name)
+    x_r, y_r = robot_frame(pose, target)
+    dx, dy = np.asarray(target, dtype=float) - np.asarray(pose, dtype=float)[:2]
+    d2 = x_r**2 + y_r**2
+    slips = [
+        (-expected, "Right size, wrong sign: the target is on the robot's left (y_r > 0), so kappa > 0."),
+        (2 * dy / d2, "That is 2 dy / d^2 with the world-frame dy (which, facing +y, is x_r): rotate the "
+                      "target into the robot's frame and use the sideways offset y_r."),
+        (2 * y_r / math.sqrt(d2), "Divide by the squared distance L_d^2, not by L_d."),
+        (math.atan(expected), "That is atan(...), a bicycle steering angle (Eq. 26, erratum 3), not a "
+                              "curvature."),
+        (2 * x_r / d2, "That uses x_r; the curvature comes from the sideways offset y_r."),
+        (2 * dx / d2, "That uses the world-frame dx; rotate the target into the robot's frame first."),
+    ]
+    for wrong, hint in slips:
+        if math.isclose(v, wrong, rel_tol=1e-3) and not math.isclose(v, expected, rel_tol=1e-3):
+            return incorrect(name, f"expected {expected:.6g} 1/m, got {v:.6g}.\n{hint}")
+    return check_value(
+        v, expected, name=name, rtol=1e-3,
+        hint="Transform the target into the robot's frame, then kappa = 2 y_r / (x_r^2 + y_r^2).",
+        what=f"kappa = {v:g} 1/m: a left turn of radius {1 / v:g} m." if v else "",
+    )
