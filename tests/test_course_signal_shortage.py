@@ -1,0 +1,215 @@
+"""Notebook 11 (follower signal shortage): the stale-link runner and the exercise checks."""
+
+import math
+
+import numpy as np
+import pytest
+
+from lfteach import sensors
+from lfteach.exercises import signal_shortage as ex
+from lfteach.lessons.outages import quiet_logs
+from lfteach.lessons.signal_shortage import POLICIES, extrapolate_last_velocity, stale_link_runs
+
+# ------------------------------------------------------------------ extrapolate_last_velocity
+
+
+def test_extrapolation_is_a_straight_line_at_the_last_speed():
+    np.testing.assert_allclose(extrapolate_last_velocity([1.0, 2.0, 0.0], 2.0, 1.5), [4.0, 2.0])
+    np.testing.assert_allclose(extrapolate_last_velocity([0.0, 0.0, math.pi / 4], 1.0, math.sqrt(2)),
+                               [1.0, 1.0], atol=1e-12)
+    poses = np.array([[0.0, 0.0, 0.0], [1.0, 1.0, math.pi]])
+    out = extrapolate_last_velocity(poses, np.array([1.0, 2.0]), 0.5)
+    np.testing.assert_allclose(out, [[0.5, 0.0], [0.0, 1.0]], atol=1e-12)
+    np.testing.assert_allclose(extrapolate_last_velocity([3.0, 4.0, 1.0], 5.0, 0.0), [3.0, 4.0])
+
+
+def test_extrapolation_error_matches_the_arc_geometry():
+    """Against the closed form: a robot on a circle, v = 1 m/s, omega = 0.2 rad/s."""
+    v, w, T = 1.0, 0.2, 10.0
+    rho = v / w
+    true = np.array([rho * math.sin(w * T), rho * (1 - math.cos(w * T))])
+    guess = extrapolate_last_velocity([0.0, 0.0, 0.0], v, T)
+    assert np.linalg.norm(guess - true) == pytest.approx(ex.extrapolation_error(v, w, T))
+    assert ex.extrapolation_error(v, 0.0, T) == 0.0
+    # small angles: the error is about (1/2) v omega T^2
+    assert ex.extrapolation_error(1.0, 0.01, 2.0) == pytest.approx(0.5 * 0.01 * 4.0, rel=1e-2)
+
+
+def test_extrapolation_rejects_bad_input():
+    with pytest.raises(ValueError, match=r"^pose"):
+        extrapolate_last_velocity([0.0, 0.0], 1.0, 1.0)
+    with pytest.raises(ValueError, match=r"^age"):
+        extrapolate_last_velocity([0.0, 0.0, 0.0], 1.0, -1.0)
+    with pytest.raises(ValueError, match="finite"):
+        extrapolate_last_velocity([0.0, np.nan, 0.0], 1.0, 1.0)
+
+
+# ------------------------------------------------------------------ stale_link_runs
+
+
+@pytest.fixture(scope="module")
+def runs():
+    with quiet_logs():
+        return stale_link_runs(20.0, loss_start=10.0, recovery=5.0, n_runs=8, seed=5)
+
+
+def test_link_monitor_times_and_message_age(runs):
+    r = runs
+    assert r.policies == POLICIES == ("exact", "fold", "skip")
+    assert r.t.shape == (350,) and r.rms_error.shape == (3, 350)
+    inside = (r.t >= 10.0 - 1e-9) & (r.t < 30.0 - 1e-9)
+    assert (r.lost == inside).all()
+    # the last message came at 9.9 s; 5 s of silence: lost at 14.9 s; the next one at 30 s
+    assert r.comm_lost_at == pytest.approx(14.9)
+    assert r.comm_restored_at == pytest.approx(30.0)
+    assert (r.dead_reckoning == ((r.t >= 14.9 - 1e-9) & (r.t < 30.0 - 1e-9))).all()
+    np.testing.assert_allclose(r.message_age[inside], r.t[inside] - 9.9, atol=1e-9)
+    np.testing.assert_allclose(r.message_age[~inside], 0.0, atol=1e-9)
+
+
+def test_the_stale_position_drifts_like_a_straight_line_from_an_arc(runs):
+    r = runs
+    last = np.flatnonzero(r.lost)[-1]
+    # the leader turned at 0.1 rad/s for 20 s: the straight line is off by the arc's geometry
+    expected = ex.extrapolation_error(1.0, 0.1, r.message_age[last])
+    assert r.extrapolation_error[last] == pytest.approx(expected, abs=0.5)
+    assert (r.extrapolation_error[~r.lost][5:] < 0.6).all()      # a fresh message: the leader's own error
+
+
+def test_fold_and_skip_differ_only_while_stale():
+    with quiet_logs():
+        r = stale_link_runs(0.0, loss_start=5.0, recovery=5.0, n_runs=4, seed=2)
+    assert not r.lost.any() and math.isnan(r.comm_lost_at)
+    np.testing.assert_array_equal(r.rms_error[1], r.rms_error[2])
+    np.testing.assert_array_equal(r.nees[1], r.nees[2])
+    assert all(math.isnan(v) for v in r.anees.values())
+
+
+def test_skipping_is_dead_reckoning_while_stale(runs):
+    r = runs
+    skip = POLICIES.index("skip")
+    # nothing fused: the predicted uncertainty only grows
+    assert (np.diff(r.predicted_std[skip, r.lost]) > 0).all()
+    assert r.rms_at_loss_end["skip"] < 1.0
+    assert r.anees["skip"] < 6.0                                    # consistent or conservative
+
+
+def test_a_stale_position_fused_as_exact_is_the_trap(runs):
+    r = runs
+    assert r.rms_at_loss_end["exact"] > 5.0
+    assert r.rms_at_loss_end["exact"] > r.rms_at_loss_end["fold"] > r.rms_at_loss_end["skip"]
+    assert r.anees["exact"] > 100 * r.anees["fold"] > 100 * r.anees["skip"]
+    exact = POLICIES.index("exact")
+    # the filter believes it: its predicted std stays far below its error
+    assert r.predicted_std[exact, np.flatnonzero(r.lost)[-1]] < 0.1 * r.rms_at_loss_end["exact"]
+
+
+def test_after_the_link_returns_skip_recovers_at_once(runs):
+    r = runs
+    skip = POLICIES.index("skip")
+    after = r.t >= 31.0
+    assert r.rms_error[skip, after].max() < 0.5
+    assert np.isfinite(r.nees).all()
+
+
+@pytest.mark.parametrize(("kwargs", "field"), [
+    ({"loss_duration": -1.0}, "loss_duration"),
+    ({"loss_start": np.inf}, "loss_start"),
+    ({"n_runs": 0}, "n_runs"),
+    ({"speed_std": -0.1}, "speed_std"),
+    ({"timeout": 0.0}, "timeout"),
+    ({"dt": 0.0}, "dt"),
+    ({"seed": 1.5}, "seed"),
+])
+def test_runner_names_a_bad_argument(kwargs, field):
+    with pytest.raises(ValueError, match=rf"^{field}"):
+        stale_link_runs(**kwargs)
+
+
+# ------------------------------------------------------------------ exercise checks
+
+
+def _not_yet(*args):
+    raise NotImplementedError
+
+
+def _accept_by_hand(stamp, last_stamp, t):
+    return stamp is not None and math.isfinite(stamp) and last_stamp < stamp <= t
+
+
+def test_accept_message_check():
+    assert ex.check_accept_message(_accept_by_hand).ok
+    assert ex.check_accept_message(_not_yet).status == "not attempted"
+    assert ex.check_accept_message(None).status == "not attempted"
+
+    def empty(stamp, last_stamp, t):
+        pass
+
+    assert ex.check_accept_message(empty).status == "not attempted"
+
+    def half(stamp, last_stamp, t):
+        if stamp is not None and stamp > last_stamp:
+            return True
+
+    fb = ex.check_accept_message(half)
+    assert fb.status == "incorrect" and "return True or False on every path" in fb.message
+
+    mistakes = {
+        (lambda s, last, t: s is not None and last <= s <= t): "duplicate",
+        (lambda s, last, t: s is not None and math.isfinite(s) and s != last and s <= t): "out of order",
+        (lambda s, last, t: s is not None and math.isfinite(s) and s > last): "from the future",
+        (lambda s, last, t: s is not None and not s <= last and not s > t): "NaN",
+        (lambda s, last, t: s is not None and math.isfinite(s) and last < s < t): "stamp <= t",
+        (lambda s, last, t: s is not None and math.isfinite(s) and math.isfinite(last) and last < s <= t):
+        "first message",
+    }
+    for fn, words in mistakes.items():
+        fb = ex.check_accept_message(fn)
+        assert fb.status == "incorrect" and words in fb.message, fb
+    fb = ex.check_accept_message(lambda s, last, t: 1)
+    assert fb.status == "incorrect" and "return True or False" in fb.message
+
+
+def test_accept_message_reference_agrees_with_the_rule():
+    for _, args, _ in ex._MESSAGE_CASES:
+        assert ex.accept_message(*args) == _accept_by_hand(*args), args
+
+
+def test_effective_noise_check():
+    def by_hand(x, lxy, R, P):
+        dx, dy = lxy[0] - x[0], lxy[1] - x[1]
+        q = dx * dx + dy * dy
+        J = np.array([[dx / math.sqrt(q), dy / math.sqrt(q)], [-dy / q, dx / q]])   # d(d, alpha)/d(x_l, y_l)
+        return R + J @ P @ J.T
+
+    assert ex.check_effective_noise(by_hand).ok
+    assert ex.check_effective_noise(sensors.camera_effective_noise).ok
+    assert ex.check_effective_noise(_not_yet).status == "not attempted"
+
+    def J(x, lxy):
+        return sensors.camera_jacobian_leader(x, lxy)
+
+    mistakes = {
+        (lambda x, lxy, R, P: R): "R_cam unchanged",
+        (lambda x, lxy, R, P: R + P): "added P_l to R_cam directly",
+        (lambda x, lxy, R, P: R + J(x, lxy).T @ P @ J(x, lxy)): "not J_l^T P_l J_l",
+        (lambda x, lxy, R, P: R + J(x, lxy) @ P @ J(x, lxy)): "Transpose the second",
+        (lambda x, lxy, R, P: R - J(x, lxy) @ P @ J(x, lxy).T): "with a plus",
+        (lambda x, lxy, R, P: R + np.diag(np.diag(J(x, lxy) @ P @ J(x, lxy).T))): "off-diagonal",
+    }
+    for fn, words in mistakes.items():
+        fb = ex.check_effective_noise(fn)
+        assert fb.status == "incorrect" and words in fb.message, fb
+
+
+def test_extrapolation_value_check():
+    assert ex.check_extrapolation_error(8.937).ok
+    assert ex.check_extrapolation_error(None).status == "not attempted"
+    rho, phi = 5.0, 2.0
+    wrong = {10.0: "small-angle", rho * (1 - math.cos(phi)): "only the sideways part",
+             10.0 - rho * math.sin(phi): "only the along-track part", 2 * rho * math.sin(1.0): "chord",
+             math.hypot(10 - rho * math.sin(math.degrees(2.0)), rho * (1 - math.cos(math.degrees(2.0)))):
+             "radians", 3.0: "In the frame of the last pose", "x": "expected a distance"}
+    for value, words in wrong.items():
+        fb = ex.check_extrapolation_error(value)
+        assert fb.status == "incorrect" and words in fb.message, (value, fb)
