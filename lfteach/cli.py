@@ -4,6 +4,7 @@
 
     lfteach run                          # the embedded default scenario
     lfteach run my.toml --seed 3 --out results/ --no-plots
+    lfteach montecarlo --runs 200 --seed 1 --out mc/   # many runs at once: NEES/NIS verdicts
     lfteach scenario > my.toml           # start a scenario of your own from the default
     lfteach lab                          # open the course notebooks in JupyterLab
 
@@ -23,7 +24,7 @@ from pathlib import Path
 from lfteach import __version__
 from lfteach.scenario import ScenarioError
 
-__all__ = ["main"]
+__all__ = ["consistency_table", "main"]
 
 #: Runs with at least this many steps show a progress bar (when stderr is a terminal).
 PROGRESS_MIN_STEPS = 3000
@@ -45,6 +46,16 @@ def _seed(text: str) -> int:
         raise argparse.ArgumentTypeError(f"--seed must be a non-negative integer, got {text!r}") from None
     if value < 0:
         raise argparse.ArgumentTypeError(f"--seed must be a non-negative integer, got {text!r}")
+    return value
+
+
+def _runs(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--runs must be a whole number >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"--runs must be a whole number >= 1, got {text!r}")
     return value
 
 
@@ -98,6 +109,47 @@ def build_parser() -> argparse.ArgumentParser:
     prog = run.add_mutually_exclusive_group()
     prog.add_argument("--progress", action="store_true", help="always show a progress bar")
     prog.add_argument("--no-progress", action="store_true", help="never show a progress bar")
+    mc = sub.add_parser(
+        "montecarlo",
+        help="run a scenario many times at once: NEES/NIS consistency verdicts, montecarlo.json, a figure",
+        description="Run a scenario N times as one batch (run i seeded with SeedSequence(S).spawn(N)[i], so "
+        "`lfteach.montecarlo.run(...).run(i)` replays it alone). Prints the filters' consistency verdicts "
+        "and writes montecarlo.json (verdicts, ANEES/ANIS, per fault phase, event counts) and nees_nis.png "
+        "(NEES per robot and NIS per sensor with their chi-square bands) into DIR.",
+    )
+    mc.add_argument(
+        "scenario",
+        nargs="?",
+        metavar="SCENARIO",
+        help="scenario file (.toml). Default: the embedded default scenario "
+        "(print it with `lfteach scenario`). Its encoder_design must be \"input\".",
+    )
+    mc.add_argument(
+        "--runs",
+        type=_runs,
+        metavar="N",
+        default=100,
+        help="number of runs (a whole number >= 1; default: %(default)s). Memory grows with it: "
+        "about 1 GiB for 1000 runs of the default scenario.",
+    )
+    mc.add_argument(
+        "--seed",
+        type=_seed,
+        metavar="S",
+        help="seed of the batch (a non-negative integer). Default: the scenario's [simulation] seed. "
+        "The same seed gives the same batch.",
+    )
+    mc.add_argument(
+        "--out",
+        metavar="DIR",
+        default="lfteach-montecarlo",
+        help="folder to write into, created if missing (default: %(default)s)",
+    )
+    mc.add_argument("--no-plots", action="store_true",
+                    help="do not draw nees_nis.png (montecarlo.json is still written)")
+    mprog = mc.add_mutually_exclusive_group()
+    mprog.add_argument("--progress", action="store_true", help="always show a progress bar")
+    mprog.add_argument("--no-progress", action="store_true", help="never show a progress bar")
     scen = sub.add_parser(
         "scenario",
         help="print the default scenario file (every parameter, its unit and default)",
@@ -195,6 +247,112 @@ def _run(args) -> int:
     return 0
 
 
+def _verdict_cell(report: dict) -> str:
+    mean = report["time_mean"]
+    share = report["share_in_band"]
+    mean_text = "-" if mean is None else format(mean, ".2f")
+    share_text = "-" if share is None else format(share, ".0%")
+    return f"{mean_text:>8}  {share_text:>7}  {'pass' if report['passed'] else 'FAIL'}"
+
+
+def consistency_table(report: dict) -> str:
+    """The short table ``lfteach montecarlo`` prints: one line per NEES and NIS verdict.
+
+    Parameters
+    ----------
+    report : dict
+        From :meth:`lfteach.montecarlo.MonteCarloResult.consistency`.
+
+    Returns
+    -------
+    str
+        Lines joined by ``"\\n"``, no trailing newline.
+
+    Examples
+    --------
+    >>> v = {"time_mean": 3.1, "share_in_band": 0.8, "passed": True}
+    >>> print(consistency_table({"n_runs": 50, "nees": {"leader": v}, "nis": {"gps": {"leader": v}}}))
+    consistency over 50 runs (time-mean of the run average; share of steps in the 95% band)
+    test    robot         mean  in band  verdict
+    NEES    leader        3.10      80%  pass
+    NIS gps leader        3.10      80%  pass
+    """
+    rows = [("NEES", name, rep) for name, rep in report["nees"].items()]
+    for sensor, per_robot in report["nis"].items():
+        rows += [(f"NIS {sensor}", name, rep) for name, rep in per_robot.items()]
+    w_test = max(len("test"), *(len(r[0]) for r in rows))
+    w_name = max(len("robot"), *(len(r[1]) for r in rows))
+    lines = [
+        f"consistency over {report['n_runs']} runs "
+        "(time-mean of the run average; share of steps in the 95% band)",
+        f"{'test'.ljust(w_test)} {'robot'.ljust(w_name)}  {'mean':>8}  {'in band':>7}  verdict",
+    ]
+    lines += [f"{test.ljust(w_test)} {name.ljust(w_name)}  {_verdict_cell(rep)}" for test, name, rep in rows]
+    return "\n".join(lines)
+
+
+def _montecarlo(args) -> int:
+    from lfteach.montecarlo import run as montecarlo_run
+    from lfteach.result import EVENT_KINDS
+    from lfteach.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    if scenario.estimator.encoder_design != "input":
+        raise _UsageError(
+            f"montecarlo: {scenario.source}: [estimator] encoder_design must be \"input\" for a batch, "
+            f"got {scenario.estimator.encoder_design!r} (run design b with `lfteach run`)"
+        )
+    out = Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise _UsageError(f"--out {out}: cannot create the folder ({exc.strerror or exc})") from None
+    if not out.is_dir():
+        raise _UsageError(f"--out {out}: not a folder")
+    progress = True if args.progress else (False if args.no_progress else None)
+    result = montecarlo_run(scenario, n_runs=args.runs, seed=args.seed, progress=progress)
+    report = result.consistency()
+    counts = result.event_counts
+    summary = {
+        "scenario": str(scenario.source),
+        "seed": result.seed,
+        "n_runs": result.n_runs,
+        "duration_s": float(result.t[-1]),
+        "dt_s": result.dt,
+        "robots": list(result.robots),
+        **report,
+        "event_counts_mean_per_run": {k: float(counts[:, i].mean()) for i, k in enumerate(EVENT_KINDS)},
+        "runs_with_event": {k: int((counts[:, i] > 0).sum()) for i, k in enumerate(EVENT_KINDS)},
+    }
+    written = []
+    try:
+        (out / "montecarlo.json").write_text(json.dumps(summary, indent=2) + "\n")
+        written.append(out / "montecarlo.json")
+        if not args.no_plots:
+            import matplotlib
+
+            matplotlib.use("Agg")
+            import matplotlib.pyplot as plt
+
+            from lfteach.plotting import plot_consistency
+
+            fig = plot_consistency(result)
+            try:
+                fig.savefig(out / "nees_nis.png", dpi=120)
+            finally:
+                plt.close(fig)
+            written.append(out / "nees_nis.png")
+    except OSError as exc:
+        raise _UsageError(f"--out {out}: cannot write ({exc.strerror or exc})") from None
+    print(
+        f"lfteach montecarlo: {scenario.source}, seed {result.seed}, {result.n_runs} runs of "
+        f"{float(result.t[-1]):g} s, {len(result.robots)} robots"
+    )
+    print(consistency_table(report))
+    print("wrote " + ", ".join(str(p) for p in written))
+    return 0
+
+
 def _scenario(args) -> int:
     from lfteach.scenario import default_scenario_text
 
@@ -251,7 +409,8 @@ def main(argv: list[str] | None = None) -> int:
     """
     try:
         args = build_parser().parse_args(argv)
-        return {"run": _run, "scenario": _scenario, "lab": _lab}[args.command](args)
+        commands = {"run": _run, "montecarlo": _montecarlo, "scenario": _scenario, "lab": _lab}
+        return commands[args.command](args)
     except (_UsageError, ScenarioError) as exc:
         message = " ".join(str(exc).split())  # one line, whatever the message
         if not message.startswith("lfteach"):

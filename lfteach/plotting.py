@@ -51,6 +51,7 @@ __all__ = [
     "covariance_ellipse",
     "draw_robot",
     "lowpass_zoom_window",
+    "plot_consistency",
     "plot_following_distance",
     "plot_lowpass_zoom",
     "plot_position_errors",
@@ -377,6 +378,88 @@ def plot_position_errors(result: SimResult):
     axes[-1, 0].set_xlabel("t [s]")
     axes[-1, 0].set_xlim(t[0], t[-1] + (res.dt if res.n_steps > 1 else 1.0))
     fig.suptitle("Position estimation error and its ±3σ band")
+    return fig
+
+
+#: Colour of the scripted fault windows in the consistency figure (neither orange nor purple).
+FAULT_COLOR = "#c8b400"
+
+
+def plot_consistency(mc_result):
+    """NEES of every robot and NIS of every sensor, averaged over a Monte Carlo batch, with their bands.
+
+    Top axes: the run-averaged NEES of each robot's pose (3 dof) against
+    time; bottom axes: the run-averaged NIS of the GPS updates (solid) and of
+    the camera updates (dashed), 2 dof, of every robot that has them. Each
+    axes shows the two-sided 95 % chi-square band for the batch's number of
+    runs (:func:`lfteach.consistency.chi2_band`) as a grey band (gid
+    ``"nees_band"`` / ``"nis_band"``), and the scenario's scripted fault
+    windows lightly shaded (gid ``"fault"``). A consistent filter keeps its
+    average inside the band most of the time. The NEES at ``t = 0`` (the
+    initial belief) is left out; the NIS is averaged over the runs that
+    attempted an update at that step.
+
+    Parameters
+    ----------
+    mc_result : lfteach.montecarlo.MonteCarloResult
+        The batch.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        With two axes sharing the time axis. Lines have gids
+        ``"nees:<robot>"`` and ``"nis:<sensor>:<robot>"``.
+
+    Examples
+    --------
+    >>> from lfteach import montecarlo
+    >>> fig = plot_consistency(montecarlo.run(n_runs=50))    # doctest: +SKIP
+    """
+    from lfteach.consistency import average_over_runs, chi2_band, result_windows
+    from lfteach.montecarlo import MonteCarloResult
+
+    if not isinstance(mc_result, MonteCarloResult):
+        raise ValueError(
+            f"mc_result must be a lfteach.montecarlo.MonteCarloResult, got {type(mc_result).__name__}"
+        )
+    res = mc_result
+    t = res.t
+    fig, (ax_nees, ax_nis) = plt.subplots(2, 1, sharex=True, layout="constrained", figsize=(9.0, 6.5))
+    windows = result_windows(res)
+    for ax in (ax_nees, ax_nis):
+        for k, (a, b) in enumerate(windows):
+            ax.axvspan(a, b, color=FAULT_COLOR, alpha=0.12, lw=0, zorder=0, gid="fault",
+                       label="scripted fault" if k == 0 else "_nolegend_")
+    nees = res.nees()
+    nees[:, 0] = np.nan
+    lo, hi = chi2_band(3, res.n_runs)
+    ax_nees.axhspan(lo, hi, color="0.5", alpha=0.25, lw=0, gid="nees_band",
+                    label=f"95% band, {res.n_runs} runs")
+    for i, name in enumerate(res.robots):
+        ax_nees.plot(t, average_over_runs(nees[:, :, i]), color=robot_color(i), lw=1.0, label=name,
+                     gid=f"nees:{name}")
+    ax_nees.axhline(3.0, color="k", lw=0.6, ls=":")
+    ax_nees.set_yscale("log")
+    ax_nees.set_ylabel("ANEES (3 dof)")
+    ax_nees.set_title("Pose NEES averaged over the runs", loc="left", fontsize="medium")
+    ax_nees.legend(loc="upper right", fontsize="x-small", ncols=3)
+    lo, hi = chi2_band(2, res.n_runs)
+    ax_nis.axhspan(lo, hi, color="0.5", alpha=0.25, lw=0, gid="nis_band",
+                   label=f"95% band, {res.n_runs} runs")
+    for sensor, ls in (("gps", "-"), ("camera", "--")):
+        values = res.nis(sensor)
+        for i, name in enumerate(res.robots):
+            if np.isfinite(values[:, :, i]).any():
+                ax_nis.plot(t, average_over_runs(values[:, :, i]), color=robot_color(i), lw=1.0, ls=ls,
+                            label=f"{sensor} {name}", gid=f"nis:{sensor}:{name}")
+    ax_nis.axhline(2.0, color="k", lw=0.6, ls=":")
+    ax_nis.set_yscale("log")
+    ax_nis.set_ylabel("ANIS (2 dof)")
+    ax_nis.set_xlabel("t [s]")
+    ax_nis.set_title("Innovation NIS averaged over the runs that updated", loc="left", fontsize="medium")
+    ax_nis.legend(loc="upper right", fontsize="x-small", ncols=3)
+    ax_nis.set_xlim(t[0], t[-1] + (res.dt if res.n_steps > 1 else 1.0))
+    fig.suptitle(f"Filter consistency over {res.n_runs} Monte Carlo runs")
     return fig
 
 

@@ -204,3 +204,117 @@ def test_run_index_is_checked(batch):
     with pytest.raises(ValueError, match="run index"):
         batch.run(6)
     assert batch.run(-1).spawn_key == (5,)
+
+
+# ------------------------------------------------------------------ figure and command line
+
+SHORT = """
+[simulation]
+duration = 6.0   # s
+
+[[faults]]
+kind = "gps_outage"
+robot = "leader"
+start = 2.0
+end = 4.5
+"""
+
+
+def test_plot_consistency_draws_the_run_averages_and_their_bands(batch):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from lfteach.consistency import average_over_runs, chi2_band
+    from lfteach.plotting import plot_consistency
+
+    fig = plot_consistency(batch)
+    try:
+        ax_nees, ax_nis = fig.axes[:2]
+        lines = {ln.get_gid(): ln for ln in ax_nees.lines + ax_nis.lines if ln.get_gid()}
+        nees = batch.nees()
+        for i, name in enumerate(batch.robots):
+            y = lines[f"nees:{name}"].get_ydata()
+            np.testing.assert_allclose(y[1:], average_over_runs(nees[:, 1:, i]))
+            assert np.isnan(y[0])
+        np.testing.assert_allclose(lines["nis:camera:follower_2"].get_ydata(),
+                                   average_over_runs(batch.camera_nis[:, :, 2]))
+        assert "nis:gps:follower_1" not in lines and "nis:gps:leader" in lines
+        band = [p for p in ax_nees.patches if p.get_gid() == "nees_band"]
+        assert len(band) == 1
+        lo, hi = band[0].get_y(), band[0].get_y() + band[0].get_height()
+        np.testing.assert_allclose([lo, hi], chi2_band(3, batch.n_runs))
+        faults = [p for p in ax_nis.patches if p.get_gid() == "fault"]
+        assert len(faults) == 3
+    finally:
+        plt.close(fig)
+    with pytest.raises(ValueError, match="mc_result"):
+        plot_consistency(batch.run(0))
+
+
+@pytest.fixture()
+def short_file(tmp_path):
+    p = tmp_path / "short.toml"
+    p.write_text(SHORT)
+    return p
+
+
+def _one_line_error(capsys, *needles):
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in err, err
+    for n in needles:
+        assert n in lines[0], (n, lines[0])
+
+
+def test_cli_montecarlo_writes_the_verdicts_and_the_figure(tmp_path, short_file, capsys):
+    from lfteach.cli import main
+
+    out = tmp_path / "mc"
+    assert main(["montecarlo", str(short_file), "--runs", "8", "--seed", "3", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    for needle in ("8 runs", "NEES", "NIS gps", "NIS camera", "follower_2", "montecarlo.json",
+                   "nees_nis.png"):
+        assert needle in printed, needle
+    data = json.loads((out / "montecarlo.json").read_text())
+    assert (data["n_runs"], data["seed"], data["robots"]) == (8, 3, ["leader", "follower_1", "follower_2"])
+    # the same numbers as the API with the same seed
+    ref = mc.run(load_scenario(short_file), n_runs=8, seed=3).consistency()
+    assert data["nees"]["leader"]["time_mean"] == pytest.approx(ref["nees"]["leader"]["time_mean"])
+    assert data["nis"]["camera"]["follower_1"]["passed"] == ref["nis"]["camera"]["follower_1"]["passed"]
+    assert data["nees"]["leader"]["phases"]["during"]["n_steps"] == 25
+    assert data["runs_with_event"]["gps_outage_persistent"] == 8
+    assert (out / "nees_nis.png").stat().st_size > 10_000
+    argv = ["montecarlo", str(short_file), "--runs", "2", "--out", str(tmp_path / "np"), "--no-plots"]
+    assert main(argv) == 0
+    assert not (tmp_path / "np" / "nees_nis.png").exists()
+
+
+@pytest.mark.parametrize(
+    ("argv", "needles"),
+    [
+        (["--runs", "0"], ("--runs", ">= 1")),
+        (["--runs", "many"], ("--runs",)),
+        (["--seed", "-2"], ("--seed",)),
+        (["--bogus"], ("--bogus",)),
+    ],
+)
+def test_cli_montecarlo_refuses_bad_arguments_in_one_line(argv, needles, capsys):
+    from lfteach.cli import main
+
+    assert main(["montecarlo", *argv]) == 2
+    _one_line_error(capsys, *needles)
+
+
+def test_cli_montecarlo_refuses_design_b_and_an_unwritable_folder(tmp_path, capsys):
+    from lfteach.cli import main
+
+    b = tmp_path / "b.toml"
+    b.write_text('[estimator]\nencoder_design = "measurement"\n[simulation]\nduration = 1.0\n')
+    assert main(["montecarlo", str(b), "--runs", "2", "--out", str(tmp_path / "o")]) == 2
+    _one_line_error(capsys, "encoder_design")
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    assert main(["montecarlo", "--runs", "2", "--out", str(blocker)]) == 2
+    _one_line_error(capsys, "--out")
