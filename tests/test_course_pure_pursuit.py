@@ -125,7 +125,7 @@ def test_lookahead_corner_cutting_against_oscillation():
     assert cut.cross_track[first_bend].min() > 0.1
 
 
-def test_paper_law_as_a_turn_rate_depends_on_speed_and_fails():
+def test_paper_law_as_a_turn_rate_depends_on_speed():
     good = {v: track_path(lookahead=2.0, speed=v, path="figure_eight", latency=0.0) for v in (0.5, 1.0, 1.5)}
     bad = {v: track_path(lookahead=2.0, speed=v, path="figure_eight", latency=0.0, law="paper")
            for v in (0.5, 1.0, 1.5)}
@@ -133,9 +133,8 @@ def test_paper_law_as_a_turn_rate_depends_on_speed_and_fails():
     assert all(run.max_cross_track < 0.05 for run in good.values())
     errs = [bad[v].max_cross_track for v in (0.5, 1.0, 1.5)]
     assert errs[0] > 0.1 and errs[1] > 2 * errs[0] and errs[2] > 1.0
-    # with the default latency the fast robot leaves the path for good
-    lost = track_path(lookahead=2.0, speed=1.5, path="figure_eight", law="paper")
-    assert lost.max_cross_track > 5.0 and not lost.done
+    # the error grows about like v^2 (a turn rate that does not scale with v); the laps end
+    assert errs[2] / errs[0] > 4.0 and all(run.done for run in bad.values())
     bad = bad[1.5]
     # an angle used as a turn rate: never above pi/2 rad/s, whatever the speed
     assert np.abs(bad.omega).max() < math.pi / 2
@@ -185,38 +184,24 @@ def _todo(*args):
 
 
 def test_check_curvature():
-    assert check_curvature(pure_pursuit_curvature).ok
-
-    def mine(pose, target):
-        x_r, y_r = robot_frame(pose, target)
+    def mine(x_r, y_r):
         return 2 * y_r / (x_r**2 + y_r**2)
 
-    assert check_curvature(mine).ok
-    fb = check_curvature(lambda p, t: -mine(p, t))
+    def polar(x_r, y_r):
+        return 2 * math.sin(math.atan2(y_r, x_r)) / math.hypot(x_r, y_r)
+
+    assert check_curvature(mine).ok and check_curvature(polar).ok
+    fb = check_curvature(lambda x, y: -mine(x, y))
     assert fb.status == "incorrect" and "sign is flipped" in fb.message
-    fb = check_curvature(lambda p, t: math.atan(mine(p, t)))
+    fb = check_curvature(lambda x, y: math.atan(mine(x, y)))
     assert "bicycle law" in fb.message and "erratum 3" in fb.message
-    fb = check_curvature(lambda p, t: math.atan(0.3 * mine(p, t)))
-    assert "bicycle law" in fb.message
-
-    def world(p, t):
-        dx, dy = t[0] - p[0], t[1] - p[1]
-        return 2 * dy / (dx**2 + dy**2)
-
-    assert "world frame" in check_curvature(world).message
-
-    def no_square(p, t):
-        x_r, y_r = robot_frame(p, t)
-        return 2 * y_r / math.hypot(x_r, y_r)
-
-    assert "squared distance" in check_curvature(no_square).message
-
-    def swapped(p, t):
-        x_r, y_r = robot_frame(p, t)
-        return 2 * x_r / (x_r**2 + y_r**2)
-
-    assert "swapped" in check_curvature(swapped).message
-    assert "factor 2" in check_curvature(lambda p, t: mine(p, t) / 2).message
+    assert "bicycle law" in check_curvature(lambda x, y: math.atan(0.3 * mine(x, y))).message
+    assert "squared distance" in check_curvature(lambda x, y: 2 * y / math.hypot(x, y)).message
+    assert "swapped" in check_curvature(lambda x, y: 2 * x / (x**2 + y**2)).message
+    assert "factor 2" in check_curvature(lambda x, y: mine(x, y) / 2).message
+    assert "not the forward offset" in check_curvature(lambda x, y: 2 * y / x**2).message
+    fb = check_curvature(lambda x, y: 2 * y / (x**2 + y**2) if x > 0 else 0.0)   # forgets the case behind
+    assert fb.status == "incorrect" and "(-1, 1)" in fb.message
     assert check_curvature(_todo).status == "not attempted"
 
 

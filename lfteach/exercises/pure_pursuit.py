@@ -2,20 +2,20 @@
 
 The curvature is compared with :func:`lfteach.pure_pursuit.pure_pursuit_curvature`;
 the checks name the usual mistakes: the paper's bicycle steering angle where a
-differential drive needs a curvature, a flipped sign, a target left in the world
-frame, a missing square.
+differential drive needs a curvature, a flipped sign, a rotation the wrong way
+round, a missing square.
 
 Examples
 --------
->>> from lfteach.pure_pursuit import pure_pursuit_curvature
->>> check_curvature(pure_pursuit_curvature).status
+>>> def my_curvature(x_r, y_r):
+...     return 2 * y_r / (x_r**2 + y_r**2)
+>>> check_curvature(my_curvature).status
 'correct'
->>> def world_frame(pose, target):
-...     dx, dy = target[0] - pose[0], target[1] - pose[1]
-...     return 2 * dy / (dx**2 + dy**2)
->>> print(check_curvature(world_frame).message)     # doctest: +ELLIPSIS
-for ([0., 0., 2.], [2., 1.]) expected -0.893897, got 0.4.
-The target is still in the world frame: ...
+>>> def steering_angle(x_r, y_r):                   # Eq. (26) with L = 1
+...     return np.arctan(2 * y_r / (x_r**2 + y_r**2))
+>>> print(check_curvature(steering_angle).message)     # doctest: +ELLIPSIS
+for (2, 1) expected 0.4, got 0.380506.
+This is the steering angle of Eq. (26)...
 """
 
 from __future__ import annotations
@@ -67,29 +67,28 @@ def _close(a, b) -> bool:
         return False
 
 
-# Headings away from 0 (so a target left in the world frame shows), both sides, a
-# distance != 1 (so a missing square shows), a target straight ahead.
+def _curvature_reference(x_r, y_r):
+    """The library's curvature for a target at ``(x_r, y_r)`` in the robot's frame."""
+    return pure_pursuit_curvature(np.zeros(3), np.array([x_r, y_r], dtype=float))
+
+
+# Both sides, distances != 1 (so a missing square shows), straight ahead, and one behind.
 _CURVATURE_CASES = [
-    (np.array([0.0, 0.0, 2.0]), np.array([2.0, 1.0])),
-    (np.array([1.0, 2.0, 0.3]), np.array([4.0, 2.0])),
-    (np.array([5.0, 5.0, -2.5]), np.array([3.0, 2.0])),
-    (np.array([0.0, 0.0, 0.0]), np.array([3.0, 0.0])),
-    (np.array([-1.0, 4.0, 3.0]), np.array([-4.0, 5.0])),
+    (2.0, 1.0),
+    (3.0, -1.5),
+    (0.5, 2.0),
+    (4.0, 0.0),
+    (-1.0, 1.0),
 ]
 
 
 def _diagnose_curvature(got, expected, args):
-    pose, target = args
-    x_r, y_r = robot_frame(pose, target)
+    x_r, y_r = args
     d2 = x_r**2 + y_r**2
-    dx, dy = target - pose[:2]
     g = float(np.asarray(got, dtype=float))
     if _close(g, -expected):
         return ("The sign is flipped: in the robot's frame y points to the LEFT, and a target on "
                 "the left needs a left turn, kappa > 0.")
-    if _close(g, 2 * dy / (dx**2 + dy**2)) or _close(g, 2 * dx / (dx**2 + dy**2)):
-        return ("The target is still in the world frame: rotate (target - position) by minus the "
-                "heading first, y_r = -sin(theta) dx + cos(theta) dy.")
     for L in (1.0, 0.3, 0.5, 2.0):
         if abs(g) < math.pi / 2 and _close(g, math.atan(L * expected)):
             return ("This is the steering angle of Eq. (26), delta = atan(2 L sin(alpha) / L_d): the "
@@ -101,29 +100,31 @@ def _diagnose_curvature(got, expected, args):
         return "x_r and y_r are swapped: the curvature comes from the sideways offset y_r."
     if _close(g, y_r / d2):
         return "The factor 2 is missing: kappa = 2 y_r / L_d^2."
+    if x_r != 0.0 and _close(g, 2 * y_r / x_r**2):
+        return "L_d is the distance to the target, sqrt(x_r^2 + y_r^2), not the forward offset x_r."
     return None
 
 
 def check_curvature(fn) -> Feedback:
-    """Check ``fn(pose, target)``: the pure pursuit curvature from a world-frame target.
+    """Check ``fn(x_r, y_r)``: the pure pursuit curvature of a target in the robot's frame.
 
     Parameters
     ----------
     fn : callable
-        The learner's ``my_curvature(pose, target)`` with ``pose`` ``[x, y,
-        theta]`` and ``target`` ``[x, y]`` (m, rad); returns ``kappa`` in 1/m.
+        The learner's ``my_curvature(x_r, y_r)``, the target ``x_r`` m ahead and
+        ``y_r`` m to the left of the robot; returns ``kappa`` in 1/m.
 
     Returns
     -------
     Feedback
         Compared with :func:`lfteach.pure_pursuit.pure_pursuit_curvature` for
-        headings all round, targets on both sides and one straight ahead.
+        targets on both sides, straight ahead and behind.
     """
     return check_function(
-        fn, pure_pursuit_curvature, _CURVATURE_CASES, name="pure pursuit curvature",
+        fn, _curvature_reference, _CURVATURE_CASES, name="pure pursuit curvature",
         diagnose=_diagnose_curvature,
-        what=f"matches pure_pursuit_curvature on all {len(_CURVATURE_CASES)} cases "
-             "(left, right, straight ahead, headings all round).",
+        what=f"matches pure_pursuit_curvature on all {len(_CURVATURE_CASES)} targets (left, right, "
+             "straight ahead, behind).",
     )
 
 

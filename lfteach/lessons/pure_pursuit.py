@@ -239,7 +239,8 @@ def track_path(lookahead: float = 2.0, speed: float = 1.0, *, path="lane_change"
     * ``law="paper"``: Eq. (26) as printed, ``delta = atan(2 L sin(alpha) / L_d)``
       with ``L`` the wheel base, sent to the differential drive as its turn rate
       ``omega = delta`` at the cruise ``speed`` (a steering angle used as if it
-      were what a differential drive commands).
+      were what a differential drive commands). It glides in at the end like the
+      curvature law and stops there, or as soon as it has passed the end.
 
     Both scale ``v`` and ``omega`` together when a wheel would exceed
     ``max_wheel_speed``. The run ends when the robot is done or after ``duration``.
@@ -315,12 +316,16 @@ def track_path(lookahead: float = 2.0, speed: float = 1.0, *, path="lane_change"
             x_r = math.cos(pose[2]) * (la.target[0] - pose[0]) + math.sin(pose[2]) * (la.target[1] - pose[1])
             y_r = -math.sin(pose[2]) * (la.target[0] - pose[0]) + math.cos(pose[2]) * (la.target[1] - pose[1])
             dist = math.hypot(x_r, y_r)
-            done = la.at_end and math.hypot(end[0] - pose[0], end[1] - pose[1]) <= 0.1
+            d_end = math.hypot(end[0] - pose[0], end[1] - pose[1])
+            # the same end as pure_pursuit_step (glide in, stop within 0.1 m), and also stop
+            # once the end has been passed: this law may not turn back to it
+            done = la.at_end and (d_end <= 0.1 or x_r <= 0.0)
             if done or dist < 1e-3:
                 command = (0.0, 0.0)
             else:
+                v = v_cruise * min(1.0, d_end / L) if la.at_end else v_cruise
                 delta = bicycle_steering_angle(math.atan2(y_r, x_r), dist, b)  # Eq. (26) as printed
-                command = saturate_wheel_speeds(v_cruise, delta, r, b, wmax)
+                command = saturate_wheel_speeds(v, delta, r, b, wmax)
         if done:
             break
         queue.append(command)
