@@ -213,3 +213,19 @@ def test_extrapolation_value_check():
     for value, words in wrong.items():
         fb = ex.check_extrapolation_error(value)
         assert fb.status == "incorrect" and words in fb.message, (value, fb)
+
+
+def test_the_runner_is_silent_but_reports_the_monitor_events():
+    import logging
+
+    records = []
+    handler = logging.Handler()
+    handler.emit = records.append
+    logger = logging.getLogger("lfteach")
+    logger.addHandler(handler)
+    try:
+        r = stale_link_runs(6.0, loss_start=1.0, recovery=1.0, n_runs=2)
+    finally:
+        logger.removeHandler(handler)
+    assert records == []
+    assert r.comm_lost_at == pytest.approx(5.9) and r.comm_restored_at == pytest.approx(7.0)

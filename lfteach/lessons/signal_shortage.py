@@ -36,6 +36,7 @@ from lfteach import ekf, outages, sensors
 from lfteach._validate import check_count, check_nonnegative, check_positive
 from lfteach.angles import angle_diff
 from lfteach.kinematics import body_to_wheel, unicycle_jacobian_x, unicycle_step
+from lfteach.lessons.outages import quiet_logs
 
 __all__ = [
     "POLICIES",
@@ -188,8 +189,10 @@ def stale_link_runs(
     fresh or carried forward with :func:`extrapolate_last_velocity`, in the way
     each policy of :data:`POLICIES` says. The link monitor of §VIII
     (:func:`lfteach.outages.link_monitor_step`) records when the follower
-    notices. Robot, sensors and tuning are the default scenario's; there is no
-    gate, so each policy shows what its arithmetic does.
+    notices (its log messages are silenced, so a widget that re-runs this
+    stays quiet; the times are in the result). Robot, sensors and tuning
+    are the default scenario's; there is no gate, so each policy shows what
+    its arithmetic does.
 
     Parameters
     ----------
@@ -255,51 +258,54 @@ def stale_link_runs(
     dr = np.zeros(n, dtype=bool)
     age = np.empty(n)
     lost_at = restored_at = float("nan")
-    for k, t in enumerate(ts.tolist()):
-        lead_true, foll_true = path[k + 1 + _LAG_STEPS], path[k + 1]
-        # both robots predict with their encoders, in one batch: the leader first,
-        # then the follower of each policy (the same readings for every policy)
-        u_l = _odometry(wheels, rng)
-        u_f = _odometry(wheels, rng)
-        x4 = np.concatenate([xl[None], xf])
-        u4 = np.concatenate([u_l[None], np.broadcast_to(u_f, (3, n_runs, 2))])
-        Q = sensors.encoder_process_noise(x4, dt, _R_WHEEL, _B_WHEEL, _ENC_STD) + _Q0
-        x4, P4 = ekf.predict(x4, np.concatenate([Pl[None], Pf]), unicycle_step, unicycle_jacobian_x, Q,
-                             args=(u4, dt))
-        xf, Pf = x4[1:], P4[1:]
-        # the leader fuses GPS at every step
-        z = sensors.read_gps(np.broadcast_to(lead_true, (n_runs, 3)), rng, noise_std=_GPS_STD)
-        xl, Pl = ekf.update(x4[0], P4[0], z, sensors.gps_model, sensors.gps_jacobian, R_gps)[:2]
-        # the link (§VIII): a message this step unless it is lost
-        monitor, status = outages.link_monitor_step(monitor, t, None if lost[k] else t, timeout)
-        if status.accepted:
-            msg_t, msg_pose, msg_v, msg_P = t, xl.copy(), u_l[:, 0].copy(), Pl[:, :2, :2].copy()
-        if status.event == "comm_lost" and np.isnan(lost_at):
-            lost_at = t
-        elif status.event == "comm_restored" and np.isnan(restored_at):
-            restored_at = t
-        dr[k], age[k] = status.mode == "dead_reckoning", t - msg_t
-        fresh = status.accepted
-        lead_xy = extrapolate_last_velocity(msg_pose, msg_v, age[k])
-        ext_err[k] = np.sqrt(np.mean(np.sum((lead_xy - lead_true[:2]) ** 2, axis=-1)))
-        P_used = msg_P + np.eye(2) * speed_var * age[k] ** 2
-        # the camera sees the true leader; each policy decides what to fuse it against
-        zc = sensors.read_camera(np.broadcast_to(foll_true, (n_runs, 3)),
-                                 np.broadcast_to(lead_true[:2], (n_runs, 2)), rng,
-                                 range_std=0.05, bearing_std=np.radians(1.0))
-        R_fold = sensors.camera_effective_noise(xf[1:], lead_xy, _R_CAM, P_used)
-        R = np.concatenate([np.broadcast_to(_R_CAM, (1, n_runs, 2, 2)), R_fold])
-        z_all = np.broadcast_to(zc, (3, n_runs, 2)).copy()
-        if not fresh:
-            z_all[2] = np.nan                    # "skip": nothing to fuse against
-        res = ekf.update(xf, Pf, z_all, sensors.camera_model, sensors.camera_jacobian, R,
-                         args=(np.broadcast_to(lead_xy, (3, n_runs, 2)),), residual=sensors.camera_residual)
-        xf, Pf = res.x, res.P
-        e = np.concatenate([foll_true[:2] - xf[..., :2], angle_diff(foll_true[2], xf[..., 2])[..., None]],
-                           axis=-1)
-        nees[:, k] = np.einsum("...i,...i->...", e, np.linalg.solve(Pf, e[..., None])[..., 0]).mean(axis=1)
-        rms[:, k] = np.sqrt((e[..., 0] ** 2 + e[..., 1] ** 2).mean(axis=1))
-        std[:, k] = np.sqrt(Pf[..., 0, 0] + Pf[..., 1, 1]).mean(axis=1)
+    with quiet_logs():  # the monitor's events are returned; no warning on every re-run
+        for k, t in enumerate(ts.tolist()):
+            lead_true, foll_true = path[k + 1 + _LAG_STEPS], path[k + 1]
+            # both robots predict with their encoders, in one batch: the leader first,
+            # then the follower of each policy (the same readings for every policy)
+            u_l = _odometry(wheels, rng)
+            u_f = _odometry(wheels, rng)
+            x4 = np.concatenate([xl[None], xf])
+            u4 = np.concatenate([u_l[None], np.broadcast_to(u_f, (3, n_runs, 2))])
+            Q = sensors.encoder_process_noise(x4, dt, _R_WHEEL, _B_WHEEL, _ENC_STD) + _Q0
+            x4, P4 = ekf.predict(x4, np.concatenate([Pl[None], Pf]), unicycle_step, unicycle_jacobian_x, Q,
+                                 args=(u4, dt))
+            xf, Pf = x4[1:], P4[1:]
+            # the leader fuses GPS at every step
+            z = sensors.read_gps(np.broadcast_to(lead_true, (n_runs, 3)), rng, noise_std=_GPS_STD)
+            xl, Pl = ekf.update(x4[0], P4[0], z, sensors.gps_model, sensors.gps_jacobian, R_gps)[:2]
+            # the link (§VIII): a message this step unless it is lost
+            monitor, status = outages.link_monitor_step(monitor, t, None if lost[k] else t, timeout)
+            if status.accepted:
+                msg_t, msg_pose, msg_v, msg_P = t, xl.copy(), u_l[:, 0].copy(), Pl[:, :2, :2].copy()
+            if status.event == "comm_lost" and np.isnan(lost_at):
+                lost_at = t
+            elif status.event == "comm_restored" and np.isnan(restored_at):
+                restored_at = t
+            dr[k], age[k] = status.mode == "dead_reckoning", t - msg_t
+            fresh = status.accepted
+            lead_xy = extrapolate_last_velocity(msg_pose, msg_v, age[k])
+            ext_err[k] = np.sqrt(np.mean(np.sum((lead_xy - lead_true[:2]) ** 2, axis=-1)))
+            P_used = msg_P + np.eye(2) * speed_var * age[k] ** 2
+            # the camera sees the true leader; each policy decides what to fuse it against
+            zc = sensors.read_camera(np.broadcast_to(foll_true, (n_runs, 3)),
+                                     np.broadcast_to(lead_true[:2], (n_runs, 2)), rng,
+                                     range_std=0.05, bearing_std=np.radians(1.0))
+            R_fold = sensors.camera_effective_noise(xf[1:], lead_xy, _R_CAM, P_used)
+            R = np.concatenate([np.broadcast_to(_R_CAM, (1, n_runs, 2, 2)), R_fold])
+            z_all = np.broadcast_to(zc, (3, n_runs, 2)).copy()
+            if not fresh:
+                z_all[2] = np.nan                    # "skip": nothing to fuse against
+            res = ekf.update(xf, Pf, z_all, sensors.camera_model, sensors.camera_jacobian, R,
+                             args=(np.broadcast_to(lead_xy, (3, n_runs, 2)),),
+                             residual=sensors.camera_residual)
+            xf, Pf = res.x, res.P
+            e = np.concatenate([foll_true[:2] - xf[..., :2],
+                                angle_diff(foll_true[2], xf[..., 2])[..., None]], axis=-1)
+            Pinv_e = np.linalg.solve(Pf, e[..., None])[..., 0]
+            nees[:, k] = np.einsum("...i,...i->...", e, Pinv_e).mean(axis=1)
+            rms[:, k] = np.sqrt((e[..., 0] ** 2 + e[..., 1] ** 2).mean(axis=1))
+            std[:, k] = np.sqrt(Pf[..., 0, 0] + Pf[..., 1, 1]).mean(axis=1)
     if lost.any():
         anees = {p: float(nees[i, lost].mean()) for i, p in enumerate(POLICIES)}
         last = int(np.flatnonzero(lost)[-1])
