@@ -130,7 +130,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="N",
         default=100,
         help="number of runs (a whole number >= 1; default: %(default)s). Memory grows with it: "
-        "about 1 GiB for 1000 runs of the default scenario.",
+        "under 1 GiB for 1000 runs of the default scenario.",
     )
     mc.add_argument(
         "--seed",

@@ -33,9 +33,10 @@ Only the default estimator design runs in a batch (``[estimator]
 encoder_design = "input"``, erratum 2 design a, the 3-state filter); the
 augmented design (b) runs in :func:`lfteach.simulate` only.
 
-Memory: the batch keeps every series of every run, about 300 bytes per robot
-and step (the covariance is 72 of them) plus 48 bytes of pre-drawn noise:
-1000 runs of the default scenario (1001 steps, 3 robots) hold about 1 GiB.
+Memory: the batch keeps every series of every run, about 230 bytes per robot
+and step (the covariance is 72 of them), plus about 50 bytes of pre-drawn noise
+while it runs: 1000 runs of the default scenario (1001 steps, 3 robots) hold
+0.63 GiB of results and 0.14 GiB of noise.
 """
 
 from __future__ import annotations
