@@ -9,7 +9,7 @@ Examples
 >>> [lesson.slug for lesson in COURSE][:3]
 ['00-start-here', '01-kinematics', '02-dead-reckoning']
 >>> lesson("06").modules
-('lfteach.sensors', 'lfteach.testing', 'lfteach.errata')
+('lfteach.testing',)
 >>> "lfteach.ekf" in taught_before("05")
 True
 """
@@ -98,7 +98,7 @@ COURSE: tuple[Lesson, ...] = (
         "The GPS update",
         "correcting the prediction with a fix; the Joseph form",
         "Eqs. (5), (7), (9)-(13)",
-        ("lfteach.sensors",),
+        ("lfteach.sensors", "lfteach.errata"),
     ),
     Lesson(
         "05",
@@ -114,7 +114,7 @@ COURSE: tuple[Lesson, ...] = (
         "The camera: range and bearing",
         "a nonlinear measurement of the robot ahead; the sign erratum of Eq. (18)",
         "Eqs. (14)-(21)",
-        ("lfteach.sensors", "lfteach.testing", "lfteach.errata"),
+        ("lfteach.testing",),
     ),
     Lesson(
         "07",
