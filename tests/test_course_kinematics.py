@@ -1,0 +1,267 @@
+"""Notebook 01 (kinematics): the lesson computations against closed forms, and the exercise checks."""
+
+import numpy as np
+import pytest
+
+from lfteach.angles import wrap_angle
+from lfteach.exercises import kinematics as ex
+from lfteach.kinematics import body_to_wheel, wheel_to_body
+from lfteach.lessons import kinematics as les
+
+
+def euler_polygon(v, w, dt, n):
+    """Euler vertices from the origin facing +x: a sum of n chords of length v dt, each turned w dt."""
+    k = np.arange(n + 1)
+    z = v * dt * np.array([np.sum(np.exp(1j * w * dt * np.arange(m))) for m in k])
+    return np.column_stack([z.real, z.imag])
+
+
+def arc(v, w, t):
+    """The exact position at time t on the circle of radius v / w from the origin facing +x."""
+    return np.column_stack([v / w * np.sin(w * t), v / w * (1 - np.cos(w * t))])
+
+
+# ------------------------------------------------------------------ euler_vs_exact
+def test_euler_vs_exact_against_closed_forms():
+    run = les.euler_vs_exact(dt=0.5, omega_l=9.0, omega_r=11.0, duration=12.0)
+    # v = r (wl + wr) / 2 = 0.05 * 20 / 2, omega = r (wr - wl) / b = 0.05 * 2 / 0.3
+    assert run.v == pytest.approx(0.5) and run.omega == pytest.approx(1 / 3)
+    np.testing.assert_allclose(run.ts, 0.5 * np.arange(25))
+    np.testing.assert_allclose(run.euler[:, :2], euler_polygon(0.5, 1 / 3, 0.5, 24), atol=1e-12)
+    np.testing.assert_allclose(run.exact[:, :2], arc(0.5, 1 / 3, run.ts), atol=1e-12)
+    np.testing.assert_allclose(run.euler[:, 2], wrap_angle(run.ts / 3), atol=1e-12)
+    np.testing.assert_allclose(run.error, np.linalg.norm(run.euler[:, :2] - run.exact[:, :2], axis=1))
+    # the fine exact path covers the same interval and stays on the circle
+    centre = np.array([0.0, 1.5])
+    np.testing.assert_allclose(np.linalg.norm(run.exact_fine[:, :2] - centre, axis=1), 1.5, atol=1e-12)
+    np.testing.assert_allclose(run.exact_fine[-1], run.exact[-1], atol=1e-12)
+
+
+def test_euler_points_lie_on_a_larger_shifted_circle():
+    """Chords of length v dt, each turned by w dt: a regular polygon on a circle of radius
+    v dt / (2 sin(w dt / 2)), a little larger than v / w, with its centre turned back by w dt / 2."""
+    v, w, dt = 0.5, 1 / 3, 0.5
+    run = les.euler_vs_exact(dt=dt, duration=60.0)
+    a = w * dt / 2
+    radius = v * dt / (2 * np.sin(a))
+    centre = radius * np.array([np.sin(a), np.cos(a)])
+    np.testing.assert_allclose(np.linalg.norm(run.euler[:, :2] - centre, axis=1), radius, atol=1e-12)
+    assert radius > v / w
+    # both go round once in 2 pi / w = 18.8 s, so the error does not keep growing: it comes back
+    first_turn = run.ts <= 2 * np.pi / w
+    assert run.error.max() <= run.error[first_turn].max() * 1.01
+    assert run.error[first_turn][-1] < 0.1 * run.error.max()
+    fine = les.euler_vs_exact(dt=0.05, duration=60.0)
+    assert fine.error.max() < run.error.max() / 5
+
+
+def test_euler_vs_exact_straight_line_has_no_error():
+    run = les.euler_vs_exact(dt=0.3, omega_l=10.0, omega_r=10.0, duration=3.0, x0=(1.0, 2.0, 0.5))
+    np.testing.assert_allclose(run.error, 0.0, atol=1e-12)
+    np.testing.assert_allclose(run.euler[-1], [1 + 1.5 * np.cos(0.5), 2 + 1.5 * np.sin(0.5), 0.5])
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"dt": 0.0}, "dt"),
+        ({"dt": np.nan}, "dt"),
+        ({"omega_l": np.inf}, "omega_l"),
+        ({"omega_r": "fast"}, "omega_r"),
+        ({"duration": -1.0}, "duration"),
+        ({"duration": 0.1, "dt": 0.5}, "duration"),
+        ({"duration": 1e6, "dt": 0.01}, "duration"),
+        ({"x0": [0.0, 0.0]}, "x0"),
+        ({"x0": [[0.0, 0.0, 0.0]]}, "x0"),
+        ({"wheel_radius": 0.0}, "wheel_radius"),
+    ],
+)
+def test_euler_vs_exact_rejects_bad_input(kwargs, field):
+    with pytest.raises(ValueError, match=rf"^{field}"):
+        les.euler_vs_exact(**kwargs)
+
+
+# ------------------------------------------------------------------ euler_step_errors
+def test_one_step_error_matches_the_chord_formula():
+    v, w = 0.5, 0.5
+    dts = np.array([0.4, 0.2, 0.1, 0.05])
+    err = les.euler_step_errors(dts, v=v, omega=w)
+    # exact move: a chord v dt sinc at angle w dt / 2; Euler: v dt along +x (law of cosines)
+    a = w * dts / 2
+    s = np.sin(a) / a
+    np.testing.assert_allclose(err.one_step, v * dts * np.sqrt(s**2 - 2 * s * np.cos(a) + 1), rtol=1e-9)
+    # leading term v w dt^2 / 2
+    np.testing.assert_allclose(err.one_step[-1], v * w * 0.05**2 / 2, rtol=2e-3)
+
+
+def test_error_slopes_are_two_per_step_and_one_over_a_fixed_time():
+    dts = np.array([0.2, 0.1, 0.05, 0.025])
+    err = les.euler_step_errors(dts, v=1.0, omega=0.4, duration=4.0)
+    slope_one = np.polyfit(np.log(dts), np.log(err.one_step), 1)[0]
+    slope_fixed = np.polyfit(np.log(dts), np.log(err.fixed_time), 1)[0]
+    assert slope_one == pytest.approx(2.0, abs=0.02)
+    assert slope_fixed == pytest.approx(1.0, abs=0.05)
+    # the global error equals the closed-form distance between polygon and arc
+    for dt, e in zip(dts, err.fixed_time, strict=True):
+        n = round(4.0 / dt)
+        want = np.linalg.norm(euler_polygon(1.0, 0.4, dt, n)[-1] - arc(1.0, 0.4, np.array([n * dt]))[0])
+        assert e == pytest.approx(want, rel=1e-9)
+
+
+def test_straight_drive_has_no_euler_error():
+    err = les.euler_step_errors([0.5, 0.1], v=2.0, omega=0.0)
+    np.testing.assert_allclose(err.one_step, 0.0, atol=1e-12)
+    np.testing.assert_allclose(err.fixed_time, 0.0, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("args", "kwargs", "field"),
+    [
+        (([0.1, -0.1],), {}, "dts"),
+        (([[0.1]],), {}, "dts"),
+        (([0.1],), {"v": np.nan}, "v"),
+        (([0.1],), {"omega": np.inf}, "omega"),
+        (([0.1],), {"duration": 0.0}, "duration"),
+    ],
+)
+def test_euler_step_errors_rejects_bad_input(args, kwargs, field):
+    with pytest.raises(ValueError, match=rf"^{field}"):
+        les.euler_step_errors(*args, **kwargs)
+
+
+# ------------------------------------------------------------------ drive_commands
+def test_drive_commands_hand_computed():
+    # 2 s straight at v = 0.05 * 10 = 0.5 m/s, then 1 s spinning at omega = 0.05 * 10 / 0.3
+    drive = les.drive_commands([(10.0, 10.0, 2.0), (-5.0, 5.0, 1.0)], dt=0.1, x0=(1.0, -1.0, 0.0))
+    assert drive.poses.shape == (31, 3) and drive.wheel_speeds.shape == (30, 2)
+    np.testing.assert_allclose(drive.ts[[0, 20, 30]], [0.0, 2.0, 3.0])
+    np.testing.assert_allclose(drive.poses[20], [2.0, -1.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(drive.poses[-1], [2.0, -1.0, 0.5 / 0.3], atol=1e-12)
+    np.testing.assert_array_equal(drive.wheel_speeds[19], [10.0, 10.0])
+    np.testing.assert_array_equal(drive.wheel_speeds[20], [-5.0, 5.0])
+
+
+def test_drive_commands_keeps_the_heading_wrapped_over_many_turns():
+    drive = les.drive_commands([(-20.0, 20.0, 60.0)], dt=0.1)    # omega = 6.67 rad/s: 64 turns
+    th = drive.poses[:, 2]
+    assert th.min() >= -np.pi and th.max() < np.pi
+    np.testing.assert_allclose(drive.poses[:, :2], 0.0)
+    np.testing.assert_allclose(np.cos(th[-1]), np.cos(600 * 0.1 * 20 / 3))
+
+
+@pytest.mark.parametrize(
+    ("commands", "kwargs", "field"),
+    [
+        ([], {}, "commands"),
+        ([(1.0, 2.0)], {}, "commands"),
+        ([(1.0, np.nan, 1.0)], {}, "commands"),
+        ([(1.0, 1.0, -1.0)], {}, "commands"),
+        ([(1.0, 1.0, 0.01)], {}, r"commands\[0\] duration"),
+        ([(1.0, 1.0, 1.0)], {"dt": -0.1}, "dt"),
+        ([(1.0, 1.0, 1.0)], {"x0": [0.0]}, "x0"),
+        ([(1.0, 1.0, 1500.0)] * 2, {}, "commands"),
+    ],
+)
+def test_drive_commands_rejects_bad_input(commands, kwargs, field):
+    with pytest.raises(ValueError, match=rf"^{field}"):
+        les.drive_commands(commands, **kwargs)
+
+
+# ------------------------------------------------------------------ exercise checks
+def todo(*args):
+    raise NotImplementedError
+
+
+def test_body_to_wheel_check():
+    assert ex.check_body_to_wheel(body_to_wheel).ok
+    assert ex.check_body_to_wheel(todo).status == "not attempted"
+    assert ex.check_body_to_wheel(lambda v, w, r, b: None).status == "not attempted"
+
+    def from_formula(v, w, r, b):
+        return (v - w * b / 2) / r, (v + w * b / 2) / r
+
+    assert ex.check_body_to_wheel(from_formula).ok
+    mistakes = {
+        "left and right are swapped": lambda v, w, r, b: ((v + w * b / 2) / r, (v - w * b / 2) / r),
+        "b / 2 from the middle": lambda v, w, r, b: ((v - w * b) / r, (v + w * b) / r),
+        "rim speeds in m/s": lambda v, w, r, b: (v - w * b / 2, v + w * b / 2),
+        "mixed up": lambda v, w, r, b: ((v - w * b / 2) * r, (v + w * b / 2) * r),
+        "Eqs. (27)-(28)": lambda v, w, r, b: (v / r, v / r),
+    }
+    for phrase, fn in mistakes.items():
+        fb = ex.check_body_to_wheel(fn)
+        assert fb.status == "incorrect" and phrase in fb.message, (phrase, fb.message)
+
+
+def test_body_to_wheel_check_reports_crashes_and_shapes():
+    fb = ex.check_body_to_wheel(lambda v, w, r, b: 1 / 0)
+    assert fb.status == "incorrect" and "ZeroDivisionError" in fb.message
+    fb = ex.check_body_to_wheel(lambda v, w, r, b: v / r)
+    assert fb.status == "incorrect" and "shape" in fb.message
+
+
+def my_wheel_step(x, wheels, dt, r, b):
+    v = r * (wheels[0] + wheels[1]) / 2
+    w = r * (wheels[1] - wheels[0]) / b
+    return np.array([x[0] + v * np.cos(x[2]) * dt, x[1] + v * np.sin(x[2]) * dt,
+                     (x[2] + w * dt + np.pi) % (2 * np.pi) - np.pi])
+
+
+def test_wheel_step_check():
+    assert ex.check_wheel_step(my_wheel_step).ok
+    assert ex.check_wheel_step(todo).status == "not attempted"
+    assert ex.check_wheel_step(lambda *a: None).status == "not attempted"
+
+    def body(wheels, r, b):
+        return np.array(wheel_to_body(wheels[0], wheels[1], r, b))
+
+    def move(x, v, dt, th=None):
+        th = x[2] if th is None else th
+        return [x[0] + v * np.cos(th) * dt, x[1] + v * np.sin(th) * dt]
+
+    mistakes = {
+        "not wrapped": lambda x, wh, dt, r, b: np.array(
+            [*move(x, body(wh, r, b)[0], dt), x[2] + body(wh, r, b)[1] * dt]),
+        "sin and cos are swapped": lambda x, wh, dt, r, b: np.array(
+            [x[0] + body(wh, r, b)[0] * np.sin(x[2]) * dt, x[1] + body(wh, r, b)[0] * np.cos(x[2]) * dt,
+             wrap_angle(x[2] + body(wh, r, b)[1] * dt)]),
+        "wheels swapped": lambda x, wh, dt, r, b: my_wheel_step(x, wh[::-1], dt, r, b),
+        "NEW heading": lambda x, wh, dt, r, b: np.array(
+            [*move(x, body(wh, r, b)[0], dt, x[2] + body(wh, r, b)[1] * dt),
+             wrap_angle(x[2] + body(wh, r, b)[1] * dt)]),
+        "dt is missing": lambda x, wh, dt, r, b: my_wheel_step(x, wh, 1.0, r, b),
+        "mean WHEEL speed": lambda x, wh, dt, r, b: np.array(
+            [*move(x, wh.mean(), dt), wrap_angle(x[2] + body(wh, r, b)[1] * dt)]),
+    }
+    for phrase, fn in mistakes.items():
+        fb = ex.check_wheel_step(fn)
+        assert fb.status == "incorrect" and phrase in fb.message, (phrase, fb.message)
+
+
+def test_wheel_step_check_without_a_known_mistake_still_shows_the_case():
+    fb = ex.check_wheel_step(lambda *a: np.zeros(3))
+    assert fb.status == "incorrect" and "expected" in fb.message and "got [0" in fb.message
+
+
+def test_turn_radius_check():
+    # v = 0.05 * 20 / 2 = 0.5 m/s, omega = 0.05 * 4 / 0.3 = 2/3 rad/s: radius 0.75 m
+    assert ex.check_turn_radius(0.75).ok
+    assert ex.check_turn_radius(0.15 * 20 / 4).ok
+    assert ex.check_turn_radius(None).status == "not attempted"
+    mistakes = {
+        "curvature": 4 / 3,
+        "factor 1/2": 1.5,
+        "whole wheel base": 0.375,
+        "sign is flipped": -0.75,
+        "inner (left) wheel": 0.6,
+        "outer (right) wheel": 0.9,
+        "find v and omega first": 2.0,
+    }
+    for phrase, value in mistakes.items():
+        fb = ex.check_turn_radius(value)
+        assert fb.status == "incorrect" and phrase in fb.message, (phrase, fb.message)
+    assert ex.check_turn_radius("big").status == "incorrect"
+    # another command: equal and opposite wheels give a zero radius (spin in place)
+    assert ex.check_turn_radius(0.0, omega_l=-3.0, omega_r=3.0).ok
+    with pytest.raises(ValueError, match=r"^omega_r"):
+        ex.check_turn_radius(1.0, omega_l=3.0, omega_r=3.0)
