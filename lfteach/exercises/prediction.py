@@ -1,0 +1,252 @@
+"""Checks for the exercises of notebook 03 (EKF prediction, Eqs. 3-4).
+
+* :func:`check_motion_jacobian`: the learner's ``F = df/dx`` of Eq. (2), against
+  central finite differences of :func:`lfteach.kinematics.unicycle_step`;
+* :func:`check_predict_step`: one prediction step driven by noisy encoders,
+  ``(x, P) -> (f(x, u), F P F^T + V M V^T)``, against :func:`lfteach.ekf.predict`;
+* :func:`check_det_without_noise`: ``det P`` after many steps with ``Q = 0``.
+
+Examples
+--------
+>>> from lfteach.kinematics import unicycle_jacobian_x
+>>> check_motion_jacobian(unicycle_jacobian_x).status
+'correct'
+>>> def flipped(x, u, dt):
+...     F = unicycle_jacobian_x(x, u, dt)
+...     F[0, 2] = -F[0, 2]
+...     return F
+>>> print(check_motion_jacobian(flipped).message)
+at x = [1. , 2. , 0.6]: d x' / d theta is wrong: analytic 0.0677571, finite differences -0.0677571 (the ...
+x' = x + v cos(theta) dt, and d cos(theta) / d theta = -sin(theta): the entry is -v sin(theta) dt. ...
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from lfteach.angles import angle_diff, wrap_angle
+from lfteach.ekf import predict
+from lfteach.exercises import (
+    Feedback,
+    NotAttempted,
+    _fmt,
+    attempted,
+    call_attempt,
+    check_jacobian_attempt,
+    check_value,
+    correct,
+    incorrect,
+    not_attempted,
+)
+from lfteach.exercises.kinematics import _known_mistake, _matches
+from lfteach.kinematics import unicycle_jacobian_u, unicycle_jacobian_x, unicycle_step, wheel_jacobian
+from lfteach.sensors import encoder_process_noise, encoder_to_body
+
+__all__ = ["DET_EXERCISE_P0", "check_det_without_noise", "check_motion_jacobian", "check_predict_step"]
+
+# ------------------------------------------------------------------ F, the Jacobian of Eq. (2)
+_JACOBIAN_POINTS = [[1.0, 2.0, 0.6], [-3.0, 0.5, 2.4], [0.0, 0.0, -1.2], [2.0, -1.0, 3.1]]
+_JACOBIAN_ARGS = [(np.array([1.2, 0.4]), 0.1), (np.array([-0.7, 1.5]), 0.25)]
+_ZERO_ROW = ("theta' = theta + omega dt does not depend on x or y, so this entry is 0. If the matrix "
+             "looks transposed: row i is output i (x', y', theta'), column j is input j (x, y, theta).")
+_ZERO_XY = ("x' does not depend on y, nor y' on x: this entry is 0 (each new coordinate contains only "
+            "its own old value, plus a term in theta).")
+_JACOBIAN_HINTS = {
+    (0, 2): "x' = x + v cos(theta) dt, and d cos(theta) / d theta = -sin(theta): the entry is "
+            "-v sin(theta) dt. (A flipped sign here is the most common slip.)",
+    (1, 2): "y' = y + v sin(theta) dt, and d sin(theta) / d theta = cos(theta): the entry is "
+            "+v cos(theta) dt.",
+    (0, 0): "x' contains x once, with coefficient 1: d x' / d x = 1.",
+    (1, 1): "y' contains y once, with coefficient 1: d y' / d y = 1.",
+    (2, 2): "theta' = theta + omega dt: d theta' / d theta = 1 (omega does not depend on theta).",
+    (2, 0): _ZERO_ROW,
+    (2, 1): _ZERO_ROW,
+    (0, 1): _ZERO_XY,
+    (1, 0): _ZERO_XY,
+}
+
+
+def check_motion_jacobian(fn: Callable) -> Feedback:
+    """Check ``fn(x, u, dt) -> F``, the 3x3 Jacobian of the Euler step with respect to the pose.
+
+    Parameters
+    ----------
+    fn : callable
+        The learner's Jacobian: ``x = [x, y, theta]`` (m, m, rad), ``u = [v, omega]``
+        (m/s, rad/s), ``dt`` in s; returns an array of shape (3, 3).
+
+    Returns
+    -------
+    Feedback
+        Names the wrong entry (and whether its sign is flipped), with a hint on
+        how to differentiate it; checked at 4 poses for 2 different inputs.
+    """
+    name = "motion_jacobian"
+    for args in _JACOBIAN_ARGS:
+        fb = check_jacobian_attempt(
+            fn, unicycle_step, _JACOBIAN_POINTS, name=name, args=args, angular_outputs=(2,),
+            output_names=("x'", "y'", "theta'"), input_names=("x", "y", "theta"), hints=_JACOBIAN_HINTS,
+        )
+        if not fb.ok:
+            if fb.status == "incorrect" and args is not _JACOBIAN_ARGS[0]:
+                fb = fb._replace(message=f"with u = {_fmt(args[0])}, dt = {args[1]}: {fb.message}")
+            return fb
+    return correct(name, f"agrees with central finite differences of unicycle_step at "
+                         f"{len(_JACOBIAN_POINTS)} poses for {len(_JACOBIAN_ARGS)} inputs.")
+
+
+# ------------------------------------------------------------------ one prediction step, Eqs. (3)-(4)
+_PREDICT_CASES = [
+    # x, P, wheels [omega_l, omega_r], dt, noise_std, r, b
+    (np.array([1.0, 2.0, 0.6]), np.diag([0.01, 0.01, 0.001]), np.array([10.0, 12.0]), 0.1, 0.5, 0.05, 0.30),
+    (np.array([-2.0, 0.5, -2.0]),
+     np.array([[0.05, 0.01, 0.002], [0.01, 0.03, -0.003], [0.002, -0.003, 0.005]]),
+     np.array([14.0, 6.0]), 0.5, 0.5, 0.08, 0.40),
+    (np.array([0.0, 0.0, 3.1]), np.diag([0.01, 0.02, 0.03]), np.array([9.0, 13.0]), 0.2, 0.2, 0.05, 0.30),
+]
+
+
+def _V(x, dt, r, b) -> np.ndarray:
+    """V = G W: how the two wheel-speed errors move the pose in one step."""
+    return unicycle_jacobian_u(x, [0.0, 0.0], dt) @ wheel_jacobian(r, b)
+
+
+def _reference_predict(x, P, wheels, dt, noise_std, r, b):
+    u = encoder_to_body(wheels, r, b)
+    Q = encoder_process_noise(x, dt, r, b, noise_std)
+    return predict(x, P, unicycle_step, unicycle_jacobian_x, Q, args=(u, dt))
+
+
+def _diagnose_mean(x_got, x_exp, x, u, dt) -> str:
+    w = u[1]
+    if _matches(x_got, [x_exp[0], x_exp[1], x[2] + w * dt]):
+        return "the heading of the mean is not wrapped to [-pi, pi): wrap it after the step."
+    if _matches(x_got, x):
+        return "the mean did not move: Eq. (3) says x = f(x, u), the motion model (unicycle_step)."
+    if _matches(x_got, [x_exp[0], x_exp[1], x[2]]):
+        return "the heading of the mean did not turn: theta' = wrap(theta + omega dt)."
+    if _matches(x_got[2], wrap_angle(x[2] - w * dt)):
+        return ("the mean turns the wrong way: are the wheels swapped? wheels = [omega_l, omega_r], and "
+                "omega = r (omega_r - omega_l) / b.")
+    return "the mean should be f(x, u) of Eq. (3): unicycle_step(x, [v, omega], dt)."
+
+
+def _diagnose_cov(P_got, x, P, u, dt, s, r, b) -> str:
+    F = unicycle_jacobian_x(x, u, dt)
+    x_new = unicycle_step(x, u, dt)
+    F_new = unicycle_jacobian_x(x_new, u, dt)
+    V, V_new = _V(x, dt, r, b), _V(x_new, dt, r, b)
+    Q = s**2 * V @ V.T
+    G = unicycle_jacobian_u(x, u, dt)
+    F_flip = F.copy()
+    F_flip[0, 2] = -F_flip[0, 2]
+    return _known_mistake(P_got, [
+        (F @ P @ F.T, "Q is missing: the noisy wheel speeds add V M V^T every step, "
+                      "P = F P F^T + V M V^T."),
+        (F @ P @ F.T + s * V @ V.T, "M holds VARIANCES: M = diag(sigma^2, sigma^2), not sigma."),
+        (F @ P @ F.T + s**2 * G @ G.T, "the noise is on the WHEEL speeds, not on v and omega: chain the two "
+                                       "Jacobians, V = G W, before forming V M V^T."),
+        (F.T @ P @ F + Q, "the transposes are on the wrong side: P = F P F^T + Q (F on the left)."),
+        (P + Q, "F is missing: the old uncertainty is carried through the model's Jacobian, F P F^T."),
+        (F @ P + Q, "half of the sandwich: P = F P F^T + Q needs F^T on the right as well."),
+        (F_new @ P @ F_new.T + s**2 * V_new @ V_new.T,
+         "F and V were evaluated at the NEW mean; evaluate them at the prior mean, where the step starts."),
+        (F_new @ P @ F_new.T + Q,
+         "F was evaluated at the NEW mean; evaluate it at the prior mean, where the step starts."),
+        (F_flip @ P @ F_flip.T + Q, "F[0, 2] has the wrong sign: d x' / d theta = -v sin(theta) dt."),
+    ], rtol=1e-6, atol=1e-12) or ("the covariance should be F P F^T + V M V^T, with F and V evaluated "
+                                  "at the prior mean and M = sigma^2 I.")
+
+
+def check_predict_step(fn: Callable) -> Feedback:
+    """Check ``fn(x, P, wheels, dt, noise_std, wheel_radius, wheel_base) -> (x_pred, P_pred)``.
+
+    One EKF prediction, Eqs. (3)-(4), driven by encoder readings ``wheels =
+    [omega_l, omega_r]`` (rad/s) with noise ``noise_std`` (rad/s) on each, so the
+    process noise is ``V M V^T`` (erratum 2, design a).
+
+    Parameters
+    ----------
+    fn : callable
+        The learner's prediction: ``x`` (3,), ``P`` (3, 3), ``wheels`` (2,),
+        ``dt`` in s, ``noise_std`` in rad/s, ``r`` and ``b`` in m; returns the
+        predicted mean (3,) and covariance (3, 3).
+
+    Returns
+    -------
+    Feedback
+        For the mean: a missing wrap, a mean that did not move or did not turn,
+        swapped wheels. For the covariance: a missing Q, sigma for sigma^2, G for
+        V, F^T P F, a missing F, F P without F^T, F (and V) at the new mean, and
+        the flipped sign of -v sin(theta) dt.
+    """
+    name = "predict_step"
+    for x, P, wheels, dt, s, r, b in _PREDICT_CASES:
+        where = f"for x = {_fmt(x)}, wheels = {_fmt(wheels)}, dt = {dt}"
+        try:
+            out = call_attempt(fn, x.copy(), P.copy(), wheels.copy(), dt, s, r, b)
+        except NotAttempted:
+            return not_attempted(name)
+        except Exception as exc:
+            return incorrect(name, f"{where} it raised {type(exc).__name__}: {exc}")
+        try:
+            x_got, P_got = out
+            x_got = np.asarray(x_got, dtype=float)
+            P_got = np.asarray(P_got, dtype=float)
+        except (TypeError, ValueError):
+            return incorrect(name, f"{where} it returned {out!r}; return the pair (x_pred, P_pred).")
+        x_exp, P_exp = _reference_predict(x, P, wheels, dt, s, r, b)
+        if x_got.shape != (3,) or P_got.shape != (3, 3):
+            return incorrect(name, f"{where} the shapes are {x_got.shape} and {P_got.shape}; expected "
+                                   "(3,) for the mean and (3, 3) for the covariance.")
+        u = encoder_to_body(wheels, r, b)
+        if not (np.allclose(x_got[:2], x_exp[:2], rtol=1e-9, atol=1e-12)
+                and abs(angle_diff(x_got[2], x_exp[2])) <= 1e-9 and -np.pi <= x_got[2] < np.pi):
+            return incorrect(name, f"{where} the mean is {_fmt(x_got)}, expected {_fmt(x_exp)}.\n"
+                                   + _diagnose_mean(x_got, x_exp, x, u, dt))
+        if not np.allclose(P_got, P_exp, rtol=1e-9, atol=1e-14):
+            return incorrect(name, f"{where} the covariance is\n{_fmt(P_got)},\nexpected\n{_fmt(P_exp)}.\n"
+                                   + _diagnose_cov(P_got, x, P, u, dt, s, r, b))
+    return correct(name, f"mean and covariance match lfteach.ekf.predict with Q = V M V^T on "
+                         f"{len(_PREDICT_CASES)} cases (one crossing the +/-pi cut, one with a "
+                         "correlated P).")
+
+
+# ------------------------------------------------------------------ det P with no process noise
+#: The start covariance of the determinant exercise (m^2, m^2, rad^2).
+DET_EXERCISE_P0 = np.diag([0.04, 0.09, 0.01])
+
+
+def check_det_without_noise(value, P0=DET_EXERCISE_P0) -> Feedback:
+    """Check ``det P`` after any number of prediction steps with ``Q = 0``, starting from ``P0``.
+
+    ``det(F P F^T) = det(F)^2 det(P)`` and ``det F = 1`` for Eq. (2), so the
+    determinant never changes: the answer is ``det P0`` whatever the path.
+
+    Parameters
+    ----------
+    value : float or None
+        The learner's answer (``None`` while not attempted).
+    P0 : array_like, shape (3, 3), optional
+        The exercise's start covariance; default :data:`DET_EXERCISE_P0`.
+
+    Returns
+    -------
+    Feedback
+    """
+    P0 = np.asarray(P0, dtype=float)
+    det0 = float(np.linalg.det(P0))
+    hint = None
+    if attempted(value):
+        hint = _known_mistake(value, [
+            (1.0, "1 is det F. The question asks for det P = det(F)^2 det(P0) after the steps."),
+            (0.0, "the determinant does not collapse: F is invertible (det F = 1), so F P F^T keeps it."),
+            (float(np.trace(P0)), "that is the trace (the sum of the variances), not the determinant."),
+            (float(np.sqrt(det0)), "that is sqrt(det P0); det(F P F^T) = det(F) det(P) det(F^T)."),
+        ]) or ("the individual variances change along the path, but det(A B) = det(A) det(B) and "
+               "det F = 1 (F is the identity plus entries above the diagonal).")
+    return check_value(value, det0, name="det P with Q = 0", rtol=1e-6, atol=0.0, hint=hint,
+                       what=f"{det0:.4g} = det P0: with det F = 1 and no Q, the volume of the "
+                            "uncertainty ellipsoid never changes, however the ellipse is sheared.")

@@ -1,0 +1,255 @@
+"""Notebook 03 (EKF prediction): the ellipses against hand-computed covariances and Monte Carlo,
+and the exercise checks."""
+
+import numpy as np
+import pytest
+
+from lfteach.angles import wrap_angle
+from lfteach.ekf import predict
+from lfteach.exercises import prediction as ex
+from lfteach.kinematics import unicycle_jacobian_x, unicycle_step
+from lfteach.lessons import prediction as les
+
+P0 = np.diag([0.04, 0.09, 0.01])
+
+
+def test_straight_drive_without_noise_is_hand_computable():
+    # theta stays 0, so F^N = [[1, 0, 0], [0, 1, v N dt], [0, 0, 1]] and P_N = F^N P0 (F^N)^T
+    pe = les.prediction_ellipses(q_scale=0.0, turn_rate=0.0, speed=2.0, n_steps=25, n_runs=2, P0=P0)
+    L = 2.0 * 25 * 0.1
+    want = np.array([[0.04, 0.0, 0.0], [0.0, 0.09 + L**2 * 0.01, L * 0.01], [0.0, L * 0.01, 0.01]])
+    np.testing.assert_allclose(pe.Ps[-1], want, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(pe.xs[-1], [L, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(pe.logdet, np.log(0.04 * 0.09 * 0.01), rtol=1e-12)
+
+
+def test_mean_follows_the_euler_polygon_and_heading_variance_adds_up():
+    v, w, dt, n = 1.0, 0.3, 0.1, 60
+    pe = les.prediction_ellipses(q_scale=2.0, turn_rate=w, speed=v, n_steps=n, n_runs=2)
+    z = v * dt * np.sum(np.exp(1j * w * dt * np.arange(n)))   # n chords, each turned w dt further
+    np.testing.assert_allclose(pe.xs[-1], [z.real, z.imag, wrap_angle(w * dt * n)], atol=1e-12)
+    # theta' = theta + omega dt + noise: linear, so its variance grows by Q[2, 2] per step exactly
+    q = 2.0 * les.DEFAULT_Q_UNIT[2, 2]
+    np.testing.assert_allclose(pe.Ps[:, 2, 2], les.DEFAULT_P0[2, 2] + q * np.arange(n + 1), rtol=1e-12)
+    np.testing.assert_allclose(pe.Q, 2.0 * les.DEFAULT_Q_UNIT)
+
+
+def test_log_det_is_constant_without_noise_and_never_falls_with_it():
+    flat = les.prediction_ellipses(q_scale=0.0, turn_rate=0.8, n_steps=80, n_runs=2)
+    np.testing.assert_allclose(flat.logdet, flat.logdet[0], atol=1e-9)
+    np.testing.assert_allclose(np.linalg.det(flat.Ps), np.linalg.det(les.DEFAULT_P0), rtol=1e-9)
+    assert not np.allclose(flat.Ps[-1], flat.Ps[0])          # the ellipse is sheared, not kept
+    for q in (0.5, 3.0):
+        pe = les.prediction_ellipses(q_scale=q, turn_rate=-0.6, n_steps=80, n_runs=2)
+        assert np.all(np.diff(pe.logdet) > 0)
+    # with a singular start and no noise, log det is -inf throughout, quietly
+    zero = les.prediction_ellipses(q_scale=0.0, n_steps=3, n_runs=2, P0=np.zeros((3, 3)))
+    assert np.all(np.isneginf(zero.logdet))
+
+
+def test_monte_carlo_matches_the_prediction():
+    pe = les.prediction_ellipses(n_runs=4000, seed=11)
+    k = [20, 40, 60]
+    # a sample variance of 4000 draws has a relative standard error of ~2%
+    np.testing.assert_allclose(np.diagonal(pe.mc_cov[k], axis1=1, axis2=2),
+                               np.diagonal(pe.Ps[k], axis1=1, axis2=2), rtol=0.1)
+    # and the means agree (the heading doubt is small enough for the linearisation)
+    np.testing.assert_allclose(pe.samples[-1, :, :2].mean(axis=0), pe.xs[-1, :2], atol=0.03)
+    # the sample covariance is an independent computation: check it by hand at one step
+    e = pe.samples[30] - pe.xs[30]
+    np.testing.assert_allclose(pe.mc_cov[30], np.cov(e.T), rtol=1e-12, atol=1e-15)
+
+
+def test_heading_differences_are_wrapped_near_the_cut():
+    pe = les.prediction_ellipses(x0=(0.0, 0.0, 3.1), turn_rate=0.5, n_runs=500)
+    assert pe.samples[..., 2].min() >= -np.pi and pe.samples[..., 2].max() < np.pi
+    np.testing.assert_allclose(pe.mc_cov[-1, 2, 2], pe.Ps[-1, 2, 2], rtol=0.2)
+
+
+def test_the_seed_decides_the_cloud():
+    a = les.prediction_ellipses(n_steps=5, n_runs=10, seed=4)
+    b = les.prediction_ellipses(n_steps=5, n_runs=10, seed=4)
+    c = les.prediction_ellipses(n_steps=5, n_runs=10, seed=5)
+    np.testing.assert_array_equal(a.samples, b.samples)
+    assert not np.array_equal(a.samples, c.samples)
+    np.testing.assert_array_equal(a.Ps, c.Ps)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"q_scale": -1.0}, "q_scale"),
+        ({"turn_rate": np.nan}, "turn_rate"),
+        ({"speed": np.inf}, "speed"),
+        ({"dt": 0.0}, "dt"),
+        ({"n_steps": 0}, "n_steps"),
+        ({"n_steps": 2.5}, "n_steps"),
+        ({"n_runs": 1}, "n_runs"),
+        ({"seed": -3}, "seed"),
+        ({"n_steps": 1000, "n_runs": 1000}, "n_steps"),
+        ({"x0": [0.0, 0.0]}, "x0"),
+        ({"x0": [0.0, np.nan, 0.0]}, "x0"),
+        ({"P0": -np.eye(3)}, "P0"),
+        ({"P0": np.eye(2)}, "P0"),
+        ({"Q_unit": [[1.0, 2.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]}, "Q_unit"),
+    ],
+)
+def test_prediction_ellipses_rejects_bad_input(kwargs, field):
+    with pytest.raises(ValueError, match=rf"^{field}"):
+        les.prediction_ellipses(**kwargs)
+
+
+# ------------------------------------------------------------------ exercise checks
+def todo(*args):
+    raise NotImplementedError
+
+
+def my_F(x, u, dt):
+    v, th = u[0], x[2]
+    return np.array([[1.0, 0.0, -v * np.sin(th) * dt], [0.0, 1.0, v * np.cos(th) * dt], [0.0, 0.0, 1.0]])
+
+
+def with_entry(i, j, value_fn):
+    def F(x, u, dt):
+        out = my_F(x, u, dt)
+        out[i, j] = value_fn(out, x, u, dt)
+        return out
+    return F
+
+
+def test_motion_jacobian_check():
+    assert ex.check_motion_jacobian(unicycle_jacobian_x).ok
+    assert ex.check_motion_jacobian(my_F).ok
+    assert ex.check_motion_jacobian(todo).status == "not attempted"
+    mistakes = {
+        "-v sin(theta) dt. (A flipped sign": with_entry(0, 2, lambda F, x, u, dt: -F[0, 2]),
+        "+v cos(theta) dt": with_entry(1, 2, lambda F, x, u, dt: -F[1, 2]),
+        "looks transposed": lambda x, u, dt: my_F(x, u, dt).T,
+        "d theta' / d theta = 1": with_entry(2, 2, lambda F, x, u, dt: 0.0),
+        "d x' / d x = 1": with_entry(0, 0, lambda F, x, u, dt: 0.0),
+        "x' does not depend on y": with_entry(0, 1, lambda F, x, u, dt: 0.5),
+        "shape": lambda x, u, dt: my_F(x, u, dt)[:, :2],
+    }
+    for phrase, fn in mistakes.items():
+        fb = ex.check_motion_jacobian(fn)
+        assert fb.status == "incorrect" and phrase in fb.message, (phrase, fb.message)
+    # sin and cos swapped: the message names the entry and gives the derivative
+    swapped = with_entry(0, 2, lambda F, x, u, dt: -u[0] * np.cos(x[2]) * dt)
+    fb = ex.check_motion_jacobian(swapped)
+    assert fb.status == "incorrect" and "d x' / d theta is wrong" in fb.message
+
+
+def test_motion_jacobian_check_tries_a_second_input():
+    # a hard-coded dt passes the first input and fails the second, which the message names
+    def fixed_dt(x, u, dt):
+        return my_F(x, u, 0.1)
+
+    fb = ex.check_motion_jacobian(fixed_dt)
+    assert fb.status == "incorrect" and fb.message.startswith("with u = [-0.7,  1.5], dt = 0.25:")
+    fb = ex.check_motion_jacobian(lambda x, u, dt: 1 / 0)
+    assert fb.status == "incorrect" and "ZeroDivisionError" in fb.message
+
+
+def my_V(x, dt, r, b):
+    G = np.array([[np.cos(x[2]) * dt, 0.0], [np.sin(x[2]) * dt, 0.0], [0.0, dt]])
+    W = np.array([[r / 2, r / 2], [-r / b, r / b]])
+    return G @ W
+
+
+def my_predict(x, P, wheels, dt, s, r, b, *, F_at=None, V_at=None, wrap=True):
+    """One predict step from the formulas, with switches for the known mistakes."""
+    v, w = r * (wheels[0] + wheels[1]) / 2, r * (wheels[1] - wheels[0]) / b
+    u = np.array([v, w])
+    th = x[2] + w * dt
+    x_new = np.array([x[0] + v * np.cos(x[2]) * dt, x[1] + v * np.sin(x[2]) * dt,
+                      wrap_angle(th) if wrap else th])
+    F = my_F(x if F_at is None else F_at(x, x_new), u, dt)
+    V = my_V(x if V_at is None else V_at(x, x_new), dt, r, b)
+    return x_new, F @ P @ F.T + s**2 * V @ V.T
+
+
+def test_predict_step_check():
+    assert ex.check_predict_step(my_predict).ok
+    assert ex.check_predict_step(todo).status == "not attempted"
+    assert ex.check_predict_step(lambda *a: None).status == "not attempted"
+    # the reference is the library's dead-reckoning step (notebook 02)
+    from lfteach.dead_reckoning import dead_reckon
+
+    x, P, wheels = np.array([1.0, 2.0, 0.6]), np.diag([0.01, 0.01, 0.001]), np.array([10.0, 12.0])
+    dr = dead_reckon(x, P, wheels[None], 0.1, 0.05, 0.3, 0.5)
+    x1, P1 = my_predict(x, P, wheels, 0.1, 0.5, 0.05, 0.3)
+    np.testing.assert_allclose(dr.xs[1], x1, atol=1e-15)
+    np.testing.assert_allclose(dr.Ps[1], P1, rtol=1e-12)
+
+    def cov(P_fn):
+        def fn(x, P, wheels, dt, s, r, b):
+            x_new, _ = my_predict(x, P, wheels, dt, s, r, b)
+            v, w = r * (wheels[0] + wheels[1]) / 2, r * (wheels[1] - wheels[0]) / b
+            F, V = my_F(x, [v, w], dt), my_V(x, dt, r, b)
+            G = np.array([[np.cos(x[2]) * dt, 0.0], [np.sin(x[2]) * dt, 0.0], [0.0, dt]])
+            return x_new, P_fn(F, V, G, P, s)
+        return fn
+
+    def flipped(F, V, G, P, s):
+        F = F.copy()
+        F[0, 2] *= -1
+        return F @ P @ F.T + s**2 * V @ V.T
+
+    new = {"F_at": lambda x, x_new: x_new}
+    mistakes = {
+        "Q is missing": cov(lambda F, V, G, P, s: F @ P @ F.T),
+        "M holds VARIANCES": cov(lambda F, V, G, P, s: F @ P @ F.T + s * V @ V.T),
+        "WHEEL speeds": cov(lambda F, V, G, P, s: F @ P @ F.T + s**2 * G @ G.T),
+        "wrong side": cov(lambda F, V, G, P, s: F.T @ P @ F + s**2 * V @ V.T),
+        "F is missing": cov(lambda F, V, G, P, s: P + s**2 * V @ V.T),
+        "half of the sandwich": cov(lambda F, V, G, P, s: F @ P + s**2 * V @ V.T),
+        "F and V were evaluated at the NEW mean": lambda *a: my_predict(*a, **new, V_at=new["F_at"]),
+        "F was evaluated at the NEW mean": lambda *a: my_predict(*a, **new),
+        "F[0, 2] has the wrong sign": cov(flipped),
+        "should be F P F^T + V M V^T": cov(lambda F, V, G, P, s: 2 * P),
+    }
+    for phrase, fn in mistakes.items():
+        fb = ex.check_predict_step(fn)
+        assert fb.status == "incorrect" and phrase in fb.message, (phrase, fb.message)
+
+
+def test_predict_step_check_diagnoses_the_mean_and_the_return_value():
+    def mean(m_fn):
+        def fn(x, P, wheels, dt, s, r, b):
+            x_new, P_new = my_predict(x, P, wheels, dt, s, r, b)
+            return m_fn(x, x_new, wheels, dt, r, b), P_new
+        return fn
+
+    mistakes = {
+        "not wrapped": lambda *a: my_predict(*a, wrap=False),
+        "did not move": mean(lambda x, x_new, *a: x),
+        "did not turn": mean(lambda x, x_new, *a: np.array([x_new[0], x_new[1], x[2]])),
+        "wheels swapped": mean(lambda x, x_new, wh, dt, r, b: np.array(
+            [x_new[0], x_new[1], wrap_angle(x[2] - r * (wh[1] - wh[0]) / b * dt)])),
+        "f(x, u) of Eq. (3)": mean(lambda *a: np.zeros(3)),
+    }
+    for phrase, fn in mistakes.items():
+        fb = ex.check_predict_step(fn)
+        assert fb.status == "incorrect" and phrase in fb.message, (phrase, fb.message)
+    fb = ex.check_predict_step(lambda x, P, *a: np.zeros(3))
+    assert fb.status == "incorrect" and "return the pair" in fb.message
+    fb = ex.check_predict_step(lambda x, P, *a: (x, P[0]))
+    assert fb.status == "incorrect" and "shapes" in fb.message
+    fb = ex.check_predict_step(lambda x, P, *a: P @ np.eye(2))
+    assert fb.status == "incorrect" and "ValueError" in fb.message
+
+
+def test_det_without_noise_check():
+    assert ex.check_det_without_noise(0.04 * 0.09 * 0.01).ok
+    assert ex.check_det_without_noise(3.6e-5).ok
+    assert ex.check_det_without_noise(None).status == "not attempted"
+    mistakes = {"is det F": 1.0, "does not collapse": 0.0, "trace": 0.14, "sqrt(det P0)": 0.006,
+                "det(A B) = det(A) det(B)": 1e-3}
+    for phrase, value in mistakes.items():
+        fb = ex.check_det_without_noise(value)
+        assert fb.status == "incorrect" and phrase in fb.message, (phrase, fb.message)
+    # the claim the check rests on: the library's prediction keeps det P along a turning path
+    x, P = np.array([1.0, 2.0, 0.3]), ex.DET_EXERCISE_P0
+    for _ in range(100):
+        x, P = predict(x, P, unicycle_step, unicycle_jacobian_x, np.zeros((3, 3)), args=([1.5, 0.7], 0.1))
+    assert np.linalg.det(P) == pytest.approx(3.6e-5, rel=1e-9)
