@@ -56,11 +56,11 @@ def quiet_logs(name: str = "lfteach"):
     Examples
     --------
     >>> import logging
-    >>> log = logging.getLogger("lfteach.outages")
+    >>> before = logging.getLogger("lfteach").level
     >>> with quiet_logs():
-    ...     log.isEnabledFor(logging.WARNING)
+    ...     logging.getLogger("lfteach.outages").isEnabledFor(logging.CRITICAL)
     False
-    >>> log.isEnabledFor(logging.WARNING)
+    >>> logging.getLogger("lfteach").level == before
     True
     """
     if not isinstance(name, str):
