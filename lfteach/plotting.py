@@ -700,6 +700,10 @@ def animate_poses(ts, poses, *, path=None, estimates=None, labels=None, frames: 
     dt = ts[1] - ts[0] if len(ts) > 1 else 1.0
     n_trail = max(1, round(trail / dt))
     ax.legend(loc="upper right", fontsize=8)
+    # lay the figure out once, then freeze it: re-running the layout on every frame
+    # costs about a quarter of the animation's time
+    fig.get_layout_engine().execute(fig)
+    fig.set_layout_engine("none")
 
     def update(frame):
         k = idx[frame]
