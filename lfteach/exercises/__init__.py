@@ -52,7 +52,11 @@ __all__ = [
     "check_jacobian_attempt",
     "check_value",
     "correct",
+    "diagnose_by_variants",
+    "format_value",
     "incorrect",
+    "known_mistake",
+    "matches",
     "not_attempted",
 ]
 
@@ -157,6 +161,9 @@ def _fmt(value) -> str:
     return np.array2string(arr, precision=5, suppress_small=True, separator=", ")
 
 
+format_value = _fmt  # public name: how checks print numbers and arrays
+
+
 def _numeric(value) -> bool:
     try:
         np.asarray(value, dtype=float)
@@ -167,6 +174,81 @@ def _numeric(value) -> bool:
 
 def _args_text(args: Sequence) -> str:
     return ", ".join(_fmt(a) for a in args)
+
+
+def matches(got, candidate, rtol: float = 1e-6, atol: float = 1e-9) -> bool:
+    """Whether an answer equals a candidate (same shape, ``numpy.allclose``); False if not numeric.
+
+    >>> matches([1.0, 2.0], (1.0, 2.0 + 1e-12)), matches(1.0, [1.0, 1.0]), matches("a", 1.0)
+    (True, False, False)
+    """
+    try:
+        g = np.asarray(got, dtype=float)
+        c = np.asarray(candidate, dtype=float)
+    except (TypeError, ValueError):
+        return False
+    return g.shape == c.shape and bool(np.allclose(g, c, rtol=rtol, atol=atol))
+
+
+def known_mistake(
+    got, mistakes: Sequence[tuple[object, str]], rtol: float = 1e-6, atol: float = 1e-9
+) -> str | None:
+    """The message of the first known wrong answer that ``got`` equals, if any.
+
+    ``mistakes`` pairs a wrong answer (computed for the failing case) with what
+    the mistake is and how to fix it.
+
+    >>> known_mistake(-2.0, [(2.0, "no"), (-2.0, "the sign is flipped")])
+    'the sign is flipped'
+    """
+    for candidate, message in mistakes:
+        if matches(got, candidate, rtol=rtol, atol=atol):
+            return message
+    return None
+
+
+def diagnose_by_variants(variants: Sequence[tuple[Callable, str]], rtol: float = 1e-9, atol: float = 0.0):
+    """A ``diagnose`` callback for :func:`lfteach.exercises.check_function` from known mistakes.
+
+    Parameters
+    ----------
+    variants : sequence of (callable, str)
+        Each callable is a known wrong version with the reference's signature;
+        the string says what the mistake is and how to fix it.
+    rtol, atol : float, optional
+        How close the learner's answer must be to a variant's to name it.
+
+    Returns
+    -------
+    callable
+        ``diagnose(got, expected, args) -> str or None``: the message of the
+        first variant that gives the learner's answer on the failing case.
+
+    Examples
+    --------
+    >>> diag = diagnose_by_variants([(lambda x: -x, "the sign is flipped")])
+    >>> diag(-2.0, 2.0, (2.0,))
+    'the sign is flipped'
+    >>> diag(5.0, 2.0, (2.0,)) is None
+    True
+    """
+    variants = list(variants)
+
+    def diagnose(got, expected, args):
+        try:
+            g = np.asarray(got, dtype=float)
+        except (TypeError, ValueError):
+            return None
+        for wrong, message in variants:
+            try:
+                w = np.asarray(wrong(*args), dtype=float)
+            except Exception:  # a variant that cannot run on this case says nothing
+                continue
+            if w.shape == g.shape and np.allclose(g, w, rtol=rtol, atol=atol, equal_nan=True):
+                return message
+        return None
+
+    return diagnose
 
 
 def check_function(

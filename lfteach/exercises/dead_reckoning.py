@@ -36,9 +36,9 @@ from lfteach.exercises import (
     call_attempt,
     check_function,
     incorrect,
+    known_mistake,
     not_attempted,
 )
-from lfteach.exercises.kinematics import _known_mistake
 from lfteach.kinematics import wheel_to_body
 
 __all__ = ["check_heading_std", "check_integrate_encoders", "check_lateral_std"]
@@ -75,7 +75,7 @@ def _integrate_variant(x0, readings, dt, r, b, *, wrap=True, swap=False, new_hea
 
 
 def _diagnose_integrate(got, expected, args) -> str | None:
-    return _known_mistake(got, [
+    return known_mistake(got, [
         (_integrate_variant(*args, wrap=False),
          "the heading is not wrapped: after crossing +/-pi it left [-pi, pi). Wrap it after every step."),
         (_integrate_variant(*args, swap=True),
@@ -138,7 +138,7 @@ def _heading_std(n_steps, dt, noise_std, wheel_radius, wheel_base) -> float:
 
 def _diagnose_heading(got, expected, args) -> str | None:
     n, dt = args[:2]
-    return _known_mistake(got, [
+    return known_mistake(got, [
         (expected * math.sqrt(n),
          "it grows like N, not sqrt(N): the N heading increments are independent, so their "
          "VARIANCES add up (N times the variance of one), and the std is the square root of that."),
@@ -209,7 +209,7 @@ def _diagnose_lateral(got, expected, args) -> str | None:
             power = math.log(g / (v * dt**2 * sw)) / math.log(n)
     except (TypeError, ValueError):
         pass
-    known = _known_mistake(got, [
+    known = known_mistake(got, [
         (expected**2, "that is the variance; take its square root."),
         (expected / v, "the speed is missing: a heading error theta moves the robot sideways at v theta."),
         (expected * math.sqrt(3), "a factor 1/sqrt(3) is missing: sum k^2 for k < N is about N^3 / 3."),

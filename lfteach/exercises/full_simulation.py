@@ -25,10 +25,10 @@ from lfteach.exercises import (
     check_function,
     check_value,
     correct,
+    diagnose_by_variants,
     incorrect,
     not_attempted,
 )
-from lfteach.exercises.outages import diagnose_by_variants
 from lfteach.lessons.outages import quiet_logs
 from lfteach.result import SimResult
 from lfteach.scenario import Scenario, load_scenario

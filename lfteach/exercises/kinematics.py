@@ -18,36 +18,18 @@ left and right are swapped: ...
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 
 import numpy as np
 
 from lfteach.angles import wrap_angle
-from lfteach.exercises import Feedback, attempted, check_function, check_value
+from lfteach.exercises import Feedback, attempted, check_function, check_value, known_mistake
 from lfteach.kinematics import body_to_wheel, unicycle_step, wheel_to_body
 
 __all__ = ["check_body_to_wheel", "check_turn_radius", "check_wheel_step"]
 
 #: The wheel-speed command of the turn-radius exercise: omega_l, omega_r (rad/s), r, b (m).
 TURN_EXERCISE = (8.0, 12.0, 0.05, 0.30)
-
-
-def _matches(got, candidate, rtol: float = 1e-6, atol: float = 1e-9) -> bool:
-    try:
-        g = np.asarray(got, dtype=float)
-        c = np.asarray(candidate, dtype=float)
-    except (TypeError, ValueError):
-        return False
-    return g.shape == c.shape and bool(np.allclose(g, c, rtol=rtol, atol=atol))
-
-
-def _known_mistake(got, mistakes: Sequence[tuple[object, str]], rtol: float = 1e-6,
-                   atol: float = 1e-9) -> str | None:
-    """The message of the first known wrong answer that ``got`` equals (to ``rtol``, ``atol``), if any."""
-    for candidate, message in mistakes:
-        if _matches(got, candidate, rtol=rtol, atol=atol):
-            return message
-    return None
 
 
 # ------------------------------------------------------------------ body velocities to wheel speeds
@@ -63,7 +45,7 @@ _BODY_CASES = [
 def _diagnose_body(got, expected, args) -> str | None:
     wl, wr = expected
     v, w, r, b = args
-    return _known_mistake(got, [
+    return known_mistake(got, [
         ((wr, wl), "left and right are swapped: to turn counter-clockwise (omega > 0) the RIGHT wheel "
                    "must be the faster one, omega_r = (v + omega b / 2) / r."),
         (((v - w * b) / r, (v + w * b) / r),
@@ -119,7 +101,7 @@ def _diagnose_step(got, expected, args) -> str | None:
     v, w = wheel_to_body(wheels[0], wheels[1], r, b)
     px, py, th = x
     c, s = np.cos(th), np.sin(th)
-    return _known_mistake(got, [
+    return known_mistake(got, [
         ([px + v * c * dt, py + v * s * dt, th + w * dt],
          "the heading is not wrapped: theta + omega dt left [-pi, pi). Wrap it, e.g. with "
          "lfteach.angles.wrap_angle (or (a + pi) % (2 pi) - pi)."),
@@ -188,7 +170,7 @@ def check_turn_radius(value, omega_l: float = TURN_EXERCISE[0], omega_r: float =
     b = wheel_base
     hint = None
     if attempted(value):
-        hint = _known_mistake(value, [
+        hint = known_mistake(value, [
             (w / v if v else np.inf,
              "that is omega / v, the curvature (1/m). The radius is its inverse, v / omega."),
             (2 * radius, "twice the answer: v = r (omega_l + omega_r) / 2 has a factor 1/2."),

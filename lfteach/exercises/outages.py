@@ -23,7 +23,6 @@ You multiplied p by n. ...
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -36,6 +35,7 @@ from lfteach.exercises import (
     check_function,
     check_value,
     correct,
+    diagnose_by_variants,
     incorrect,
     not_attempted,
 )
@@ -49,50 +49,6 @@ __all__ = [
     "diagnose_by_variants",
     "persistent_flags",
 ]
-
-
-def diagnose_by_variants(variants: Sequence[tuple[Callable, str]], rtol: float = 1e-9, atol: float = 0.0):
-    """A ``diagnose`` callback for :func:`lfteach.exercises.check_function` from known mistakes.
-
-    Parameters
-    ----------
-    variants : sequence of (callable, str)
-        Each callable is a known wrong version with the reference's signature;
-        the string says what the mistake is and how to fix it.
-    rtol, atol : float, optional
-        How close the learner's answer must be to a variant's to name it.
-
-    Returns
-    -------
-    callable
-        ``diagnose(got, expected, args) -> str or None``: the message of the
-        first variant that gives the learner's answer on the failing case.
-
-    Examples
-    --------
-    >>> diag = diagnose_by_variants([(lambda x: -x, "the sign is flipped")])
-    >>> diag(-2.0, 2.0, (2.0,))
-    'the sign is flipped'
-    >>> diag(5.0, 2.0, (2.0,)) is None
-    True
-    """
-    variants = list(variants)
-
-    def diagnose(got, expected, args):
-        try:
-            g = np.asarray(got, dtype=float)
-        except (TypeError, ValueError):
-            return None
-        for wrong, message in variants:
-            try:
-                w = np.asarray(wrong(*args), dtype=float)
-            except Exception:  # a variant that cannot run on this case says nothing
-                continue
-            if w.shape == g.shape and np.allclose(g, w, rtol=rtol, atol=atol, equal_nan=True):
-                return message
-        return None
-
-    return diagnose
 
 
 # ---------------------------------------------------------------- exercise 1: p ** n

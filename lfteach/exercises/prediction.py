@@ -31,16 +31,17 @@ from lfteach.ekf import predict
 from lfteach.exercises import (
     Feedback,
     NotAttempted,
-    _fmt,
     attempted,
     call_attempt,
     check_jacobian_attempt,
     check_value,
     correct,
+    format_value,
     incorrect,
+    known_mistake,
+    matches,
     not_attempted,
 )
-from lfteach.exercises.kinematics import _known_mistake, _matches
 from lfteach.kinematics import unicycle_jacobian_u, unicycle_jacobian_x, unicycle_step, wheel_jacobian
 from lfteach.sensors import encoder_process_noise, encoder_to_body
 
@@ -91,7 +92,7 @@ def check_motion_jacobian(fn: Callable) -> Feedback:
         )
         if not fb.ok:
             if fb.status == "incorrect" and args is not _JACOBIAN_ARGS[0]:
-                fb = fb._replace(message=f"with u = {_fmt(args[0])}, dt = {args[1]}: {fb.message}")
+                fb = fb._replace(message=f"with u = {format_value(args[0])}, dt = {args[1]}: {fb.message}")
             return fb
     return correct(name, f"agrees with central finite differences of unicycle_step at "
                          f"{len(_JACOBIAN_POINTS)} poses for {len(_JACOBIAN_ARGS)} inputs.")
@@ -121,13 +122,13 @@ def _reference_predict(x, P, wheels, dt, noise_std, r, b):
 
 def _diagnose_mean(x_got, x_exp, x, u, dt) -> str:
     w = u[1]
-    if _matches(x_got, [x_exp[0], x_exp[1], x[2] + w * dt]):
+    if matches(x_got, [x_exp[0], x_exp[1], x[2] + w * dt]):
         return "the heading of the mean is not wrapped to [-pi, pi): wrap it after the step."
-    if _matches(x_got, x):
+    if matches(x_got, x):
         return "the mean did not move: Eq. (3) says x = f(x, u), the motion model (unicycle_step)."
-    if _matches(x_got, [x_exp[0], x_exp[1], x[2]]):
+    if matches(x_got, [x_exp[0], x_exp[1], x[2]]):
         return "the heading of the mean did not turn: theta' = wrap(theta + omega dt)."
-    if _matches(x_got[2], wrap_angle(x[2] - w * dt)):
+    if matches(x_got[2], wrap_angle(x[2] - w * dt)):
         return ("the mean turns the wrong way: are the wheels swapped? wheels = [omega_l, omega_r], and "
                 "omega = r (omega_r - omega_l) / b.")
     return "the mean should be f(x, u) of Eq. (3): unicycle_step(x, [v, omega], dt)."
@@ -142,7 +143,7 @@ def _diagnose_cov(P_got, x, P, u, dt, s, r, b) -> str:
     G = unicycle_jacobian_u(x, u, dt)
     F_flip = F.copy()
     F_flip[0, 2] = -F_flip[0, 2]
-    return _known_mistake(P_got, [
+    return known_mistake(P_got, [
         (F @ P @ F.T, "Q is missing: the noisy wheel speeds add V M V^T every step, "
                       "P = F P F^T + V M V^T."),
         (F @ P @ F.T + s * V @ V.T, "M holds VARIANCES: M = diag(sigma^2, sigma^2), not sigma."),
@@ -184,7 +185,7 @@ def check_predict_step(fn: Callable) -> Feedback:
     """
     name = "predict_step"
     for x, P, wheels, dt, s, r, b in _PREDICT_CASES:
-        where = f"for x = {_fmt(x)}, wheels = {_fmt(wheels)}, dt = {dt}"
+        where = f"for x = {format_value(x)}, wheels = {format_value(wheels)}, dt = {dt}"
         try:
             out = call_attempt(fn, x.copy(), P.copy(), wheels.copy(), dt, s, r, b)
         except NotAttempted:
@@ -204,10 +205,12 @@ def check_predict_step(fn: Callable) -> Feedback:
         u = encoder_to_body(wheels, r, b)
         if not (np.allclose(x_got[:2], x_exp[:2], rtol=1e-9, atol=1e-12)
                 and abs(angle_diff(x_got[2], x_exp[2])) <= 1e-9 and -np.pi <= x_got[2] < np.pi):
-            return incorrect(name, f"{where} the mean is {_fmt(x_got)}, expected {_fmt(x_exp)}.\n"
+            got, exp = format_value(x_got), format_value(x_exp)
+            return incorrect(name, f"{where} the mean is {got}, expected {exp}.\n"
                                    + _diagnose_mean(x_got, x_exp, x, u, dt))
         if not np.allclose(P_got, P_exp, rtol=1e-9, atol=1e-14):
-            return incorrect(name, f"{where} the covariance is\n{_fmt(P_got)},\nexpected\n{_fmt(P_exp)}.\n"
+            got, exp = format_value(P_got), format_value(P_exp)
+            return incorrect(name, f"{where} the covariance is\n{got},\nexpected\n{exp}.\n"
                                    + _diagnose_cov(P_got, x, P, u, dt, s, r, b))
     return correct(name, f"mean and covariance match lfteach.ekf.predict with Q = V M V^T on "
                          f"{len(_PREDICT_CASES)} cases (one crossing the +/-pi cut, one with a "
@@ -240,7 +243,7 @@ def check_det_without_noise(value, P0=DET_EXERCISE_P0) -> Feedback:
     det0 = float(np.linalg.det(P0))
     hint = None
     if attempted(value):
-        hint = _known_mistake(value, [
+        hint = known_mistake(value, [
             (1.0, "1 is det F. The question asks for det P = det(F)^2 det(P0) after the steps."),
             (0.0, "the determinant does not collapse: F is invertible (det F = 1), so F P F^T keeps it."),
             (float(np.trace(P0)), "that is the trace (the sum of the variances), not the determinant."),

@@ -30,10 +30,10 @@ from lfteach.exercises import (
     check_function,
     check_value,
     correct,
+    diagnose_by_variants,
     incorrect,
     not_attempted,
 )
-from lfteach.exercises.outages import diagnose_by_variants
 from lfteach.lessons.outages import quiet_logs
 
 __all__ = [
