@@ -164,6 +164,14 @@ COURSE: tuple[Lesson, ...] = (
         "Sec. VI-VIII",
         ("lfteach.scenario", "lfteach.sim", "lfteach.result", "lfteach.kernels", "lfteach.cli"),
     ),
+    Lesson(
+        "13",
+        "13-is-the-filter-honest",
+        "Is the filter honest?",
+        "NEES and NIS: checking the uncertainty a filter reports, over many runs",
+        "Eqs. (9)-(21), Sec. VI-VIII",
+        ("lfteach.consistency", "lfteach.montecarlo"),
+    ),
 )
 
 

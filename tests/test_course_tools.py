@@ -129,7 +129,7 @@ def test_interactive_figure_recomputes_on_release():
 
 # ----------------------------------------------------------------- course map
 def test_course_map_is_ordered_and_consistent():
-    assert [les.number for les in COURSE] == [f"{k:02d}" for k in range(13)]
+    assert [les.number for les in COURSE] == [f"{k:02d}" for k in range(14)]
     assert all(les.slug.startswith(les.number + "-") for les in COURSE)
     assert lesson("09").slug == lesson("09-pure-pursuit").slug
     with pytest.raises(ValueError, match="lesson"):
