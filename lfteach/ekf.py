@@ -174,6 +174,17 @@ def _inv(S: np.ndarray) -> np.ndarray:
         if det == 0.0:
             raise np.linalg.LinAlgError("singular matrix")
         return np.array([[d, -b], [-c, a]]) / det
+    if S.shape[-2:] == (2, 2):  # a batch of 2x2: the same formula on arrays (LAPACK's loop is slower)
+        a, b, c, d = S[..., 0, 0], S[..., 0, 1], S[..., 1, 0], S[..., 1, 1]
+        det = a * d - b * c
+        if (det == 0.0).any():
+            raise np.linalg.LinAlgError("singular matrix")
+        out = np.empty_like(S)
+        out[..., 0, 0] = d / det
+        out[..., 0, 1] = -b / det
+        out[..., 1, 0] = -c / det
+        out[..., 1, 1] = a / det
+        return out
     return np.linalg.inv(S)
 
 
@@ -380,11 +391,9 @@ def mahalanobis_gate(y, S, probability: float = 0.99):
 
 def _gate_thresholds(probability: float, dof) -> np.ndarray:
     dof = np.asarray(dof)
-    out = np.full(dof.shape, np.inf)
-    for k in np.unique(dof):
-        if k >= 1:
-            out[dof == k] = chi2_gate_threshold(probability, int(k))
-    return out
+    top = int(dof.max(initial=0))
+    table = np.array([np.inf] + [chi2_gate_threshold(probability, k) for k in range(1, top + 1)])
+    return table[np.clip(dof, 0, top)]
 
 
 def _check_update_inputs(x: np.ndarray, P: np.ndarray, R: np.ndarray) -> None:
