@@ -234,9 +234,9 @@ class _AugmentedEKF:
         self.R_enc = np.eye(2) * encoder_var
 
     def predict(self, omega_l, omega_r, dt, var_scale=1.0):
-        self.x, self.P = ekf_predict(
-            self.x, self.P, unicycle_cv_step, unicycle_cv_jacobian, self.Q, args=(dt,)
-        )
+        # The readings are the wheel speeds of the step just driven: fuse them into
+        # [v, omega] first, then move the pose with them (fusing after the motion
+        # would use them one step late).
         u = ekf_update(
             self.x,
             self.P,
@@ -248,6 +248,9 @@ class _AugmentedEKF:
         )
         if u.accepted:
             self.x, self.P = u.x, u.P
+        self.x, self.P = ekf_predict(
+            self.x, self.P, unicycle_cv_step, unicycle_cv_jacobian, self.Q, args=(dt,)
+        )
 
     def gps(self, z, R, gate, gate1):
         Rm = np.array([[R[0], R[1]], [R[1], R[2]]])
