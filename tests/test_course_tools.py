@@ -133,7 +133,7 @@ def test_course_map_is_ordered_and_consistent():
     assert all(les.slug.startswith(les.number + "-") for les in COURSE)
     assert lesson("09").slug == lesson("09-pure-pursuit").slug
     with pytest.raises(ValueError, match="lesson"):
-        lesson("13")
+        lesson("14")
     assert "lfteach.ekf" not in taught_before("02") and "lfteach.ekf" in taught_before("03")
     assert set(ALWAYS_ALLOWED) <= taught_before("00")
     for les in COURSE:  # every module named exists
