@@ -44,8 +44,6 @@ from __future__ import annotations
 import json
 import math
 import sys
-import zipfile
-import zlib
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -80,6 +78,11 @@ from lfteach.result import (
     LINK_OK,
     Event,
     SimResult,
+    events_from_arrays,
+    events_to_arrays,
+    npz_path,
+    read_npz,
+    write_npz,
 )
 from lfteach.scenario import Scenario, load_scenario
 from lfteach.sensors import (
@@ -408,10 +411,7 @@ class MonteCarloResult:
         ValueError
             If the file cannot be written (naming the file).
         """
-        p = Path(path)
-        if p.suffix != ".npz":
-            p = p.with_name(p.name + ".npz")
-        ev = self.scripted_events
+        p = npz_path(path)
         arrays = {name: getattr(self, name) for name in (*_SERIES, *_TABLE, "t", "path", "event_counts")}
         arrays.update(
             format_version=np.array(FORMAT_VERSION),
@@ -421,16 +421,9 @@ class MonteCarloResult:
             seed=np.array(self.seed, dtype=np.int64),
             n_runs=np.array(self.n_runs, dtype=np.int64),
             scenario=np.array(json.dumps(self.scenario), dtype=str),
-            scripted_t=np.array([e.t for e in ev], dtype=float),
-            scripted_robot=np.array([e.robot for e in ev], dtype=str),
-            scripted_kind=np.array([e.kind for e in ev], dtype=str),
-            scripted_detail=np.array([e.detail for e in ev], dtype=str),
+            **events_to_arrays(self.scripted_events, "scripted"),
         )
-        try:
-            np.savez_compressed(p, **arrays)
-        except OSError as exc:
-            raise ValueError(f"{p}: cannot write the Monte Carlo file ({exc.strerror or exc})") from None
-        return p
+        return write_npz(p, arrays, "Monte Carlo file")
 
     @classmethod
     def load(cls, path) -> MonteCarloResult:
@@ -444,30 +437,11 @@ class MonteCarloResult:
         p = Path(path)
         keys = ("format_version", "robots", "desired_distance", "dt", "seed", "n_runs", "scenario",
                 "t", "path", "event_counts", *_SERIES, *_TABLE, *_SCRIPTED)
-        try:
-            data = np.load(p, allow_pickle=False)
-        except FileNotFoundError:
-            raise ValueError(f"{p}: no such Monte Carlo file") from None
-        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
-            raise ValueError(f"{p}: not a file written by MonteCarloResult.save ({exc})") from None
-        if not isinstance(data, np.lib.npyio.NpzFile):
-            raise ValueError(f"{p}: not a file written by MonteCarloResult.save (a single .npy array)")
-        with data:
-            values = {}
-            for key in keys:
-                if key not in data.files:
-                    raise ValueError(f"{p}: missing key {key!r}: not a file written by MonteCarloResult.save")
-                try:
-                    values[key] = data[key]
-                except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
-                    raise ValueError(f"{p}: cannot read key {key!r} ({exc})") from None
+        values = read_npz(p, keys, "Monte Carlo file", "MonteCarloResult.save")
         if int(values.pop("format_version")) != FORMAT_VERSION:
             raise ValueError(f"{p}: format_version must be {FORMAT_VERSION}")
         try:
-            scripted = tuple(
-                Event(float(t), str(r), str(k), str(d))
-                for t, r, k, d in zip(*(values.pop(k).tolist() for k in _SCRIPTED), strict=True)
-            )
+            scripted = events_from_arrays(values, "scripted")
             return cls(
                 robots=tuple(str(r) for r in values.pop("robots").tolist()),
                 desired_distance=float(values.pop("desired_distance")),

@@ -731,10 +731,7 @@ class SimResult:
         ValueError
             If the file cannot be written (naming the file).
         """
-        p = Path(path)
-        if p.suffix != ".npz":
-            p = p.with_name(p.name + ".npz")
-        ev = self.events
+        p = npz_path(path)
         arrays = {name: getattr(self, name) for name in _ARRAY_KEYS}
         arrays.update(
             format_version=np.array(FORMAT_VERSION),
@@ -742,19 +739,12 @@ class SimResult:
             desired_distance=np.array(self.desired_distance),
             dt=np.array(self.dt),
             seed=np.array(self.seed, dtype=np.int64),
-            event_t=np.array([e.t for e in ev], dtype=float),
-            event_robot=np.array([e.robot for e in ev], dtype=str),
-            event_kind=np.array([e.kind for e in ev], dtype=str),
-            event_detail=np.array([e.detail for e in ev], dtype=str),
             scenario=np.array(json.dumps(self.scenario), dtype=str),
+            **events_to_arrays(self.events, "event"),
         )
         if self.spawn_key:
             arrays["spawn_key"] = np.array(self.spawn_key, dtype=np.int64)
-        try:
-            np.savez_compressed(p, **arrays)
-        except OSError as exc:
-            raise ValueError(f"{p}: cannot write the result file ({exc.strerror or exc})") from None
-        return p
+        return write_npz(p, arrays, "result file")
 
     @classmethod
     def load(cls, path) -> SimResult:
@@ -777,41 +767,19 @@ class SimResult:
             lacks a key, or holds an invalid result.
         """
         p = Path(path)
-        try:
-            data = np.load(p, allow_pickle=False)
-        except FileNotFoundError:
-            raise ValueError(f"{p}: no such result file") from None
-        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
-            raise ValueError(f"{p}: not a result file written by SimResult.save ({exc})") from None
-        if not isinstance(data, np.lib.npyio.NpzFile):
-            raise ValueError(f"{p}: not a result file written by SimResult.save (a single .npy array)")
-        with data:
-            values = {}
-            for key in _FILE_KEYS:
-                if key not in data.files:
-                    raise ValueError(f"{p}: missing key {key!r}: not a result file written by SimResult.save")
-                try:
-                    values[key] = data[key]
-                except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
-                    raise ValueError(f"{p}: cannot read key {key!r} ({exc})") from None
-            spawn_key = ()
-            if "spawn_key" in data.files:
-                raw = data["spawn_key"]
-                if raw.ndim != 1 or raw.dtype.kind not in "iu":
-                    raise ValueError(f"{p}: spawn_key must be a 1-D integer array, got {raw.dtype}")
-                spawn_key = tuple(raw.tolist())
+        values = read_npz(p, _FILE_KEYS, "result file", "SimResult.save", optional=("spawn_key",))
+        spawn_key = ()
+        if "spawn_key" in values:
+            raw = values.pop("spawn_key")
+            if raw.ndim != 1 or raw.dtype.kind not in "iu":
+                raise ValueError(f"{p}: spawn_key must be a 1-D integer array, got {raw.dtype}")
+            spawn_key = tuple(raw.tolist())
         version = values.pop("format_version")
         if version.shape != () or version.dtype.kind not in "iu" or int(version) != FORMAT_VERSION:
             raise ValueError(f"{p}: format_version must be {FORMAT_VERSION}, got {version!r}")
         try:
             scenario = json.loads(str(values.pop("scenario")))
-            n_events = {values[k].shape for k in _EVENT_KEYS}
-            if len(n_events) != 1 or len(next(iter(n_events))) != 1:
-                raise ValueError("the four event arrays must be 1-D of one length")
-            events = [
-                Event(float(t), str(r), str(k), str(d))
-                for t, r, k, d in zip(*(values.pop(k).tolist() for k in _EVENT_KEYS), strict=True)
-            ]
+            events = events_from_arrays(values, "event")
             return cls(
                 robots=tuple(str(r) for r in values.pop("robots").tolist()),
                 desired_distance=float(values.pop("desired_distance")),
@@ -824,6 +792,69 @@ class SimResult:
             )
         except (TypeError, ValueError) as exc:
             raise ValueError(f"{p}: invalid result: {exc}") from None
+
+# ---------------------------------------------------------------------- .npz files (no pickle)
+def npz_path(path) -> Path:
+    """``path`` as a Path, with ``.npz`` appended if it lacks it."""
+    p = Path(path)
+    return p if p.suffix == ".npz" else p.with_name(p.name + ".npz")
+
+
+def write_npz(path: Path, arrays: dict, noun: str) -> Path:
+    """``np.savez_compressed`` with a ``ValueError`` naming the file if it cannot be written."""
+    try:
+        np.savez_compressed(path, **arrays)
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot write the {noun} ({exc.strerror or exc})") from None
+    return path
+
+
+def read_npz(path, keys, noun: str, writer: str, optional=()) -> dict:
+    """Read ``keys`` (and those of ``optional`` present) from an ``.npz`` written without pickle.
+
+    Every failure is a ``ValueError`` naming the file and, where it applies, the
+    key: a missing file, junk bytes, a bare ``.npy``, a missing or unreadable key.
+    """
+    p = Path(path)
+    try:
+        data = np.load(p, allow_pickle=False)
+    except FileNotFoundError:
+        raise ValueError(f"{p}: no such {noun}") from None
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise ValueError(f"{p}: not a {noun} written by {writer} ({exc})") from None
+    if not isinstance(data, np.lib.npyio.NpzFile):
+        raise ValueError(f"{p}: not a {noun} written by {writer} (a single .npy array)")
+    values = {}
+    with data:
+        for key in (*keys, *optional):
+            if key not in data.files:
+                if key in optional:
+                    continue
+                raise ValueError(f"{p}: missing key {key!r}: not a {noun} written by {writer}")
+            try:
+                values[key] = data[key]
+            except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
+                raise ValueError(f"{p}: cannot read key {key!r} ({exc})") from None
+    return values
+
+
+def events_to_arrays(events, prefix: str) -> dict:
+    """Four plain arrays (``<prefix>_t``, ``_robot``, ``_kind``, ``_detail``) for an event list."""
+    return {
+        f"{prefix}_t": np.array([e.t for e in events], dtype=float),
+        f"{prefix}_robot": np.array([e.robot for e in events], dtype=str),
+        f"{prefix}_kind": np.array([e.kind for e in events], dtype=str),
+        f"{prefix}_detail": np.array([e.detail for e in events], dtype=str),
+    }
+
+
+def events_from_arrays(values: dict, prefix: str) -> tuple[Event, ...]:
+    """The inverse of :func:`events_to_arrays`; pops the four arrays from ``values``."""
+    cols = [values.pop(f"{prefix}_{k}") for k in ("t", "robot", "kind", "detail")]
+    if len({c.shape for c in cols}) != 1 or cols[0].ndim != 1:
+        raise ValueError("the four event arrays must be 1-D of one length")
+    return tuple(Event(float(t), str(r), str(k), str(d))
+                 for t, r, k, d in zip(*(c.tolist() for c in cols), strict=True))
 
 
 def load_result(path) -> SimResult:
