@@ -199,19 +199,25 @@ def _messages_to_stderr(enabled: bool):
         logger.propagate = saved[1]
 
 
-def _run(args) -> int:
-    from lfteach.result import summary_table
-    from lfteach.scenario import load_scenario
-    from lfteach.sim import simulate
-
-    scenario = load_scenario(args.scenario)
-    out = Path(args.out)
+def _out_folder(name: str) -> Path:
+    """The --out folder, created if missing; a one-line error if it cannot be."""
+    out = Path(name)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise _UsageError(f"--out {out}: cannot create the folder ({exc.strerror or exc})") from None
     if not out.is_dir():
         raise _UsageError(f"--out {out}: not a folder")
+    return out
+
+
+def _run(args) -> int:
+    from lfteach.result import summary_table
+    from lfteach.scenario import load_scenario
+    from lfteach.sim import simulate
+
+    scenario = load_scenario(args.scenario)
+    out = _out_folder(args.out)
     n_steps = scenario.simulation.n_steps
     show = args.progress or (not args.no_progress and n_steps >= PROGRESS_MIN_STEPS and sys.stderr.isatty())
     with _messages_to_stderr(not args.quiet):
@@ -302,13 +308,7 @@ def _montecarlo(args) -> int:
             f"montecarlo: {scenario.source}: [estimator] encoder_design must be \"input\" for a batch, "
             f"got {scenario.estimator.encoder_design!r} (run design b with `lfteach run`)"
         )
-    out = Path(args.out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise _UsageError(f"--out {out}: cannot create the folder ({exc.strerror or exc})") from None
-    if not out.is_dir():
-        raise _UsageError(f"--out {out}: not a folder")
+    out = _out_folder(args.out)
     progress = True if args.progress else (False if args.no_progress else None)
     result = montecarlo_run(scenario, n_runs=args.runs, seed=args.seed, progress=progress)
     report = result.consistency()
