@@ -37,7 +37,7 @@ from collections.abc import Callable, Mapping
 import ipywidgets as widgets
 import matplotlib.pyplot as plt
 
-__all__ = ["choice", "int_slider", "interactive_figure", "slider", "toggle"]
+__all__ = ["choice", "int_slider", "interactive_figure", "log_slider", "slider", "toggle"]
 
 _STYLE = {"description_width": "initial"}
 _LAYOUT = {"width": "420px"}
@@ -52,6 +52,34 @@ def slider(
         min=min,
         max=max,
         step=step,
+        description=description,
+        continuous_update=False,
+        readout_format=readout_format,
+        style=_STYLE,
+        layout=_LAYOUT,
+    )
+
+
+def log_slider(
+    value: float, min: float, max: float, description: str, steps: int = 40, readout_format: str = ".3g"
+) -> widgets.FloatLogSlider:
+    """A slider over a logarithmic range ``[min, max]`` (both > 0), reporting its value on release.
+
+    >>> s = log_slider(1.0, 0.01, 100.0, "Q scale")
+    >>> s.value, s.min, s.max              # the exponents are what ipywidgets stores
+    (1.0, -2.0, 2.0)
+    """
+    import math
+
+    if not (0 < min < max and min <= value <= max):
+        raise ValueError(f"log_slider needs 0 < min <= value <= max, got {min!r}, {value!r}, {max!r}")
+    lo, hi = math.log10(min), math.log10(max)
+    return widgets.FloatLogSlider(
+        value=value,
+        base=10.0,
+        min=lo,
+        max=hi,
+        step=(hi - lo) / steps,
         description=description,
         continuous_update=False,
         readout_format=readout_format,

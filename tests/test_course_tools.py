@@ -184,3 +184,11 @@ def test_animation_frames_show_the_poses():
     for _ in range(10):
         x = kinematics.unicycle_step(x, [1.0, 0.0], 0.1)
     assert np.allclose(x[:2], poses[10, 0, :2])
+
+
+def test_log_slider_spans_the_range_and_rejects_a_bad_one():
+    s = widgets.log_slider(0.1, 0.001, 10.0, "q")
+    assert s.base == 10.0 and math.isclose(10**s.min, 0.001) and math.isclose(10**s.max, 10.0)
+    assert not s.continuous_update and math.isclose(s.value, 0.1)
+    with pytest.raises(ValueError, match="log_slider"):
+        widgets.log_slider(1.0, 0.0, 10.0, "q")
