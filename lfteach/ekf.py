@@ -159,6 +159,16 @@ def _T(A: np.ndarray) -> np.ndarray:
     return A.mT
 
 
+def _Tc(A: np.ndarray) -> np.ndarray:
+    """``A.mT`` as a right-hand operand of ``@``: a contiguous copy for a batch.
+
+    numpy's stacked matmul is about twice as slow on a transposed (strided)
+    operand as on a contiguous one; the copy costs less than the difference
+    and changes no number.
+    """
+    return A.mT if A.ndim == 2 else np.ascontiguousarray(A.mT)
+
+
 def _mv(A: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Matrix times vector for one ``(n, m) @ (m,)`` or a batch ``(..., n, m) @ (..., m)``."""
     if v.ndim == 1 and A.ndim == 2:
@@ -261,7 +271,7 @@ def predict(
     F = F_jacobian(x, *args)
     x_new = f(x, *args)
     with np.errstate(invalid="ignore", over="ignore"):  # checked below, with a clear message
-        P_new = F @ P @ _T(F) + Q
+        P_new = F @ P @ _Tc(F) + Q
         P_new = 0.5 * (P_new + _T(P_new))
     # Checking the result is enough: a non-finite prior, input or Q shows up here.
     if not (_all_finite(x_new) and _all_finite(P_new)):
@@ -310,7 +320,7 @@ def joseph_update(P, K, H, R) -> np.ndarray:
     P = np.asarray(P, dtype=float)
     K = np.asarray(K, dtype=float)
     I_KH = _eye(P.shape[-1]) - K @ np.asarray(H, dtype=float)
-    P_new = I_KH @ P @ _T(I_KH) + K @ np.asarray(R, dtype=float) @ _T(K)
+    P_new = I_KH @ P @ _Tc(I_KH) + K @ np.asarray(R, dtype=float) @ _Tc(K)
     P_new = 0.5 * (P_new + _T(P_new))
     return P_new
 
@@ -509,7 +519,7 @@ def update(
         else:
             dof = m if z.ndim == 1 else np.full(z.shape[:-1], m)
 
-        PHt = P @ _T(H)
+        PHt = P @ _Tc(H)
         S = H @ PHt + R  # (10)
         try:
             S_inv = _inv(S)

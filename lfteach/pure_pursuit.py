@@ -252,13 +252,30 @@ def _lookahead_batch(path: Path, px, py, L: float, s0, window: float):
     inside = idx <= i1[:, None]
     idx = np.minimum(idx, n_seg - 1)
     ax, ay, dx, dy, n, c = sax[idx], say[idx], sdx[idx], sdy[idx], sn[idx], sc[idx]
-    ex, ey = px[:, None] - ax, py[:, None] - ay
-    along = np.clip((ex * dx + ey * dy) / n, 0.0, n)
-    s = np.clip(c + along, lo[:, None], hi[:, None])
-    t = (s - c) / n
-    ex = ax + t * dx - px[:, None]
-    ey = ay + t * dy - py[:, None]
-    d2 = np.where(inside, ex * ex + ey * ey, np.inf)
+    pxc, pyc = px[:, None], py[:, None]
+    # the same operations as _project, in place (no temporaries of shape (B, width) per step)
+    ex, ey = pxc - ax, pyc - ay
+    along = ex * dx
+    np.multiply(ey, dy, out=ey)
+    along += ey
+    along /= n
+    np.maximum(along, 0.0, out=along)
+    np.minimum(along, n, out=along)
+    s = np.add(c, along, out=along)
+    np.maximum(s, lo[:, None], out=s)
+    np.minimum(s, hi[:, None], out=s)
+    t = np.subtract(s, c, out=ex)
+    t /= n
+    ex = np.multiply(t, dx, out=dx)  # ax + t * dx - px
+    ex += ax
+    ex -= pxc
+    ey = np.multiply(t, dy, out=dy)
+    ey += ay
+    ey -= pyc
+    d2 = np.multiply(ex, ex, out=ex)
+    np.multiply(ey, ey, out=ey)
+    d2 += ey
+    d2[~inside] = np.inf
     s_p = s[rows, d2.argmin(axis=1)]  # the first of equally close points, as the loop
     # the projection's point (Path.point_at)
     i = np.minimum(np.maximum(np.searchsorted(cum, s_p, side="right") - 1, 0), n_seg - 1)
