@@ -70,8 +70,7 @@ def main() -> None:
     setup, loop, total = t1 - t0, t2 - t1, t2 - t0
     noise_bytes = sum(a.nbytes for a in (batch.enc_noise, batch.gps_noise, batch.cam_noise, batch.gps_off,
                                          batch.link_off))
-    log_bytes = sum(a.base.nbytes if a.base is not None else a.nbytes
-                    for a in (getattr(res, k) for k in montecarlo._SERIES))
+    log_bytes = sum(getattr(res, k).nbytes for k in montecarlo._SERIES)
     del batch, res
 
     t0 = time.perf_counter()

@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import json
 import math
+import mmap
 import sys
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -601,11 +602,11 @@ class _Batch:
         self.gps_robots = np.flatnonzero(self.has_gps)
         # every run's random numbers, drawn from its own streams as simulate draws them
         init = np.empty((B, R, 3))
-        self.gps_off = np.zeros((N, B, R), dtype=bool)
-        self.link_off = np.zeros((N, B, R), dtype=bool)
-        self.enc_noise = np.zeros((N, B, R, 2))
-        self.gps_noise = np.zeros((N, B, R, 2))
-        self.cam_noise = np.zeros((N, B, R, 2))
+        self.gps_off = _zeros((N, B, R), dtype=bool)
+        self.link_off = _zeros((N, B, R), dtype=bool)
+        self.enc_noise = _zeros((N, B, R, 2))
+        self.gps_noise = _zeros((N, B, R, 2))
+        self.cam_noise = _zeros((N, B, R, 2))
         for b in range(B):
             for i, rngs in enumerate(robot_streams(seed, (b,), R)):
                 init[b, i] = rngs["init"].standard_normal(3)
@@ -659,9 +660,9 @@ class _Batch:
         self.msg_filtered = x0[:, :-1].copy()
         self.msg_vel = np.zeros((B, F, 2))
         # time-first while running (each step writes one contiguous block), runs-first views at the end
-        self.log = {name: np.empty((N, B, R, *tail)) for name, tail in _SERIES.items()}
+        self.log = {name: _zeros((N, B, R, *tail)) for name, tail in _SERIES.items()}
         for name in ("gps_mode", "link_mode"):
-            self.log[name] = np.empty((N, B, R), dtype=np.int8)
+            self.log[name] = _zeros((N, B, R), dtype=np.int8)
         self.events: list[tuple] = []
 
     # ------------------------------------------------------------------ helpers
@@ -864,6 +865,22 @@ class _Batch:
             event_value=value[order].astype(float),
             **{name: np.moveaxis(a, 0, 1) for name, a in self.log.items()},
         )
+
+
+def _zeros(shape: tuple, dtype=float) -> np.ndarray:
+    """``np.zeros(shape, dtype)`` in its own anonymous memory map, for the batch's big arrays.
+
+    numpy asks the kernel for huge pages on large arrays; where the kernel then
+    compacts memory on the first touch of each page (``defrag = madvise``, common
+    on virtual machines) that first write costs several times an ordinary page
+    fault. A plain anonymous map is zero-filled, takes ordinary pages, and is
+    released when the last array using it goes. The numbers are the same.
+    """
+    dtype = np.dtype(dtype)
+    nbytes = math.prod(shape) * dtype.itemsize
+    if nbytes < 1 << 22:  # small: numpy's own allocation is as good
+        return np.zeros(shape, dtype=dtype)
+    return np.frombuffer(mmap.mmap(-1, nbytes), dtype=dtype).reshape(shape)
 
 
 def _position_at(pose: np.ndarray, velocity: np.ndarray, age: np.ndarray):

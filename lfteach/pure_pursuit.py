@@ -230,6 +230,16 @@ def _path_arrays(path: Path):
     return np.array(xs), np.array(ys), np.array(cum), np.array(segments).T.copy()
 
 
+@functools.lru_cache(maxsize=32)
+def _path_segment_rows(path: Path) -> tuple:
+    """The six segment columns of :func:`_path_arrays`, each padded with as many copies of the last
+    segment as there are segments: ``col[i : i + w]`` is then the window of ``w`` segments from ``i``,
+    clamped at the end, for any ``i`` and ``w`` up to the number of segments."""
+    seg = _path_arrays(path)[3]
+    padded = np.concatenate([seg, np.repeat(seg[:, -1:], seg.shape[1], axis=1)], axis=1)
+    return tuple(padded)
+
+
 def _first_true(mask: np.ndarray) -> np.ndarray:
     """Index of the first True along the last axis (the axis length where there is none)."""
     return np.where(mask.any(axis=-1), mask.argmax(axis=-1), mask.shape[-1])
@@ -248,10 +258,11 @@ def _lookahead_batch(path: Path, px, py, L: float, s0, window: float):
     i0 = np.minimum(np.searchsorted(cum[1:], lo, side="left"), n_seg - 1)
     i1 = np.maximum(np.searchsorted(cum[:n_seg], hi, side="right") - 1, i0)
     width = int((i1 - i0).max()) + 1 if B else 1
-    idx = i0[:, None] + np.arange(width)
-    inside = idx <= i1[:, None]
-    idx = np.minimum(idx, n_seg - 1)
-    ax, ay, dx, dy, n, c = sax[idx], say[idx], sdx[idx], sdy[idx], sn[idx], sc[idx]
+    inside = np.arange(width) <= (i1 - i0)[:, None]
+    # segments i0 .. i0 + width - 1 of each row (the last one repeated past the end): whole
+    # windows of the padded columns, which numpy copies row by row
+    ax, ay, dx, dy, n, c = (np.lib.stride_tricks.sliding_window_view(col, width)[i0]
+                            for col in _path_segment_rows(path))
     pxc, pyc = px[:, None], py[:, None]
     # the same operations as _project, in place (no temporaries of shape (B, width) per step)
     ex, ey = pxc - ax, pyc - ay
@@ -281,13 +292,18 @@ def _lookahead_batch(path: Path, px, py, L: float, s0, window: float):
     i = np.minimum(np.maximum(np.searchsorted(cum, s_p, side="right") - 1, 0), n_seg - 1)
     t = (s_p - sc[i]) / sn[i]
     qx, qy = sax[i] + t * sdx[i], say[i] + t * sdy[i]
-    off_path = np.hypot(qx - px, qy - py) >= L
+    reach = np.hypot(qx - px, qy - py)
+    off_path = reach >= L
     # the first vertex after the projection at or beyond L, a few vertices at a time
     k0 = np.searchsorted(cum, s_p, side="right")
     k = np.full(B, n_pts)
     todo = ~off_path
-    start = k0.copy()
-    chunk = 8
+    # A vertex whose arc length past the projection plus the robot's distance to the path is
+    # below L is inside the circle (a chord is no longer than its arc): start after those
+    # (with a margin far above round-off), as the loop would have skipped them one by one.
+    near = np.searchsorted(cum, s_p + (L - reach) - 1e-9 * (1.0 + L), side="left")
+    start = np.maximum(k0, np.minimum(near, n_pts))
+    chunk = 4
     while todo.any():
         r = np.flatnonzero(todo)
         kk = start[r, None] + np.arange(chunk)
