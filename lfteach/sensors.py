@@ -415,7 +415,10 @@ def encoder_process_noise(
     """
     sigma = check_nonnegative("encoder_noise_std", encoder_noise_std)
     V = encoder_input_jacobian(x, dt, wheel_radius, wheel_base)
-    return sigma**2 * (V @ np.swapaxes(V, -1, -2))
+    Vt = np.swapaxes(V, -1, -2)
+    if Vt.ndim > 2:  # numpy's stacked matmul is faster on a contiguous right operand
+        Vt = np.ascontiguousarray(Vt)
+    return sigma**2 * (V @ Vt)
 
 
 def encoder_model(x, wheel_radius: float, wheel_base: float) -> np.ndarray:
