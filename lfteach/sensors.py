@@ -736,9 +736,11 @@ def camera_effective_noise(x, leader_xy, R_cam, P_leader_xy) -> np.ndarray:
            [0.    , 0.0725]])
     """
     J = camera_jacobian_leader(x, leader_xy)
-    return np.asarray(R_cam, dtype=float) + J @ np.asarray(P_leader_xy, dtype=float) @ np.swapaxes(
-        J, -1, -2
-    )
+    P_l = np.asarray(P_leader_xy, dtype=float)
+    Jt = np.swapaxes(J, -1, -2)
+    if J.ndim > 2:  # numpy's stacked matmul is faster on contiguous operands (same numbers)
+        P_l, Jt = np.ascontiguousarray(P_l), np.ascontiguousarray(Jt)
+    return np.asarray(R_cam, dtype=float) + J @ P_l @ Jt
 
 
 def camera_residual(z, z_pred) -> np.ndarray:
