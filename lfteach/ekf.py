@@ -399,11 +399,18 @@ def mahalanobis_gate(y, S, probability: float = 0.99):
     return d2, ok
 
 
+@functools.lru_cache(maxsize=64)
+def _gate_table(probability: float, top: int) -> np.ndarray:
+    """Gate thresholds for 0..top degrees of freedom (none for 0: nothing fused, nothing gated)."""
+    table = np.array([np.inf] + [chi2_gate_threshold(probability, k) for k in range(1, top + 1)])
+    table.flags.writeable = False
+    return table
+
+
 def _gate_thresholds(probability: float, dof) -> np.ndarray:
     dof = np.asarray(dof)
     top = int(dof.max(initial=0))
-    table = np.array([np.inf] + [chi2_gate_threshold(probability, k) for k in range(1, top + 1)])
-    return table[np.clip(dof, 0, top)]
+    return _gate_table(probability, top)[np.clip(dof, 0, top)]
 
 
 def _check_update_inputs(x: np.ndarray, P: np.ndarray, R: np.ndarray) -> None:
@@ -416,6 +423,86 @@ def _check_update_inputs(x: np.ndarray, P: np.ndarray, R: np.ndarray) -> None:
         raise ValueError("update: the prior x and P must be finite")
     if not _all_finite(R):
         raise ValueError("update: R must be finite")
+
+
+_SINGULAR_S = "update: S = H P H^T + R is singular; R must be positive definite"
+
+
+def _entries(A: np.ndarray, rows: int, cols: int) -> list:
+    """A stack ``(..., rows, cols)`` as nested lists of its entries, each a contiguous ``(...)`` array.
+
+    One matrix for the whole batch (``A.ndim == 2``) gives Python floats, which
+    broadcast against the batch's entries in the arithmetic below.
+    """
+    if A.ndim == 2:
+        return A.tolist()
+    flat = A.reshape(-1, rows * cols).T.copy().reshape(rows * cols, *A.shape[:-2])
+    return [[flat[i * cols + j] for j in range(cols)] for i in range(rows)]
+
+
+def _stacked(entries: list, shape: tuple) -> np.ndarray:
+    """The inverse of :func:`_entries`: ``(*batch, *shape)`` from a flat list of ``(*batch)`` arrays."""
+    out = np.stack(entries)
+    return np.moveaxis(out.reshape(*shape, *out.shape[1:]), tuple(range(len(shape))),
+                       tuple(range(-len(shape), 0)))
+
+
+def _update_3x2(x, P, H, R, y, valid, angular_states):
+    """Eqs. (10)-(13) for a batch of 3-state filters and a 2-component measurement, entry by entry.
+
+    The same algebra as the general path of :func:`update`, the same Joseph form
+    (erratum 5) and the same treatment of a missing component (``valid``
+    False: its row of ``H`` and its innovation zeroed, unit variance), written
+    out on one ``(...)`` array per matrix entry. numpy's stacked ``@`` on
+    ``(B, 3, 3)`` runs a generic loop over tiny matrices; the ~250 element-wise
+    operations on contiguous rows here cost less. Tested equal to the general
+    path (to round-off) in ``tests/test_ekf.py``.
+    """
+    p, h, r = _entries(P, 3, 3), _entries(H, 2, 3), _entries(R, 2, 2)
+    y0, y1 = np.moveaxis(y, -1, 0)
+    if valid is None:
+        dof = np.full(x.shape[:-1], 2)
+    else:
+        v0, v1 = np.moveaxis(valid, -1, 0)
+        y0, y1 = np.where(v0, y0, 0.0), np.where(v1, y1, 0.0)
+        h = [[hj * v0 for hj in h[0]], [hj * v1 for hj in h[1]]]
+        both = v0 & v1
+        r = [[np.where(v0, r[0][0], 1.0), np.where(both, r[0][1], 0.0)],
+             [np.where(both, r[1][0], 0.0), np.where(v1, r[1][1], 1.0)]]
+        dof = v0.astype(np.int64) + v1
+    (h00, h01, h02), (h10, h11, h12) = h
+    # C = P H^T (3 x 2); S = H C + R (10)
+    c = [(pi[0] * h00 + pi[1] * h01 + pi[2] * h02, pi[0] * h10 + pi[1] * h11 + pi[2] * h12) for pi in p]
+    s00 = h00 * c[0][0] + h01 * c[1][0] + h02 * c[2][0] + r[0][0]
+    s01 = h00 * c[0][1] + h01 * c[1][1] + h02 * c[2][1] + r[0][1]
+    s10 = h10 * c[0][0] + h11 * c[1][0] + h12 * c[2][0] + r[1][0]
+    s11 = h10 * c[0][1] + h11 * c[1][1] + h12 * c[2][1] + r[1][1]
+    det = s00 * s11 - s01 * s10
+    if not _all_true(det != 0.0, axis=None):
+        raise ValueError(_SINGULAR_S)
+    i00, i01, i10, i11 = s11 / det, -s01 / det, -s10 / det, s00 / det
+    # K = C S^-1 (11); x = x + K y (12); NIS = y^T S^-1 y
+    k = [(ci[0] * i00 + ci[1] * i10, ci[0] * i01 + ci[1] * i11) for ci in c]
+    xs = np.moveaxis(x, -1, 0)
+    x_new = [xs[i] + k[i][0] * y0 + k[i][1] * y1 for i in range(3)]
+    for i in angular_states:
+        x_new[i] = wrap_angle(x_new[i])
+    nis = (y0 * i00 + y1 * i10) * y0 + (y0 * i01 + y1 * i11) * y1
+    # (13), Joseph form: A P A^T + K R K^T with A = I - K H
+    a = [[(1.0 if i == j else 0.0) - k[i][0] * h[0][j] - k[i][1] * h[1][j] for j in range(3)]
+         for i in range(3)]
+    ap = [[a[i][0] * p[0][j] + a[i][1] * p[1][j] + a[i][2] * p[2][j] for j in range(3)] for i in range(3)]
+    kr = [(ki[0] * r[0][0] + ki[1] * r[1][0], ki[0] * r[0][1] + ki[1] * r[1][1]) for ki in k]
+    upper = {}
+    for i in range(3):
+        for j in range(i, 3):
+            upper[i, j] = (ap[i][0] * a[j][0] + ap[i][1] * a[j][1] + ap[i][2] * a[j][2]
+                           + kr[i][0] * k[j][0] + kr[i][1] * k[j][1])
+    # every off-diagonal entry computed once and mirrored: exactly symmetric
+    batch = x.shape[:-1]
+    P_new = np.stack([upper[min(i, j), max(i, j)] for i in range(3) for j in range(3)], axis=-1)
+    return (np.stack(x_new, axis=-1), P_new.reshape(*batch, 3, 3), _stacked([y0, y1], (2,)),
+            _stacked([s00, s01, s10, s11], (2, 2)), _stacked([kk for ki in k for kk in ki], (3, 2)), nis, dof)
 
 
 def update(
@@ -510,6 +597,10 @@ def update(
         if not all_valid:
             z = np.where(valid, z, z_pred)  # a dropped component gets a zero innovation
         y = residual(z, z_pred) if residual is not None else z - z_pred
+        if m == 2 and x.ndim >= 2 and P.shape == (*x.shape, 3) and x.shape[-1] == 3:
+            x_new, P_new, y, S, K, nis, dof = _update_3x2(x, P, H, R, y, None if all_valid else valid,
+                                                          angular_states)
+            return _finish_update(x, P, R, x_new, P_new, y, S, K, nis, dof, gate_probability)
         if not all_valid:
             y = np.where(valid, y, 0.0)
             H = H * valid[..., :, None]
@@ -524,9 +615,7 @@ def update(
         try:
             S_inv = _inv(S)
         except np.linalg.LinAlgError:
-            raise ValueError(
-                "update: S = H P H^T + R is singular; R must be positive definite"
-            ) from None
+            raise ValueError(_SINGULAR_S) from None
         K = PHt @ S_inv  # (11)
         x_new = x + _mv(K, y)  # (12)
         if y.ndim == 1:
@@ -536,7 +625,11 @@ def update(
         for i in angular_states:
             x_new[..., i] = wrap_angle(x_new[..., i])
         P_new = joseph_update(P, K, H, R)  # (13), Joseph form
+    return _finish_update(x, P, R, x_new, P_new, y, S, K, nis, dof, gate_probability)
 
+
+def _finish_update(x, P, R, x_new, P_new, y, S, K, nis, dof, gate_probability) -> UpdateResult:
+    """The gate, and the prior kept wherever the update is rejected or came out non-finite."""
     accepted = dof >= 1
     if gate_probability is not None:
         accepted = accepted & (nis <= _gate_thresholds(gate_probability, dof))
@@ -546,7 +639,9 @@ def update(
             _check_update_inputs(x, P, R)
             x_new, P_new = x.copy(), P.copy()
         return UpdateResult(x_new, P_new, y, S, K, float(nis), int(dof), accepted)
-    finite = np.isfinite(x_new).all(axis=-1) & np.isfinite(P_new).all(axis=(-1, -2))
+    n = x.shape[-1]
+    finite = _all_true(np.isfinite(x_new), axis=-1) & _all_true(
+        np.isfinite(P_new.reshape(*P_new.shape[:-2], n * n)), axis=-1)
     if not finite.all():
         _check_update_inputs(x, P, R)
     accepted = accepted & finite

@@ -56,3 +56,18 @@ def test_many_turns_stay_wrapped():
     for _ in range(100_000):
         th = wrap_angle(th + 0.1)
         assert -np.pi <= th < np.pi
+
+
+def test_array_wrap_has_the_bits_of_the_np_mod_formula():
+    """The array path computes np.mod by hand (fmod, then + 2 pi where negative): the same bits,
+    signs of zero included, at every scale and at the interval's edges."""
+    rng = np.random.default_rng(7)
+    edges = [np.pi, -np.pi, 0.0, -0.0, np.nextafter(np.pi, 0), -np.nextafter(np.pi, 4), 2 * np.pi,
+             -2 * np.pi, 5e-324, -5e-324, np.nan, np.inf, -np.inf]
+    for scale in (1e-300, 1e-10, 1.0, np.pi, 10.0, 1e3, 1e8, 1e15, 1e300):
+        a = np.concatenate([rng.normal(size=20_000) * scale, edges])
+        ref = np.mod(np.where(np.isfinite(a), a, np.nan) + np.pi, 2 * np.pi) - np.pi
+        ref[ref >= np.pi] -= 2 * np.pi
+        got = wrap_angle(a)
+        np.testing.assert_array_equal(got, ref)
+        assert np.array_equal(np.signbit(got), np.signbit(ref))

@@ -323,3 +323,42 @@ def test_predict_refuses_to_produce_nan():
     with pytest.raises(ValueError, match="prior"):
         ekf.predict(np.zeros(3), np.full((3, 3), np.inf), unicycle_step, unicycle_jacobian_x,
                     np.eye(3), args=([1.0, 0.0], 0.1))
+
+
+def test_camera_batch_equals_samples_one_at_a_time(rng):
+    """The batch path of a 3-state, 2-component update (written out entry by entry) gives each
+    row's own numbers: range and bearing with a per-row R, bearings across +-pi, missing
+    components, a gated outlier and a degenerate geometry, in a 2-D batch."""
+    from lfteach.sensors import camera_jacobian, camera_model, camera_residual
+
+    B = 48
+    xs = np.column_stack([rng.uniform(0, 20, (B, 2)), rng.uniform(-np.pi, np.pi, B)])
+    Ps = np.stack([random_spd(rng, 3, 0.3) for _ in range(B)])
+    lead = xs[:, :2] + rng.uniform(-5, 5, (B, 2))
+    lead[3] = xs[3, :2]                            # zero range: H holds 1/d, the update is refused
+    Rs = np.stack([random_spd(rng, 2, 0.05) for _ in range(B)])
+    zs = camera_model(xs, lead) + rng.normal(size=(B, 2)) * 0.05
+    zs[::6, 1] = np.pi - 1e-3                      # bearings near the wrap
+    zs[::9, 0] = np.nan
+    zs[::13] = np.nan
+    zs[7, 0] += 40.0                               # an outlier for the gate
+    shape = (4, B // 4)
+    rb = ekf.update(xs.reshape(*shape, 3), Ps.reshape(*shape, 3, 3), zs.reshape(*shape, 2), camera_model,
+                    camera_jacobian, Rs.reshape(*shape, 2, 2), args=(lead.reshape(*shape, 2),),
+                    residual=camera_residual, gate_probability=0.99)
+    flat = {name: np.asarray(getattr(rb, name)).reshape(B, *np.shape(getattr(rb, name))[2:])
+            for name in ("x", "P", "S", "K", "nis", "dof", "accepted")}
+    assert not flat["accepted"][3] and not flat["accepted"][7]
+    assert flat["accepted"].sum() > B // 2
+    for k in range(B):
+        if k == 3:       # one row alone: the degenerate geometry is refused there too
+            continue
+        r1 = ekf.update(xs[k], Ps[k], zs[k], camera_model, camera_jacobian, Rs[k], args=(lead[k],),
+                        residual=camera_residual, gate_probability=0.99)
+        assert flat["accepted"][k] == r1.accepted and flat["dof"][k] == r1.dof
+        for name in ("x", "P", "S", "K"):
+            np.testing.assert_allclose(flat[name][k], getattr(r1, name), rtol=1e-12, atol=1e-13,
+                                       err_msg=f"row {k}: {name}")
+        assert flat["nis"][k] == pytest.approx(r1.nis, rel=1e-12, abs=1e-13)
+    np.testing.assert_array_equal(flat["P"], np.swapaxes(flat["P"], -1, -2))   # exactly symmetric
+    np.testing.assert_array_equal(flat["x"][3], xs[3])
