@@ -22,6 +22,8 @@ from __future__ import annotations
 
 import argparse
 import logging
+import math
+import os
 import platform
 import time
 import timeit
@@ -55,29 +57,45 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=1000)
     ap.add_argument("--serial", type=int, default=50, help="serial runs actually timed (scaled to --runs)")
+    ap.add_argument("--rounds", type=int, default=2, help="alternating batch / serial rounds (best kept)")
     args = ap.parse_args()
     logging.disable(logging.WARNING)  # the monitors' messages are not what is measured
     sc = lfteach.load_scenario()
     n_steps, n_robots = sc.simulation.n_steps, len(sc.robot_names)
+    load0 = f"{os.getloadavg()[0]:.2f}"
     montecarlo.run(sc, n_runs=2, seed=0)  # warm
     lfteach.simulate(sc, seed=0)
 
-    t0 = time.perf_counter()
-    batch = montecarlo._Batch(sc, 1, args.runs)
-    t1 = time.perf_counter()
-    res = batch.run()
-    t2 = time.perf_counter()
-    setup, loop, total = t1 - t0, t2 - t1, t2 - t0
-    noise_bytes = sum(a.nbytes for a in (batch.enc_noise, batch.gps_noise, batch.cam_noise, batch.gps_off,
-                                         batch.link_off))
-    log_bytes = sum(getattr(res, k).nbytes for k in montecarlo._SERIES)
-    del batch, res
+    # Batch and serial alternate, round by round, so that a change in the machine's load
+    # (other jobs on a shared box) reaches both; each figure is the best of its rounds. Wall
+    # time and this process's CPU time are both kept (the work is single-threaded).
+    best = {}
 
-    t0 = time.perf_counter()
-    for s in range(args.serial):
-        lfteach.simulate(sc, seed=s)
-    serial_one = (time.perf_counter() - t0) / args.serial
-    serial = serial_one * args.runs
+    def keep(name, wall, cpu):
+        w, c = best.get(name, (math.inf, math.inf))
+        best[name] = (min(w, wall), min(c, cpu))
+
+    per_round = max(1, args.serial // args.rounds)
+    for _ in range(args.rounds):
+        w0, c0 = time.perf_counter(), time.process_time()
+        batch = montecarlo._Batch(sc, 1, args.runs)
+        w1, c1 = time.perf_counter(), time.process_time()
+        res = batch.run()
+        w2, c2 = time.perf_counter(), time.process_time()
+        keep("setup", w1 - w0, c1 - c0)
+        keep("loop", w2 - w1, c2 - c1)
+        keep("total", w2 - w0, c2 - c0)
+        noise_bytes = sum(a.nbytes for a in (batch.enc_noise, batch.gps_noise, batch.cam_noise,
+                                             batch.gps_off, batch.link_off))
+        log_bytes = sum(getattr(res, k).nbytes for k in montecarlo._SERIES)
+        del batch, res
+        w0, c0 = time.perf_counter(), time.process_time()
+        for s in range(per_round):
+            lfteach.simulate(sc, seed=s)
+        keep("serial_one", (time.perf_counter() - w0) / per_round, (time.process_time() - c0) / per_round)
+    (setup, _), (loop, loop_cpu), (total, total_cpu) = best["setup"], best["loop"], best["total"]
+    serial_one, serial_one_cpu = best["serial_one"]
+    serial, serial_cpu = serial_one * args.runs, serial_one_cpu * args.runs
 
     gps, cam = _ekf_update_cost(args.runs)
     robot_steps = args.runs * n_steps * n_robots
@@ -95,6 +113,10 @@ def main() -> None:
     print(f"  serial simulate x {args.runs:<5d}      {serial:8.2f} s  (measured on {args.serial} runs: "
           f"{serial_one * 1e3:.1f} ms each, scaled linearly)")
     print(f"  ratio serial / batch          {serial / total:8.1f}x  (goal >= 30x)")
+    print(f"  the same in CPU time          {serial_cpu / total_cpu:8.1f}x  (batch {total_cpu:.2f} s, loop "
+          f"{loop_cpu / robot_steps * 1e6:.2f} us per robot-step; serial {serial_one_cpu * 1e3:.1f} ms/run)")
+    print(f"  best of {args.rounds} alternating rounds; load average before/after: {load0} / "
+          f"{os.getloadavg()[0]:.2f}")
     print(f"  ekf.update, {args.runs} rows       gps {gps * 1e3:.2f} ms, camera {cam * 1e3:.2f} ms per call;"
           f" 3 calls per step = {(gps + 2 * cam) / (args.runs * n_robots) * 1e6:.2f} us per robot-step")
     print(f"  memory: pre-drawn noise and masks {noise_bytes / 2**20:.0f} MiB,"

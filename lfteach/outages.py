@@ -404,20 +404,19 @@ def outage_mask_bursty(
     if state.shape not in ((), shape):
         raise ValueError(f"initial must be a bool or have shape {shape}, got shape {state.shape}")
     u = rng.random((n, *shape))
-    if shape == ():
-        # one chain: a plain Python loop is far faster than numpy on 0-d arrays
-        s = bool(state)
-        out = []
-        for uk in u.tolist():
-            s = uk >= p_e if s else uk < p_s
-            out.append(s)
-        return np.array(out, dtype=bool).reshape(n)
-    mask = np.empty(u.shape, dtype=bool)
-    s = np.broadcast_to(state, shape)
-    for k in range(n):
-        s = np.where(s, u[k] >= p_e, u[k] < p_s)
-        mask[k] = s
-    return mask
+    # Stepping the chain is s_k = (u_k >= p_e) if s_{k-1} else (u_k < p_s). Each step is one of
+    # four maps of the previous state: "down" or "up" whatever it was (both branches agree), "stay",
+    # or "flip". So s_k is the value of the last step that set the state outright (or the initial
+    # state), flipped once for every "flip" since: the same series as the loop, without the loop.
+    if_up, if_down = u >= p_e, u < p_s
+    sets = if_up == if_down
+    flips = np.cumsum(if_down & ~if_up, axis=0)
+    steps = np.arange(n).reshape(n, *(1,) * len(shape))
+    last = np.maximum.accumulate(np.where(sets, steps, -1), axis=0)
+    at = np.maximum(last, 0)
+    set_value = np.where(last >= 0, np.take_along_axis(if_down, at, axis=0), state)
+    flips_since = flips - np.where(last >= 0, np.take_along_axis(flips, at, axis=0), 0)
+    return set_value ^ (flips_since % 2 == 1)
 
 
 # ---------------------------------------------------------- scripted (erratum 8)

@@ -231,13 +231,14 @@ def _path_arrays(path: Path):
 
 
 @functools.lru_cache(maxsize=32)
-def _path_segment_rows(path: Path) -> tuple:
-    """The six segment columns of :func:`_path_arrays`, each padded with as many copies of the last
-    segment as there are segments: ``col[i : i + w]`` is then the window of ``w`` segments from ``i``,
-    clamped at the end, for any ``i`` and ``w`` up to the number of segments."""
+def _path_segment_rows(path: Path) -> np.ndarray:
+    """The six segment columns of :func:`_path_arrays` as rows of one (6, 2 n) array, each padded with
+    as many copies of the last segment as there are segments: ``rows[:, i : i + w]`` is then the
+    window of ``w`` segments from ``i``, clamped at the end, for any ``i`` and ``w`` up to ``n``."""
     seg = _path_arrays(path)[3]
-    padded = np.concatenate([seg, np.repeat(seg[:, -1:], seg.shape[1], axis=1)], axis=1)
-    return tuple(padded)
+    rows = np.concatenate([seg, np.repeat(seg[:, -1:], seg.shape[1], axis=1)], axis=1)
+    rows.flags.writeable = False  # cached: shared by every call
+    return rows
 
 
 def _first_true(mask: np.ndarray) -> np.ndarray:
@@ -260,9 +261,9 @@ def _lookahead_batch(path: Path, px, py, L: float, s0, window: float):
     width = int((i1 - i0).max()) + 1 if B else 1
     inside = np.arange(width) <= (i1 - i0)[:, None]
     # segments i0 .. i0 + width - 1 of each row (the last one repeated past the end): whole
-    # windows of the padded columns, which numpy copies row by row
-    ax, ay, dx, dy, n, c = (np.lib.stride_tricks.sliding_window_view(col, width)[i0]
-                            for col in _path_segment_rows(path))
+    # windows of the padded columns, all six gathered by one index, (6, B, width)
+    windows = np.lib.stride_tricks.sliding_window_view(_path_segment_rows(path), width, axis=1)
+    ax, ay, dx, dy, n, c = windows[:, i0]
     pxc, pyc = px[:, None], py[:, None]
     # the same operations as _project, in place (no temporaries of shape (B, width) per step)
     ex, ey = pxc - ax, pyc - ay

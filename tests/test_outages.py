@@ -130,12 +130,15 @@ def test_expected_outage_fraction_is_the_stationary_distribution(p_s, p_e):
 
 
 @pytest.mark.parametrize("initial", [False, True])
-def test_bursty_mask_is_the_same_as_stepping(initial):
-    args = (DT, 0.05, 0.4)
+# p_start below, near and above the end probability (dt / mean 0.25, 0.5, 1), and the edges 0 and 1:
+# every kind of step of the chain (set down, set up, stay, flip) occurs
+@pytest.mark.parametrize("p_start, mean", [(0.05, 0.4), (0.3, 0.2), (0.9, 0.2), (0.0, 0.4), (1.0, 0.1)])
+def test_bursty_mask_is_the_same_as_stepping(initial, p_start, mean):
+    args = (DT, p_start, mean)
     mask = outage_mask_bursty(300, *args, _rng(4), initial=initial)
     rng, s, steps = _rng(4), initial, []
     for _ in range(300):
-        s = bursty_outage_step(s, rng, 0.05, 0.4, DT)
+        s = bursty_outage_step(s, rng, p_start, mean, DT)
         steps.append(s)
     np.testing.assert_array_equal(mask, steps)
     assert all(type(x) is bool for x in steps)
@@ -145,7 +148,7 @@ def test_bursty_mask_is_the_same_as_stepping(initial):
     )
     rng, s, steps = _rng(4), np.array([initial, not initial]), []
     for _ in range(300):
-        s = bursty_outage_step(s, rng, 0.05, 0.4, DT)
+        s = bursty_outage_step(s, rng, p_start, mean, DT)
         steps.append(s)
     np.testing.assert_array_equal(batch, np.array(steps))
 
