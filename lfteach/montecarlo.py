@@ -710,14 +710,19 @@ class _Batch:
                           map_size=sc.simulation.map_size, available=~out)
             fix_ok = ~out & gps_fix_valid(zg, sc.simulation.map_size)
             self._event(k, _GPS_INVALID, ~out & ~fix_ok, G)
-            u = ekf_update(self.x[:, G], self.P[:, G], np.where(fix_ok[..., None], zg, np.nan), gps_model,
-                           gps_jacobian, self.R_gps, gate_probability=self.gate)
-            x, P = u.x, u.P
-            nis = np.where(fix_ok, u.nis, np.nan)
-            gated = fix_ok & ~u.accepted
-            self.rejections = np.where(u.accepted, 0, self.rejections + gated)
-            self._event(k, _GPS_GATED, gated, G, nis)
-            reseed = gated & (self.rejections >= est.reseed_after_rejections)
+            if fix_ok.any():
+                u = ekf_update(self.x[:, G], self.P[:, G], np.where(fix_ok[..., None], zg, np.nan), gps_model,
+                               gps_jacobian, self.R_gps, gate_probability=self.gate)
+                x, P = u.x, u.P
+                nis = np.where(fix_ok, u.nis, np.nan)
+                gated = fix_ok & ~u.accepted
+                self.rejections = np.where(u.accepted, 0, self.rejections + gated)
+                self._event(k, _GPS_GATED, gated, G, nis)
+                reseed = gated & (self.rejections >= est.reseed_after_rejections)
+            else:  # no run has a fix (a scripted outage): an update would fuse nothing anywhere
+                x, P = self.x[:, G], self.P[:, G]
+                nis = np.full(fix_ok.shape, np.nan)
+                reseed = fix_ok
             if reseed.any():
                 x = x.copy()
                 x[..., :2] = np.where(reseed[..., None], zg, x[..., :2])

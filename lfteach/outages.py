@@ -1188,6 +1188,11 @@ def link_monitor_step(
     return LinkMonitorState(*keep, False, t), LinkStatus("ok", False, None, reason, since, age)
 
 
+_LINK_REASONS = np.array(["", "no_message", "not_finite", "from_future", "duplicate", "out_of_order"])
+_LINK_MODES = np.array(["ok", "dead_reckoning"])
+_LINK_EVENTS = np.array(["", "comm_lost", "comm_restored"])
+
+
 def _link_monitor_batch(state, t, message_stamp, timeout, robot, log):
     """:func:`link_monitor_step` for a batch of monitors on one clock (NaN stamp: no message)."""
     t = _check_clock(t, state.t)
@@ -1211,12 +1216,9 @@ def _link_monitor_batch(state, t, message_stamp, timeout, robot, log):
         old = finite & ~future & (stamp <= last_s + _TIME_TOL)
         duplicate = old & (stamp >= last_s - _TIME_TOL)
     accepted = finite & ~future & ~old
-    reason = np.where(
-        accepted, "",
-        np.where(np.isnan(stamp), "no_message",
-                 np.where(~finite, "not_finite",
-                          np.where(future, "from_future", np.where(duplicate, "duplicate", "out_of_order")))),
-    )
+    # the strings picked by small integer codes (numpy's where on string arrays is several times slower)
+    code = np.where(future, 3, np.where(duplicate, 4, 5))
+    reason = _LINK_REASONS[np.where(accepted, 0, np.where(np.isnan(stamp), 1, np.where(~finite, 2, code)))]
     since = np.where(accepted, 0.0, t - last_t)
     with np.errstate(invalid="ignore"):
         age = np.where(accepted, np.maximum(0.0, t - np.where(accepted, stamp, 0.0)), t - last_s)
@@ -1234,9 +1236,9 @@ def _link_monitor_batch(state, t, message_stamp, timeout, robot, log):
                       float(stamp[i]))
     new = LinkMonitorState(np.where(accepted, t, last_t), np.where(accepted, stamp, last_s), dead, t)
     status = LinkStatus(
-        np.where(dead, "dead_reckoning", "ok"),
+        _LINK_MODES[dead.view(np.int8)],
         accepted,
-        np.where(lost, "comm_lost", np.where(restored, "comm_restored", "")),
+        _LINK_EVENTS[np.where(lost, 1, np.where(restored, 2, 0))],
         reason,
         since,
         age,
