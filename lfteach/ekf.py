@@ -43,9 +43,11 @@ from lfteach.angles import wrap_angle
 
 __all__ = [
     "Belief",
+    "ConsiderResult",
     "EKFConfig",
     "UpdateResult",
     "chi2_gate_threshold",
+    "consider_update",
     "joseph_update",
     "mahalanobis_gate",
     "predict",
@@ -92,6 +94,30 @@ class UpdateResult(NamedTuple):
     nis: float | np.ndarray
     dof: int | np.ndarray
     accepted: bool | np.ndarray
+
+
+class ConsiderResult(NamedTuple):
+    """What :func:`consider_update` returns.
+
+    Attributes
+    ----------
+    update : UpdateResult
+        The update of the filter's own state, as :func:`update` returns it (its
+        ``K`` is the consider gain).
+    C : ndarray, shape (..., n, k)
+        Cross-covariance ``E[e_x e_c^T]`` between the state's error and the
+        considered quantity's error after the update (the prior's where the update
+        was not accepted).
+    A : ndarray, shape (..., n, n)
+        ``I - K H``: how the update maps the prior's own error into the
+        posterior's (the identity where not accepted). A robot that broadcasts its
+        estimate also broadcasts this, so that the robots using its estimate can
+        keep their cross-covariance with it.
+    """
+
+    update: UpdateResult
+    C: np.ndarray
+    A: np.ndarray
 
 
 def _read_only(a: np.ndarray) -> np.ndarray:
@@ -626,6 +652,111 @@ def update(
             x_new[..., i] = wrap_angle(x_new[..., i])
         P_new = joseph_update(P, K, H, R)  # (13), Joseph form
     return _finish_update(x, P, R, x_new, P_new, y, S, K, nis, dof, gate_probability)
+
+
+def consider_update(
+    x,
+    P,
+    C,
+    z,
+    h: Callable[..., np.ndarray],
+    H_jacobian: Callable[..., np.ndarray],
+    J_jacobian: Callable[..., np.ndarray],
+    R,
+    P_c,
+    *,
+    args: Sequence = (),
+    residual: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+    gate_probability: float | None = None,
+    angular_states: Sequence[int] = (2,),
+) -> ConsiderResult:
+    """An update with a measurement that also depends on an uncertain quantity the filter does not estimate.
+
+    Implements Eqs. (9)-(13) for a measurement ``z = h(x, c) + v`` of the
+    state ``x`` *and* of a quantity ``c`` known only through an estimate with
+    covariance ``P_c``, whose error is correlated with the state's:
+    ``C = E[e_x e_c^T]``. This is Schmidt's *consider* update: ``c`` is not
+    corrected, but its uncertainty and its correlation with ``x`` are
+    accounted for. For the camera of Eqs. (14)-(21), ``c`` is the broadcast
+    position (or pose) of the robot ahead. With ``C = 0`` it is the update with
+    ``c``'s covariance folded into the noise, ``R + J P_c J^T`` (erratum 6);
+    with ``C != 0`` it no longer counts an error the two estimates share as
+    fresh noise at every step.
+
+    With ``J = dh/dc``, the gain and covariances are those of the joint
+    update of ``[x, c]`` with covariance ``[[P, C], [C^T, P_c]]``, kept for the
+    rows of ``x`` (tested):
+
+        S  = H P H^T + H C J^T + J C^T H^T + J P_c J^T + R
+        K  = (P H^T + C J^T) S^-1
+        C' = (I - K H) C - K J P_c
+
+    It is computed by splitting ``c``'s error into the part explained by
+    ``x``'s, ``C^T P^-1 e_x``, and the rest, independent of ``e_x``: the
+    measurement then depends on ``x`` through ``H + J C^T P^-1`` and its noise
+    gains ``J (P_c - C^T P^-1 C) J^T``, and :func:`update` does the rest
+    (Joseph form, gate, dropped components, rejections) unchanged.
+
+    Parameters
+    ----------
+    x, P : array_like, shapes (..., n) and (..., n, n)
+        Predicted mean and covariance.
+    C : array_like, shape (..., n, k)
+        Cross-covariance between ``x``'s error and ``c``'s.
+    z : array_like, shape (..., m)
+        Measurement; non-finite components are dropped as in :func:`update`.
+    h : callable
+        ``h(x, *args) -> (..., m)``, with ``c``'s estimate among ``args``.
+    H_jacobian, J_jacobian : callable
+        ``dh/dx -> (..., m, n)`` and ``dh/dc -> (..., m, k)``, same arguments as ``h``.
+    R : array_like, shape (..., m, m)
+        Measurement noise covariance.
+    P_c : array_like, shape (..., k, k)
+        Covariance of ``c``'s estimate; ``[[P, C], [C^T, P_c]]`` must be positive
+        semi-definite.
+    args, residual, gate_probability, angular_states
+        As :func:`update`.
+
+    Returns
+    -------
+    ConsiderResult
+        ``(update, C, A)``.
+
+    Examples
+    --------
+    >>> from lfteach.sensors import gps_model, gps_jacobian
+    >>> # a "GPS" that reads x + c: with c uncorrelated, its variance adds to R
+    >>> h = lambda x, c: gps_model(x) + c
+    >>> J = lambda x, c: np.eye(2)
+    >>> r = consider_update(np.zeros(3), np.eye(3), np.zeros((3, 2)), [1.0, 1.0], h,
+    ...                     lambda x, c: gps_jacobian(x), J, np.eye(2), np.eye(2), args=(np.zeros(2),))
+    >>> r.update.x.round(3), r.C[0].round(3)
+    (array([0.333, 0.333, 0.   ]), array([-0.333,  0.   ]))
+    """
+    x = np.asarray(x, dtype=float)
+    P = np.asarray(P, dtype=float)
+    C = np.asarray(C, dtype=float)
+    P_c = np.asarray(P_c, dtype=float)
+    n, k = x.shape[-1], P_c.shape[-1]
+    if C.shape[-2:] != (n, k):
+        raise ValueError(f"consider_update: C must be {n}x{k} (state x considered), got shape {C.shape}")
+    H = np.asarray(H_jacobian(x, *args), dtype=float)
+    J = np.asarray(J_jacobian(x, *args), dtype=float)
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+        try:
+            G = _T(np.linalg.solve(P, C))  # C^T P^-1, (..., k, n)
+        except np.linalg.LinAlgError:
+            raise ValueError("consider_update: P must be positive definite") from None
+        H_eff = H + J @ G
+        R_eff = np.asarray(R, dtype=float) + J @ (P_c - G @ C) @ _T(J)
+    u = update(x, P, z, h, lambda *_: H_eff, R_eff, args=args, residual=residual,
+               gate_probability=gate_probability, angular_states=angular_states)
+    A = _eye(n) - u.K @ H
+    C_new = A @ C - u.K @ J @ P_c
+    acc = np.asarray(u.accepted)
+    A = np.where(acc[..., None, None], A, _eye(n))
+    C_new = np.where(acc[..., None, None], C_new, C)
+    return ConsiderResult(u, C_new, A)
 
 
 def _finish_update(x, P, R, x_new, P_new, y, S, K, nis, dof, gate_probability) -> UpdateResult:

@@ -1,0 +1,145 @@
+"""ekf.consider_update (Schmidt's consider update) against an independent reference: the joint update.
+
+A follower's camera reading depends on its own pose and on its predecessor's position,
+which it knows only through the predecessor's estimate. Updating the joint state
+``[x, c]`` with covariance ``[[P, C], [C^T, P_c]]`` by the plain EKF and keeping the
+rows of ``x`` must give exactly what ``consider_update`` gives, for any
+cross-covariance ``C``.
+"""
+
+import numpy as np
+import pytest
+
+from lfteach import ekf
+from lfteach.sensors import (
+    camera_effective_noise,
+    camera_jacobian,
+    camera_jacobian_leader,
+    camera_model,
+    camera_residual,
+    noise_covariance,
+)
+
+R_CAM = noise_covariance(0.05, np.radians(1.0))
+
+
+def joint_covariance(rng, n=3, k=2, scale=0.2):
+    A = rng.standard_normal((n + k, n + k)) * scale
+    Pj = A @ A.T + 1e-3 * np.eye(n + k)
+    return Pj[:n, :n], Pj[:n, n:], Pj[n:, n:], Pj
+
+
+def camera_case(rng):
+    x = np.array([*rng.uniform(0, 20, 2), rng.uniform(-np.pi, np.pi)])
+    c = x[:2] + rng.uniform(2, 6, 2) * rng.choice([-1, 1], 2)
+    z = camera_model(x, c) + rng.normal(size=2) * [0.05, 0.02]
+    return x, c, z
+
+
+def joint_reference(x, c, P, C, Pc, z, gate=None):
+    """The plain EKF on [x, y, theta, x_c, y_c]: the camera sees both robots."""
+    xj = np.concatenate([x, c])
+    Pj = np.block([[P, C], [C.T, Pc]])
+
+    def h(s):
+        return camera_model(s[:3], s[3:5])
+
+    def H(s):
+        Hx = camera_jacobian(s[:3], s[3:5])
+        return np.hstack([Hx, camera_jacobian_leader(s[:3], s[3:5])])
+
+    return ekf.update(xj, Pj, z, h, H, R_CAM, residual=camera_residual, gate_probability=gate)
+
+
+def consider(x, c, P, C, Pc, z, gate=None):
+    return ekf.consider_update(x, P, C, z, camera_model, camera_jacobian, camera_jacobian_leader, R_CAM, Pc,
+                               args=(c,), residual=camera_residual, gate_probability=gate)
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_consider_update_is_the_joint_update_kept_for_the_state(seed):
+    rng = np.random.default_rng(seed)
+    P, C, Pc, _ = joint_covariance(rng)
+    x, c, z = camera_case(rng)
+    ref = joint_reference(x, c, P, C, Pc, z)
+    r = consider(x, c, P, C, Pc, z)
+    assert r.update.accepted and ref.accepted
+    np.testing.assert_allclose(r.update.x, ref.x[:3], rtol=0, atol=1e-10)
+    np.testing.assert_allclose(r.update.P, ref.P[:3, :3], rtol=0, atol=1e-10)
+    np.testing.assert_allclose(r.C, ref.P[:3, 3:], rtol=0, atol=1e-10)      # the cross block, too
+    np.testing.assert_allclose(r.update.S, ref.S, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(r.update.K, ref.K[:3], rtol=0, atol=1e-10)
+    assert r.update.nis == pytest.approx(ref.nis, rel=1e-9)
+    # A = I - K H maps the prior's own error into the posterior's
+    np.testing.assert_allclose(r.A, np.eye(3) - r.update.K @ camera_jacobian(x, c), atol=1e-12)
+
+
+def test_without_correlation_it_is_the_folded_noise_of_erratum_6():
+    rng = np.random.default_rng(3)
+    P, _, Pc, _ = joint_covariance(rng)
+    x, c, z = camera_case(rng)
+    r = consider(x, c, P, np.zeros((3, 2)), Pc, z)
+    folded = ekf.update(x, P, z, camera_model, camera_jacobian, camera_effective_noise(x, c, R_CAM, Pc),
+                        args=(c,), residual=camera_residual)
+    np.testing.assert_allclose(r.update.x, folded.x, atol=1e-12)
+    np.testing.assert_allclose(r.update.P, folded.P, atol=1e-12)
+
+
+def test_a_shared_error_is_not_averaged_away():
+    """Repeating the same reading of a predecessor whose error is shared: the folded-noise filter
+    keeps shrinking P (it counts the same error again), the consider filter stops at the floor
+    the predecessor's uncertainty sets."""
+    rng = np.random.default_rng(5)
+    x, c, _ = camera_case(rng)
+    Pc = np.eye(2) * 0.04
+    z = camera_model(x, c)
+    P0 = np.eye(3) * 0.25
+    P_fold, P_cons, C = P0, P0, np.zeros((3, 2))
+    for _ in range(200):
+        Rm = camera_effective_noise(x, c, R_CAM, Pc)
+        P_fold = ekf.update(x, P_fold, z, camera_model, camera_jacobian, Rm, args=(c,),
+                            residual=camera_residual).P
+        r = consider(x, c, P_cons, C, Pc, z)
+        P_cons, C = r.update.P, r.C
+    # Along the line of sight the range ties the follower's position to the predecessor's: however
+    # often it is read, it adds no more than the predecessor's own position (0.04 m^2) to what the
+    # prior knew (0.25 m^2), so the variance there cannot fall below 1 / (1/0.25 + 1/0.04).
+    floor = 1.0 / (1.0 / 0.25 + 1.0 / 0.04)
+    u = (c - x[:2]) / np.linalg.norm(c - x[:2])
+    assert u @ P_cons[:2, :2] @ u == pytest.approx(floor, rel=0.05)
+    assert u @ P_fold[:2, :2] @ u < 0.05 * floor
+
+
+def test_batch_equals_rows_with_gate_and_missing_components():
+    rng = np.random.default_rng(11)
+    B = 24
+    cases = [camera_case(rng) for _ in range(B)]
+    covs = [joint_covariance(rng) for _ in range(B)]
+    x = np.stack([cs[0] for cs in cases])
+    c = np.stack([cs[1] for cs in cases])
+    z = np.stack([cs[2] for cs in cases])
+    z[::5, 1] = np.nan
+    z[7, 0] += 30.0                                  # an outlier for the gate
+    P, C, Pc = (np.stack([cv[i] for cv in covs]) for i in range(3))
+    rb = consider(x, c, P, C, Pc, z, gate=0.99)
+    assert not rb.update.accepted[7]
+    np.testing.assert_array_equal(rb.C[7], C[7])
+    np.testing.assert_array_equal(rb.A[7], np.eye(3))
+    for i in range(B):
+        r1 = consider(x[i], c[i], P[i], C[i], Pc[i], z[i], gate=0.99)
+        assert r1.update.accepted == rb.update.accepted[i]
+        np.testing.assert_allclose(rb.update.x[i], r1.update.x, atol=1e-12)
+        np.testing.assert_allclose(rb.update.P[i], r1.update.P, atol=1e-12)
+        np.testing.assert_allclose(rb.C[i], r1.C, atol=1e-12)
+        if i % 5 == 0:   # a missing bearing: the joint reference fuses the range alone, too
+            ref = joint_reference(x[i], c[i], P[i], C[i], Pc[i], z[i], gate=0.99)
+            np.testing.assert_allclose(r1.update.x, ref.x[:3], atol=1e-10)
+            np.testing.assert_allclose(r1.C, ref.P[:3, 3:], atol=1e-10)
+
+
+def test_bad_shapes_are_named():
+    x, P = np.zeros(3), np.eye(3)
+    with pytest.raises(ValueError, match="C must be 3x2"):
+        ekf.consider_update(x, P, np.zeros((3, 3)), [5.0, 0.1], camera_model, camera_jacobian,
+                            camera_jacobian_leader, R_CAM, np.eye(2), args=(np.array([5.0, 0.0]),),
+                            residual=camera_residual)
