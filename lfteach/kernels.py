@@ -55,10 +55,13 @@ from lfteach._validate import check_covariance, check_finite, check_vector
 from lfteach.angles import wrap_angle
 
 __all__ = [
+    "ConsiderUpdate",
     "KernelUpdate",
+    "camera_consider_update",
     "camera_update",
     "cov_tuple",
     "encoder_predict",
+    "error_transition",
     "gps_update",
     "pose_tuple",
     "to_arrays",
@@ -98,6 +101,10 @@ class KernelUpdate(NamedTuple):
     dof : int
         Number of measurement components in the update (0 when the measurement
         held none that could be used).
+    K : tuple of 6 floats or None
+        The gain applied, row-major 3x2 (for a GPS update of one axis, the other
+        column is zero); None when not accepted. With it, ``I - K H`` says how the
+        update moved the prior's error (:func:`error_transition`).
     """
 
     x: tuple
@@ -105,6 +112,7 @@ class KernelUpdate(NamedTuple):
     nis: float
     accepted: bool
     dof: int
+    K: tuple | None = None
 
 
 # ----------------------------------------------------------------- conversion
@@ -195,7 +203,7 @@ def to_arrays(x, P) -> tuple[np.ndarray, np.ndarray]:
 
 def _check_sizes(**named) -> None:
     sizes = {"x": 3, "P": 9, "Q": 9, "Q0": 9, "y": 2, "z": 2, "H": 6, "R": 3, "leader_xy": 2,
-             "leader_P": 3}
+             "leader_P": 3, "C": 9}
     for name, value in named.items():
         try:
             n = len(value)
@@ -567,7 +575,8 @@ def update2(x, P, y, H, R, gate: float = _INF) -> KernelUpdate:
         if not _isfinite(x_new[0] + x_new[1] + x_new[2] + n00 + n01 + n02 + n11 + n12 + n22):
             if not all(map(_isfinite, (*x_new, n00, n01, n02, n11, n12, n22))):
                 return _reject(x, P, nis, 2)
-        return KernelUpdate(x_new, (n00, n01, n02, n01, n11, n12, n02, n12, n22), nis, True, 2)
+        return KernelUpdate(x_new, (n00, n01, n02, n01, n11, n12, n02, n12, n22), nis, True, 2,
+                            (k00, k01, k10, k11, k20, k21))
     except TypeError:
         _check_numbers(x=x, P=P, y=y, H=H, R=R, gate=gate)
         raise
@@ -599,7 +608,8 @@ def _update_axis(x, P, px, py, th, p00, p01, p02, p11, p12, p22, i: int, z_i: fl
     n22 = p22 - k2 * c2 - w2 * k2 + r * k2 * k2
     if not all(map(_isfinite, (*x_new, n00, n01, n02, n11, n12, n22))):
         return _reject(x, P, nis, 1)
-    return KernelUpdate(x_new, (n00, n01, n02, n01, n11, n12, n02, n12, n22), nis, True, 1)
+    K = (k0, 0.0, k1, 0.0, k2, 0.0) if i == 0 else (0.0, k0, 0.0, k1, 0.0, k2)
+    return KernelUpdate(x_new, (n00, n01, n02, n01, n11, n12, n02, n12, n22), nis, True, 1, K)
 
 
 def gps_update(x, P, z, R, gate: float = _INF, gate1: float = _INF) -> KernelUpdate:
@@ -708,10 +718,44 @@ def gps_update(x, P, z, R, gate: float = _INF, gate1: float = _INF) -> KernelUpd
         if not _isfinite(x_new[0] + x_new[1] + x_new[2] + n00 + n01 + n02 + n11 + n12 + n22):
             if not all(map(_isfinite, (*x_new, n00, n01, n02, n11, n12, n22))):
                 return _reject(x, P, nis, 2)
-        return KernelUpdate(x_new, (n00, n01, n02, n01, n11, n12, n02, n12, n22), nis, True, 2)
+        return KernelUpdate(x_new, (n00, n01, n02, n01, n11, n12, n02, n12, n22), nis, True, 2,
+                            (k00, k01, k10, k11, k20, k21))
     except TypeError:
         _check_numbers(x=x, P=P, z=z, R=R, gate=gate, gate1=gate1)
         raise
+
+
+def _camera_geometry(x, P, z, leader_xy, R):
+    """Eqs. (14)-(21) at the prior: the wrapped residual, H, and the geometry, or the rejection."""
+    try:
+        px, py, th = x
+        z0, z1 = z
+        lx, ly = leader_xy
+        sd2, sa2 = R
+    except (TypeError, ValueError):
+        _check_sizes(x=x, z=z, leader_xy=leader_xy)
+        raise ValueError(f"R must be the pair (sigma_d^2, sigma_alpha^2), got {R!r}") from None
+    try:
+        px, py, th = _f(px), _f(py), _f(th)
+        z0, z1, lx, ly, sd2, sa2 = _f(z0), _f(z1), _f(lx), _f(ly), _f(sd2), _f(sa2)
+    except (TypeError, ValueError):
+        _check_numbers(x=x, z=z, leader_xy=leader_xy, R=R)
+        raise
+    if not (0.0 < sd2 < _INF and 0.0 < sa2 < _INF):
+        raise ValueError(f"R must be two finite variances > 0, got {R!r}")
+    if not (_isfinite(z0) and _isfinite(z1)):
+        return _reject(x, P, _NAN, 0)
+    dx, dy = lx - px, ly - py
+    q = dx * dx + dy * dy
+    d = _sqrt(q)
+    if not MIN_CAMERA_RANGE <= d < _INF:
+        return _reject(x, P, _NAN, 0)
+    # (14) predicted reading, (21) residual with the bearing wrapped (erratum 4)
+    alpha = wrap_angle(_atan2(dy, dx) - th)
+    y = (z0 - d, wrap_angle(z1 - alpha))
+    # (15)-(20), with d alpha / dx = +dy / q (erratum 1)
+    H = (-dx / d, -dy / d, 0.0, dy / q, -dx / q, -1.0)
+    return y, H, dx, dy, d, q, sd2, sa2
 
 
 def camera_update(x, P, z, leader_xy, R, leader_P=None, gate: float = _INF) -> KernelUpdate:
@@ -767,34 +811,10 @@ def camera_update(x, P, z, leader_xy, R, leader_P=None, gate: float = _INF) -> K
     >>> camera_update((3.0, 4.0, 0.0), I3, (5.2, 0.93), (3.0, 4.0), (0.01, 0.001)).accepted
     False
     """
-    try:
-        px, py, th = x
-        z0, z1 = z
-        lx, ly = leader_xy
-        sd2, sa2 = R
-    except (TypeError, ValueError):
-        _check_sizes(x=x, z=z, leader_xy=leader_xy)
-        raise ValueError(f"R must be the pair (sigma_d^2, sigma_alpha^2), got {R!r}") from None
-    try:
-        px, py, th = _f(px), _f(py), _f(th)
-        z0, z1, lx, ly, sd2, sa2 = _f(z0), _f(z1), _f(lx), _f(ly), _f(sd2), _f(sa2)
-    except (TypeError, ValueError):
-        _check_numbers(x=x, z=z, leader_xy=leader_xy, R=R)
-        raise
-    if not (0.0 < sd2 < _INF and 0.0 < sa2 < _INF):
-        raise ValueError(f"R must be two finite variances > 0, got {R!r}")
-    if not (_isfinite(z0) and _isfinite(z1)):
-        return _reject(x, P, _NAN, 0)
-    dx, dy = lx - px, ly - py
-    q = dx * dx + dy * dy
-    d = _sqrt(q)
-    if not MIN_CAMERA_RANGE <= d < _INF:
-        return _reject(x, P, _NAN, 0)
-    # (14) predicted reading, (21) residual with the bearing wrapped (erratum 4)
-    alpha = wrap_angle(_atan2(dy, dx) - th)
-    y = (z0 - d, wrap_angle(z1 - alpha))
-    # (15)-(20), with d alpha / dx = +dy / q (erratum 1)
-    H = (-dx / d, -dy / d, 0.0, dy / q, -dx / q, -1.0)
+    g = _camera_geometry(x, P, z, leader_xy, R)
+    if type(g) is KernelUpdate:
+        return g
+    y, H, dx, dy, d, q, sd2, sa2 = g
     r00, r01, r11 = sd2, 0.0, sa2
     if leader_P is not None:
         try:
@@ -814,3 +834,130 @@ def camera_update(x, P, z, leader_xy, R, leader_P=None, gate: float = _INF) -> K
         r01 += u0 * j10 + u1 * j11
         r11 += w0 * j10 + w1 * j11
     return update2(x, P, y, H, (r00, r01, r11), gate)
+
+
+class ConsiderUpdate(NamedTuple):
+    """What :func:`camera_consider_update` returns (:class:`lfteach.ekf.ConsiderResult` in floats).
+
+    Attributes
+    ----------
+    update : KernelUpdate
+        The follower's update.
+    C : tuple of 9 floats
+        Cross-covariance ``E[e_f e_l^T]`` of the follower's and the predecessor's pose errors after
+        the update, row-major 3x3 (rows: the follower); the prior's when not accepted.
+    A : tuple of 9 floats
+        ``I - K H``: how the update moved the follower's own prior error (the identity when not
+        accepted).
+    """
+
+    update: KernelUpdate
+    C: tuple
+    A: tuple
+
+
+_I9 = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+
+
+def error_transition(K, H) -> tuple:
+    """``I - K H`` for a 3x2 gain and a 2x3 Jacobian, both row-major: how an update maps the prior's error.
+
+    >>> error_transition((0.5, 0.0, 0.0, 0.5, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0, 1.0, 0.0))
+    (0.5, 0.0, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0, 1.0)
+    """
+    k00, k01, k10, k11, k20, k21 = K
+    h00, h01, h02, h10, h11, h12 = H
+    return (1.0 - k00 * h00 - k01 * h10, -k00 * h01 - k01 * h11, -k00 * h02 - k01 * h12,
+            -k10 * h00 - k11 * h10, 1.0 - k10 * h01 - k11 * h11, -k10 * h02 - k11 * h12,
+            -k20 * h00 - k21 * h10, -k20 * h01 - k21 * h11, 1.0 - k20 * h02 - k21 * h12)
+
+
+def camera_consider_update(x, P, z, leader_xy, R, leader_P, C, gate: float = _INF) -> ConsiderUpdate:
+    """The camera update with the predecessor's pose *considered* (:func:`lfteach.ekf.consider_update`).
+
+    Implements Eqs. (14)-(21) (errata 1, 4 and 6) with the cross-covariance ``C`` between the
+    follower's error and the predecessor's kept, so an error the two estimates share is not
+    counted as fresh noise at every step. ``C = 0`` gives :func:`camera_update` with
+    ``leader_P`` folded into ``R``.
+
+    The predecessor's pose error ``e_l`` splits into the part the follower's error explains,
+    ``G e_f`` with ``G = C^T P^-1``, and an independent rest with covariance ``P_l - G C``. With
+    ``J = dh/d(pose_l) = [-H[:, :2], 0]`` the reading then depends on the follower through
+    ``H + J G`` and its noise gains ``J (P_l - G C) J^T``: :func:`update2` does the rest. Then
+
+        A  = I - K H                (the follower's own error, moved by the update)
+        C' = A C - K J P_l
+
+    Parameters
+    ----------
+    x, P : tuples of 3 and 9 floats
+        The follower's prior pose and covariance.
+    z, leader_xy, R, gate
+        As :func:`camera_update`.
+    leader_P : tuple of 9 floats
+        The predecessor's whole pose covariance, row-major.
+    C : tuple of 9 floats
+        ``E[e_f e_l^T]``, row-major 3x3.
+
+    Returns
+    -------
+    ConsiderUpdate
+        ``(update, C, A)``.
+    """
+    g = _camera_geometry(x, P, z, leader_xy, R)
+    if type(g) is KernelUpdate:
+        return ConsiderUpdate(g, C, _I9)
+    y, H, *_, sd2, sa2 = g
+    try:
+        p00, p01, p02, _, p11, p12, _, _, p22 = (_f(v) for v in P)
+        l00, l01, l02, _, l11, l12, _, _, _ = (_f(v) for v in leader_P)
+        c00, c01, c02, c10, c11, c12, c20, c21, c22 = (_f(v) for v in C)
+    except (TypeError, ValueError):
+        _check_sizes(P=P, C=C)
+        if len(leader_P) != 9:
+            raise ValueError(f"leader_P must hold 9 floats (row-major 3x3), got {len(leader_P)}") from None
+        _check_numbers(P=P, leader_P=leader_P, C=C)
+        raise
+    # P^-1 (symmetric), by cofactors
+    a00, a01, a02 = p11 * p22 - p12 * p12, p02 * p12 - p01 * p22, p01 * p12 - p02 * p11
+    a11, a12, a22 = p00 * p22 - p02 * p02, p01 * p02 - p00 * p12, p00 * p11 - p01 * p01
+    det = p00 * a00 + p01 * a01 + p02 * a02
+    if not det > 0.0:
+        raise ValueError(f"P must be positive definite, got {P!r}")
+    a00, a01, a02, a11, a12, a22 = a00 / det, a01 / det, a02 / det, a11 / det, a12 / det, a22 / det
+    # G = C^T P^-1, rows 0 and 1 only (J has no heading column): g_a = column a of C, times P^-1
+    g00 = c00 * a00 + c10 * a01 + c20 * a02
+    g01 = c00 * a01 + c10 * a11 + c20 * a12
+    g02 = c00 * a02 + c10 * a12 + c20 * a22
+    g10 = c01 * a00 + c11 * a01 + c21 * a02
+    g11 = c01 * a01 + c11 * a11 + c21 * a12
+    g12 = c01 * a02 + c11 * a12 + c21 * a22
+    # J's position block, = -H[:, :2]
+    j00, j01, j10, j11 = -H[0], -H[1], -H[3], -H[4]
+    # H_eff = H + J G (2x3)
+    He = (H[0] + j00 * g00 + j01 * g10, H[1] + j00 * g01 + j01 * g11, H[2] + j00 * g02 + j01 * g12,
+          H[3] + j10 * g00 + j11 * g10, H[4] + j10 * g01 + j11 * g11, H[5] + j10 * g02 + j11 * g12)
+    # X = P_l - G C, its position block (symmetric)
+    x00 = l00 - (g00 * c00 + g01 * c10 + g02 * c20)
+    x01 = l01 - (g00 * c01 + g01 * c11 + g02 * c21)
+    x11 = l11 - (g10 * c01 + g11 * c11 + g12 * c21)
+    # R_eff = R + J X J^T
+    u0, u1 = j00 * x00 + j01 * x01, j00 * x01 + j01 * x11
+    w0, w1 = j10 * x00 + j11 * x01, j10 * x01 + j11 * x11
+    R_eff = (sd2 + u0 * j00 + u1 * j01, u0 * j10 + u1 * j11, sa2 + w0 * j10 + w1 * j11)
+    u = update2(x, P, y, He, R_eff, gate)
+    if not u.accepted:
+        return ConsiderUpdate(u, C, _I9)
+    A = error_transition(u.K, H)
+    k00, k01, k10, k11, k20, k21 = u.K
+    # K J (3x3, last column zero), then C' = A C - (K J) P_l
+    kj = ((k00 * j00 + k01 * j10, k00 * j01 + k01 * j11), (k10 * j00 + k11 * j10, k10 * j01 + k11 * j11),
+          (k20 * j00 + k21 * j10, k20 * j01 + k21 * j11))
+    Cm = ((c00, c01, c02), (c10, c11, c12), (c20, c21, c22))
+    Pl = ((l00, l01, l02), (l01, l11, l12))
+    C_new = tuple(
+        A[3 * i] * Cm[0][j] + A[3 * i + 1] * Cm[1][j] + A[3 * i + 2] * Cm[2][j]
+        - kj[i][0] * Pl[0][j] - kj[i][1] * Pl[1][j]
+        for i in range(3) for j in range(3)
+    )
+    return ConsiderUpdate(u, C_new, A)

@@ -143,3 +143,43 @@ def test_bad_shapes_are_named():
         ekf.consider_update(x, P, np.zeros((3, 3)), [5.0, 0.1], camera_model, camera_jacobian,
                             camera_jacobian_leader, R_CAM, np.eye(2), args=(np.array([5.0, 0.0]),),
                             residual=camera_residual)
+
+
+def test_the_float_kernel_equals_the_numpy_consider_update():
+    """kernels.camera_consider_update (one robot, floats) against ekf.consider_update (numpy), with the
+    predecessor's whole pose considered (its heading enters through the cross-covariance only)."""
+    from lfteach import kernels
+
+    def J_pose(x, c):
+        return np.hstack([camera_jacobian_leader(x, c[:2]), np.zeros((2, 1))])
+
+    def h_pose(x, c):
+        return camera_model(x, c[:2])
+
+    def H_pose(x, c):
+        return camera_jacobian(x, c[:2])
+
+    R_pair = (0.05**2, np.radians(1.0) ** 2)
+    for seed in range(60):
+        rng = np.random.default_rng(100 + seed)
+        P, C, Pl, _ = joint_covariance(rng, n=3, k=3)
+        if seed % 4 == 0:
+            C = np.zeros((3, 3))
+        x, c, z = camera_case(rng)
+        lead = np.array([*c, rng.uniform(-np.pi, np.pi)])
+        ref = ekf.consider_update(x, P, C, z, h_pose, H_pose, J_pose, np.diag(R_pair), Pl, args=(lead,),
+                                  residual=camera_residual, gate_probability=0.999)
+        k = kernels.camera_consider_update(tuple(x), kernels.cov_tuple(P), tuple(z), tuple(c), R_pair,
+                                           kernels.cov_tuple(Pl), tuple(C.ravel()),
+                                           gate=ekf.chi2_gate_threshold(0.999, 2))
+        assert k.update.accepted == ref.update.accepted
+        np.testing.assert_allclose(k.update.x, ref.update.x, atol=1e-11)
+        np.testing.assert_allclose(np.reshape(k.update.P, (3, 3)), ref.update.P, atol=1e-11)
+        np.testing.assert_allclose(np.reshape(k.C, (3, 3)), ref.C, atol=1e-11)
+        np.testing.assert_allclose(np.reshape(k.A, (3, 3)), ref.A, atol=1e-11)
+        assert k.update.nis == pytest.approx(ref.update.nis, rel=1e-9)
+        if seed % 4 == 0:   # no correlation: the folded-noise camera kernel of erratum 6
+            f = kernels.camera_update(tuple(x), kernels.cov_tuple(P), tuple(z), tuple(c), R_pair,
+                                      leader_P=(Pl[0, 0], Pl[0, 1], Pl[1, 1]),
+                                      gate=ekf.chi2_gate_threshold(0.999, 2))
+            np.testing.assert_allclose(k.update.P, f.P, atol=1e-12)
