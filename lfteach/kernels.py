@@ -60,9 +60,13 @@ __all__ = [
     "camera_consider_update",
     "camera_update",
     "cov_tuple",
+    "cross_limit",
+    "cross_predict",
+    "cross_update",
     "encoder_predict",
     "error_transition",
     "gps_update",
+    "mm3",
     "pose_tuple",
     "to_arrays",
     "unicycle_predict",
@@ -80,6 +84,10 @@ _atan2 = math.atan2
 
 #: A predicted camera range below this (m) is no geometry: H holds 1/d and 1/d^2.
 MIN_CAMERA_RANGE = 1e-9
+
+#: The largest share of the predecessor's position covariance that the follower's error may explain
+#: (:func:`cross_limit`, :func:`lfteach.crosscov.limit_cross`).
+CROSS_LIMIT = 0.99
 
 
 class KernelUpdate(NamedTuple):
@@ -849,11 +857,15 @@ class ConsiderUpdate(NamedTuple):
     A : tuple of 9 floats
         ``I - K H``: how the update moved the follower's own prior error (the identity when not
         accepted).
+    KJ : tuple of 9 floats or None
+        ``K J``: how much of the predecessor's pose error the update took in (its heading column is
+        zero); None when not accepted.
     """
 
     update: KernelUpdate
     C: tuple
     A: tuple
+    KJ: tuple | None = None
 
 
 _I9 = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
@@ -910,8 +922,8 @@ def camera_consider_update(x, P, z, leader_xy, R, leader_P, C, gate: float = _IN
     y, H, *_, sd2, sa2 = g
     try:
         p00, p01, p02, _, p11, p12, _, _, p22 = (_f(v) for v in P)
-        l00, l01, l02, _, l11, l12, _, _, _ = (_f(v) for v in leader_P)
-        c00, c01, c02, c10, c11, c12, c20, c21, c22 = (_f(v) for v in C)
+        l00, l01, _, _, l11, _, _, _, _ = (_f(v) for v in leader_P)
+        c00, c01, _, c10, c11, _, c20, c21, _ = (_f(v) for v in C)
     except (TypeError, ValueError):
         _check_sizes(P=P, C=C)
         if len(leader_P) != 9:
@@ -951,13 +963,101 @@ def camera_consider_update(x, P, z, leader_xy, R, leader_P, C, gate: float = _IN
     A = error_transition(u.K, H)
     k00, k01, k10, k11, k20, k21 = u.K
     # K J (3x3, last column zero), then C' = A C - (K J) P_l
-    kj = ((k00 * j00 + k01 * j10, k00 * j01 + k01 * j11), (k10 * j00 + k11 * j10, k10 * j01 + k11 * j11),
-          (k20 * j00 + k21 * j10, k20 * j01 + k21 * j11))
-    Cm = ((c00, c01, c02), (c10, c11, c12), (c20, c21, c22))
-    Pl = ((l00, l01, l02), (l01, l11, l12))
-    C_new = tuple(
-        A[3 * i] * Cm[0][j] + A[3 * i + 1] * Cm[1][j] + A[3 * i + 2] * Cm[2][j]
-        - kj[i][0] * Pl[0][j] - kj[i][1] * Pl[1][j]
-        for i in range(3) for j in range(3)
+    KJ = (k00 * j00 + k01 * j10, k00 * j01 + k01 * j11, 0.0,
+          k10 * j00 + k11 * j10, k10 * j01 + k11 * j11, 0.0,
+          k20 * j00 + k21 * j10, k20 * j01 + k21 * j11, 0.0)
+    return ConsiderUpdate(u, cross_update(A, KJ, (C,), (), leader_P)[0], A, KJ)
+
+
+def mm3(a, b) -> tuple:
+    """``a @ b`` for two row-major 3x3 tuples."""
+    a00, a01, a02, a10, a11, a12, a20, a21, a22 = a
+    b00, b01, b02, b10, b11, b12, b20, b21, b22 = b
+    return (
+        a00 * b00 + a01 * b10 + a02 * b20, a00 * b01 + a01 * b11 + a02 * b21,
+        a00 * b02 + a01 * b12 + a02 * b22,
+        a10 * b00 + a11 * b10 + a12 * b20, a10 * b01 + a11 * b11 + a12 * b21,
+        a10 * b02 + a11 * b12 + a12 * b22,
+        a20 * b00 + a21 * b10 + a22 * b20, a20 * b01 + a21 * b11 + a22 * b21,
+        a20 * b02 + a21 * b12 + a22 * b22,
     )
-    return ConsiderUpdate(u, C_new, A)
+
+
+def _mm3t(a, b) -> tuple:
+    """``a @ b^T`` for two row-major 3x3 tuples."""
+    a00, a01, a02, a10, a11, a12, a20, a21, a22 = a
+    b00, b01, b02, b10, b11, b12, b20, b21, b22 = b
+    return (
+        a00 * b00 + a01 * b01 + a02 * b02, a00 * b10 + a01 * b11 + a02 * b12,
+        a00 * b20 + a01 * b21 + a02 * b22,
+        a10 * b00 + a11 * b01 + a12 * b02, a10 * b10 + a11 * b11 + a12 * b12,
+        a10 * b20 + a11 * b21 + a12 * b22,
+        a20 * b00 + a21 * b01 + a22 * b02, a20 * b10 + a21 * b11 + a22 * b12,
+        a20 * b20 + a21 * b21 + a22 * b22,
+    )
+
+
+_Z9 = (0.0,) * 9
+
+
+def cross_predict(F, cross, transitions) -> tuple:
+    """:func:`lfteach.crosscov.predict_cross` on row-major 3x3 tuples (one robot, design a).
+
+    >>> cross_predict(_I9, [tuple(0.1 * v for v in _I9)], [(tuple(0.5 * v for v in _I9), None)])[0][0]
+    0.05
+    """
+    out, prev = [], None
+    for S, tr in zip(cross, transitions, strict=True):
+        if tr is None:
+            T = _Z9
+        else:
+            M, N = tr
+            T = _mm3t(mm3(F, S), M)
+            if N is not None and prev is not None:
+                T = tuple(t + u for t, u in zip(T, _mm3t(prev, N), strict=True))
+        out.append(T)
+        prev = T
+    return tuple(out)
+
+
+def cross_update(A, KJ, T, predecessor_cross, predecessor_P) -> tuple:
+    """:func:`lfteach.crosscov.update_cross` on row-major 3x3 tuples (one robot, design a)."""
+    X = (*predecessor_cross, predecessor_P)
+    if len(X) != len(T):
+        raise ValueError(f"the predecessor must relay one cross-covariance per robot ahead of it: "
+                         f"{len(T) - 1} expected, got {len(predecessor_cross)}")
+    return tuple(tuple(a - b for a, b in zip(mm3(A, Tj), mm3(KJ, Xj), strict=True))
+                 for Tj, Xj in zip(T, X, strict=True))
+
+
+def cross_limit(C, P, leader_P) -> tuple:
+    """:func:`lfteach.crosscov.limit_cross` on row-major 3x3 tuples (one robot, design a)."""
+    p00, p01, p02, _, p11, p12, _, _, p22 = P
+    a00, a01, a02 = p11 * p22 - p12 * p12, p02 * p12 - p01 * p22, p01 * p12 - p02 * p11
+    a11, a12, a22 = p00 * p22 - p02 * p02, p01 * p02 - p00 * p12, p00 * p11 - p01 * p01
+    det = p00 * a00 + p01 * a01 + p02 * a02
+    if not det > 0.0:
+        return C
+    c00, c01, _, c10, c11, _, c20, c21, _ = C
+    # columns 0, 1 of P^-1 C, then Y = (C^T P^-1 C)[:2, :2]
+    u0 = (a00 * c00 + a01 * c10 + a02 * c20) / det
+    u1 = (a01 * c00 + a11 * c10 + a12 * c20) / det
+    u2 = (a02 * c00 + a12 * c10 + a22 * c20) / det
+    v0 = (a00 * c01 + a01 * c11 + a02 * c21) / det
+    v1 = (a01 * c01 + a11 * c11 + a12 * c21) / det
+    v2 = (a02 * c01 + a12 * c11 + a22 * c21) / det
+    y00 = c00 * u0 + c10 * u1 + c20 * u2
+    y01 = c00 * v0 + c10 * v1 + c20 * v2
+    y11 = c01 * v0 + c11 * v1 + c21 * v2
+    l00, l01, l11 = leader_P[0], leader_P[1], leader_P[4]
+    # the largest lambda with det(Y - lambda L) = 0
+    a = l00 * l11 - l01 * l01
+    b = y00 * l11 + y11 * l00 - 2.0 * y01 * l01
+    c = y00 * y11 - y01 * y01
+    if not a > 0.0:
+        return C
+    lam = (b + _sqrt(max(b * b - 4.0 * a * c, 0.0))) / (2.0 * a)
+    if not lam > CROSS_LIMIT:
+        return C
+    g = _sqrt(CROSS_LIMIT / lam)
+    return tuple(g * v for v in C)

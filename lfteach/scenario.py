@@ -89,6 +89,7 @@ __all__ = [
 ]
 
 ENCODER_DESIGNS = ("input", "measurement")
+CROSS_COVARIANCES = ("tracked", "ignored")
 CONTROLLER_INPUTS = ("filtered", "raw")
 FAULT_KINDS = ("gps_outage", "comm_loss", "camera_loss")
 MAX_FOLLOWERS = 10
@@ -346,6 +347,11 @@ class EstimatorConfig:
         ``"measurement"`` (augmented state, design b).
     controller_input : str
         ``"filtered"`` (the controller sees the Eq. (22) low-passed estimate) or ``"raw"``.
+    cross_covariance : str
+        ``"tracked"``: each follower keeps the cross-covariance of its error with the errors of
+        the robots ahead and fuses its camera with a consider update (:mod:`lfteach.crosscov`);
+        ``"ignored"``: the predecessor's covariance is folded into the camera noise at every step
+        as if its error were fresh (erratum 6 alone; overconfident followers, notebook 13).
     lowpass_alpha : float
         Smoothing factor of Eq. (22), in (0, 1].
     initial_position_std, initial_heading_std : float
@@ -370,6 +376,7 @@ class EstimatorConfig:
 
     encoder_design: str
     controller_input: str
+    cross_covariance: str
     lowpass_alpha: float
     initial_position_std: float
     initial_heading_std: float
@@ -385,6 +392,7 @@ class EstimatorConfig:
         checks.update(
             encoder_design=lambda n, v: _one_of(n, v, ENCODER_DESIGNS),
             controller_input=lambda n, v: _one_of(n, v, CONTROLLER_INPUTS),
+            cross_covariance=lambda n, v: _one_of(n, v, CROSS_COVARIANCES),
             lowpass_alpha=_unit_interval, gate_probability=_unit_interval,
             reseed_after_rejections=lambda n, v: check_count(n, v, 1),
         )

@@ -65,13 +65,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from lfteach import kernels
 from lfteach.angles import wrap_angle
-from lfteach.ekf import chi2_gate_threshold
+from lfteach.crosscov import limit_cross, predict_cross, update_cross
+from lfteach.ekf import chi2_gate_threshold, consider_update
 from lfteach.ekf import predict as ekf_predict
 from lfteach.ekf import update as ekf_update
 from lfteach.kinematics import body_to_wheel, unicycle_cv_jacobian, unicycle_cv_step, unicycle_step_floats
@@ -103,6 +104,7 @@ from lfteach.scenario import Scenario, load_scenario
 from lfteach.sensors import (
     camera_effective_noise,
     camera_jacobian,
+    camera_jacobian_leader,
     camera_model,
     camera_reading_valid,
     camera_residual,
@@ -148,6 +150,16 @@ class Message:
         Estimated speed (m/s) and turn rate (rad/s).
     P_xy : tuple of 3 float
         ``(P_xx, P_xy, P_yy)`` of the estimate's position covariance, m^2.
+    P : ndarray, shape (n, n), optional
+        The whole covariance of the estimate (what a follower's consider update needs).
+    M, N : ndarray, shape (n, n), optional
+        How the sender's error moved this step, ``e' = M e + N e_ahead' + noise``
+        (:mod:`lfteach.crosscov`); N is None when it fused nothing of the robot ahead.
+    relay : tuple, optional
+        The ``(M, N)`` pairs the sender received this step for every robot ahead of
+        it, leader first (None where it received nothing).
+    cross : tuple of ndarray, optional
+        The sender's cross-covariances ``E[e_sender e_j^T]`` with every robot ahead.
     """
 
     t: float
@@ -156,6 +168,11 @@ class Message:
     v: float
     omega: float
     P_xy: tuple
+    P: np.ndarray | None = None
+    M: np.ndarray | None = None
+    N: np.ndarray | None = None
+    relay: tuple = ()
+    cross: tuple = ()
 
     def position_at(self, t: float, filtered: bool = False) -> tuple[float, float]:
         """The broadcast position (raw or filtered) carried forward to ``t`` on a constant-turn arc."""
@@ -172,10 +189,15 @@ class Message:
 
 
 # --------------------------------------------------------------------- estimators
+_I9 = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+_H_GPS = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0)
+_Z9 = (0.0,) * 9
+
+
 class _PoseEKF:
     """Design (a): 3-state EKF, encoders as the prediction's input, plain-float kernels."""
 
-    __slots__ = ("P", "Q0", "b", "r", "var", "w", "x")
+    __slots__ = ("F", "M", "N", "P", "Q0", "b", "r", "var", "w", "x")
 
     def __init__(self, x0, P0, Q0, wheel_radius, wheel_base, encoder_var):
         self.x = tuple(float(v) for v in x0)
@@ -183,9 +205,16 @@ class _PoseEKF:
         self.Q0 = tuple(float(v) for v in np.asarray(Q0, dtype=float)[:3, :3].ravel())
         self.r, self.b, self.var = wheel_radius, wheel_base, encoder_var
         self.w = (0.0, 0.0)
+        # this step's Jacobian F and error transition M, N (row-major 3x3 tuples; lfteach.crosscov)
+        self.F = self.M = _I9
+        self.N = None
 
     def predict(self, omega_l, omega_r, dt, var_scale=1.0):
         self.w = (omega_l, omega_r)
+        vdt = self.r * (omega_l + omega_r) / 2.0 * dt
+        th = self.x[2]
+        self.F = self.M = (1.0, 0.0, -vdt * math.sin(th), 0.0, 1.0, vdt * math.cos(th), 0.0, 0.0, 1.0)
+        self.N = None
         self.x, self.P = kernels.encoder_predict(
             self.x, self.P, omega_l, omega_r, dt, self.r, self.b, self.var * var_scale, self.Q0
         )
@@ -194,6 +223,7 @@ class _PoseEKF:
         u = kernels.gps_update(self.x, self.P, z, R, gate=gate, gate1=gate1)
         if u.accepted:
             self.x, self.P = u.x, u.P
+            self.M = kernels.mm3(kernels.error_transition(u.K, _H_GPS), self.M)
         return u.nis, u.accepted
 
     def camera(self, z, leader_xy, R, leader_P, gate):
@@ -202,6 +232,17 @@ class _PoseEKF:
             self.x, self.P = u.x, u.P
         return u.nis, u.accepted
 
+    def camera_consider(self, z, leader_xy, R, leader_P, C, gate):
+        """The consider update (:func:`kernels.camera_consider_update`): nis, accepted, A, K J."""
+        c = kernels.camera_consider_update(self.x, self.P, z, leader_xy, R, leader_P, C, gate=gate)
+        u = c.update
+        if not u.accepted:
+            return u.nis, False, None, None
+        self.x, self.P = u.x, u.P
+        self.M = kernels.mm3(c.A, self.M)
+        self.N = tuple(-v for v in c.KJ)
+        return u.nis, True, c.A, c.KJ
+
     def reseed(self, z, var):
         P = list(self.P)
         for i in (0, 1):
@@ -209,6 +250,8 @@ class _PoseEKF:
                 P[3 * i + j] = P[3 * j + i] = 0.0
         P[0] = P[4] = var
         self.x, self.P = (z[0], z[1], self.x[2]), tuple(P)
+        # the position error is now the fix's own, independent of the past
+        self.M = kernels.mm3((0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0), self.M)
 
     def pose(self):
         return self.x
@@ -224,7 +267,7 @@ class _PoseEKF:
 class _AugmentedEKF:
     """Design (b): ``[x, y, theta, v, omega]``, encoders as a measurement, generic numpy EKF."""
 
-    __slots__ = ("P", "Q", "R_enc", "b", "r", "var", "x")
+    __slots__ = ("F", "M", "N", "P", "Q", "R_enc", "b", "r", "var", "x")
 
     def __init__(self, x0, P0, Q, wheel_radius, wheel_base, encoder_var):
         self.x = np.array([*x0, 0.0, 0.0], dtype=float)
@@ -232,6 +275,8 @@ class _AugmentedEKF:
         self.Q = np.asarray(Q, dtype=float)
         self.r, self.b, self.var = wheel_radius, wheel_base, encoder_var
         self.R_enc = np.eye(2) * encoder_var
+        self.F = self.M = np.eye(5)
+        self.N = None
 
     def predict(self, omega_l, omega_r, dt, var_scale=1.0):
         # The readings are the wheel speeds of the step just driven: fuse them into
@@ -246,8 +291,12 @@ class _AugmentedEKF:
             self.R_enc * var_scale,
             args=(self.r, self.b),
         )
+        A = np.eye(5)
         if u.accepted:
             self.x, self.P = u.x, u.P
+            A = A - u.K @ encoder_jacobian(self.x, self.r, self.b)
+        self.F = unicycle_cv_jacobian(self.x, dt)
+        self.M, self.N = self.F @ A, None
         self.x, self.P = ekf_predict(
             self.x, self.P, unicycle_cv_step, unicycle_cv_jacobian, self.Q, args=(dt,)
         )
@@ -258,6 +307,7 @@ class _AugmentedEKF:
         ok = bool(u.accepted) and u.dof > 0 and u.nis <= (gate if u.dof == 2 else gate1)
         if ok:
             self.x, self.P = u.x, u.P
+            self.M = (np.eye(5) - u.K @ gps_jacobian(self.x)) @ self.M
         return (float(u.nis) if u.dof else math.nan), ok
 
     def camera(self, z, leader_xy, R, leader_P, gate):
@@ -282,7 +332,29 @@ class _AugmentedEKF:
             self.x, self.P = u.x, u.P
         return (float(u.nis) if u.dof else math.nan), ok
 
+    def camera_consider(self, z, leader_xy, R, leader_P, C, gate):
+        lxy = np.asarray(leader_xy, dtype=float)
+        if math.hypot(lxy[0] - self.x[0], lxy[1] - self.x[1]) < 1e-9:
+            return math.nan, False, None, None
+        n = self.x.size
+
+        def J(x, lead):
+            out = np.zeros((2, n))
+            out[:, :2] = camera_jacobian_leader(x, lead)
+            return out
+
+        c = consider_update(self.x, self.P, C, np.asarray(z, dtype=float), camera_model, camera_jacobian, J,
+                            np.diag(R), leader_P, args=(lxy,), residual=camera_residual)
+        u = c.update
+        if not (bool(u.accepted) and u.dof == 2 and u.nis <= gate):
+            return (float(u.nis) if u.dof else math.nan), False, None, None
+        KJ = u.K @ J(self.x, lxy)
+        self.x, self.P = u.x, u.P
+        self.M, self.N = c.A @ self.M, -KJ
+        return float(u.nis), True, c.A, KJ
+
     def reseed(self, z, var):
+        self.M = np.diag([0.0, 0.0, 1.0, 1.0, 1.0]) @ self.M
         self.x = self.x.copy()
         self.x[:2] = z
         self.P = self.P.copy()
@@ -321,6 +393,8 @@ class _Robot:
     rejections: int = 0
     link_mon: object = None
     last_msg: Message | None = None
+    cross: list = field(default_factory=list)  # E[e_self e_j^T] for every robot j ahead (crosscov)
+    relay: tuple = ()  # the (M, N) pairs of the robots ahead received this step
     pid: object = None
     progress: float = 0.0
     message: Message | None = None  # this step's broadcast
@@ -514,7 +588,10 @@ class _Run:
             r.gps_mon = gps_monitor_init(0.0) if has_gps else None
             r.link_mon = link_monitor_init(0.0) if i > 0 else None
             r.pid = pid_init(pid_cfg) if i > 0 else None
+            r.cross = [_Z9 if est.encoder_design == "input" else np.zeros((5, 5)) for _ in range(i)]
+            r.relay = (None,) * i
             self.robots.append(r)
+        self.tracked = est.cross_covariance == "tracked"
         self.log = {
             key: []
             for key in (
@@ -534,6 +611,13 @@ class _Run:
         }
 
     # ------------------------------------------------------------------ helpers
+    def _message(self, r: _Robot, t: float, pose, v, w, P) -> Message:
+        """This step's broadcast: the estimate, and what the robot behind needs for its bookkeeping."""
+        if not self.tracked:
+            return Message(t, pose, r.filtered, v, w, (P[0], P[1], P[4]))
+        return Message(t, pose, r.filtered, v, w, (P[0], P[1], P[4]), r.ekf.P, r.ekf.M, r.ekf.N, r.relay,
+                       tuple(r.cross))
+
     def _event(self, t, robot, kind, detail=""):
         self.events.append(Event(float(t), robot, kind, detail))
 
@@ -612,6 +696,15 @@ class _Run:
             if link.event is not None:
                 self._event(t, r.name, link.event, f"last message {link.time_since_message:.1f} s ago")
             link_mode = LINK_DEAD_RECKONING if link.mode == "dead_reckoning" else LINK_OK
+            if self.tracked:
+                # the cross-covariances with the robots ahead, carried through this step (crosscov);
+                # a lost message is bridged with the last transitions received (the robots ahead move
+                # their errors in much the same way from one step to the next)
+                if link.accepted:
+                    r.relay = (*msg.relay, (msg.M, msg.N))
+                floats = isinstance(r.ekf, _PoseEKF)
+                T = (kernels.cross_predict if floats else predict_cross)(r.ekf.M, r.cross, r.relay)
+                r.cross = T
             cam_off = r.camera_off[k]
             zc = read_camera(
                 r.truth,
@@ -631,14 +724,23 @@ class _Run:
                 ):
                     self._event(t, r.name, "measurement_rejected", "camera: out of range or field of view")
                 elif link.accepted:  # fresh broadcast only (erratum 6)
-                    cam_nis, ok = r.ekf.camera(z_cam, msg.pose[:2], self.R_cam, msg.P_xy, self.gate2)
+                    if self.tracked:
+                        C = (kernels.cross_limit if floats else limit_cross)(T[-1], r.ekf.P, msg.P)
+                        T = (*T[:-1], C)
+                        cam_nis, ok, A, KJ = r.ekf.camera_consider(z_cam, msg.pose[:2], self.R_cam, msg.P, C,
+                                                                   self.gate2)
+                        if ok:
+                            r.cross = (kernels.cross_update if floats else update_cross)(A, KJ, T, msg.cross,
+                                                                                        msg.P)
+                    else:
+                        cam_nis, ok = r.ekf.camera(z_cam, msg.pose[:2], self.R_cam, msg.P_xy, self.gate2)
                     if not ok:
                         self._event(t, r.name, "measurement_rejected", f"camera: gated (NIS {cam_nis:.1f})")
         pose = r.ekf.pose()
         r.filtered = tuple(lowpass_pose_step(r.filtered, pose, sc.estimator.lowpass_alpha).tolist())
         P = r.ekf.cov()
         v, w = r.ekf.velocity()
-        r.message = Message(t, pose, r.filtered, v, w, (P[0], P[1], P[4]))
+        r.message = self._message(r, t, pose, v, w, P)
         lg = self.log
         lg["gps"].append(z_gps)
         lg["enc"].append(z_enc.tolist())
@@ -719,7 +821,7 @@ class _Run:
     def _initial_log(self, r: _Robot, t: float):
         pose = r.ekf.pose()
         P = r.ekf.cov()
-        r.message = Message(t, pose, r.filtered, 0.0, 0.0, (P[0], P[1], P[4]))
+        r.message = self._message(r, t, pose, 0.0, 0.0, P)
         if r.index > 0:
             r.last_msg = self.robots[r.index - 1].message
         lg = self.log

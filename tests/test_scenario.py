@@ -36,9 +36,9 @@ CONTRACT = {
                 "camera_field_of_view": 6.2831853, "gps_outage_probability": 0.005,
                 "gps_outage_mean_duration": 1.0, "gps_outage_timeout": 2.0, "comm_timeout": 5.0,
                 "comm_drop_probability": 0.02},
-    "estimator": {"encoder_design": "input", "controller_input": "filtered", "lowpass_alpha": 0.3,
-                  "initial_position_std": 0.5, "initial_heading_std": 0.05,
-                  "process_position_std": 0.01, "process_heading_std": 0.002,
+    "estimator": {"encoder_design": "input", "controller_input": "filtered", "cross_covariance": "tracked",
+                  "lowpass_alpha": 0.3, "initial_position_std": 0.5, "initial_heading_std": 0.05,
+                  "process_position_std": 0.001, "process_heading_std": 0.0005,
                   "process_speed_std": 0.05, "process_yaw_rate_std": 0.05,
                   "gate_probability": 0.9999, "reseed_after_rejections": 5},
     "faults": [
