@@ -52,6 +52,8 @@ import numpy as np
 
 from lfteach._validate import check_count
 from lfteach.angles import wrap_angle
+from lfteach.crosscov import limit_cross, predict_cross, update_cross
+from lfteach.ekf import consider_update
 from lfteach.ekf import predict as ekf_predict
 from lfteach.ekf import update as ekf_update
 from lfteach.kinematics import body_to_wheel, unicycle_jacobian_x, unicycle_step
@@ -89,6 +91,7 @@ from lfteach.scenario import Scenario, load_scenario
 from lfteach.sensors import (
     camera_effective_noise,
     camera_jacobian,
+    camera_jacobian_leader,
     camera_model,
     camera_reading_valid,
     camera_residual,
@@ -659,6 +662,15 @@ class _Batch:
         self.msg_pose = x0[:, :-1].copy()
         self.msg_filtered = x0[:, :-1].copy()
         self.msg_vel = np.zeros((B, F, 2))
+        # the cross-covariance bookkeeping of lfteach.crosscov (estimator.cross_covariance = "tracked"):
+        # this step's error transitions M, N of every robot; each follower's cross-covariances with
+        # the robots ahead and the (M, N) it last received for them (zero: never received)
+        self.tracked = est.cross_covariance == "tracked"
+        self.err_M = np.broadcast_to(np.eye(3), (B, R, 3, 3)).copy()
+        self.err_N = np.zeros((B, R, 3, 3))
+        self.cross = [np.zeros((B, f, 3, 3)) for f in range(R)]
+        self.relay_M = [np.zeros((B, f, 3, 3)) for f in range(R)]
+        self.relay_N = [np.zeros((B, f, 3, 3)) for f in range(R)]
         # time-first while running (each step writes one contiguous block), runs-first views at the end
         self.log = {name: _zeros((N, B, R, *tail)) for name, tail in _SERIES.items()}
         for name in ("gps_mode", "link_mode"):
@@ -696,6 +708,9 @@ class _Batch:
         u = encoder_to_body(held.value, rob.wheel_radius, rob.wheel_base)
         var = np.where(self.enc_fault, self.enc_var * ENCODER_FAULT_INFLATION, self.enc_var)
         Q = encoder_process_noise(self.x, dt, rob.wheel_radius, rob.wheel_base, 1.0) * var[..., None, None]
+        if self.tracked:
+            self.err_M = unicycle_jacobian_x(self.x, u, dt)
+            self.err_N = np.zeros_like(self.err_M)
         self.x, self.P = ekf_predict(self.x, self.P, unicycle_step, unicycle_jacobian_x, Q + self.Q0,
                                      args=(u, dt))
         self.velocity = u
@@ -714,6 +729,10 @@ class _Batch:
                 u = ekf_update(self.x[:, G], self.P[:, G], np.where(fix_ok[..., None], zg, np.nan), gps_model,
                                gps_jacobian, self.R_gps, gate_probability=self.gate)
                 x, P = u.x, u.P
+                if self.tracked:
+                    A = np.eye(3) - u.K @ gps_jacobian(x)
+                    MG = self.err_M[:, G]
+                    self.err_M[:, G] = np.where(u.accepted[..., None, None], A @ MG, MG)
                 nis = np.where(fix_ok, u.nis, np.nan)
                 gated = fix_ok & ~u.accepted
                 self.rejections = np.where(u.accepted, 0, self.rejections + gated)
@@ -731,6 +750,10 @@ class _Batch:
                 Pr[..., :, :2] = 0.0
                 Pr[..., 0, 0] = Pr[..., 1, 1] = sen.gps_noise_std**2
                 P = np.where(reseed[..., None, None], Pr, P)
+                if self.tracked:  # the position error is now the fix's own
+                    Mr = self.err_M[:, G].copy()
+                    Mr[..., :2, :] = 0.0
+                    self.err_M[:, G] = np.where(reseed[..., None, None], Mr, self.err_M[:, G])
                 self.rejections = np.where(reseed, 0, self.rejections)
                 self._event(k, _GPS_RESEEDED, reseed, G)
             self.x[:, G], self.P[:, G] = x, P
@@ -758,6 +781,16 @@ class _Batch:
             self._event(k, _COMM_RESTORED, link.event == "comm_restored", followers, link.time_since_message)
             link_mode[:, 1:] = np.where(link.mode == "dead_reckoning", LINK_DEAD_RECKONING, LINK_OK)
             for f in followers:
+                if self.tracked:
+                    # the relay of lfteach.sim: what the predecessor broadcast, or the last one received
+                    got = link.accepted[:, f - 1, None, None, None]
+                    for relay, own in ((self.relay_M, self.err_M), (self.relay_N, self.err_N)):
+                        relay[f] = np.where(got, np.concatenate([relay[f - 1], own[:, f - 1, None]], axis=1),
+                                            relay[f])
+                    T = predict_cross(self.err_M[:, f], list(np.moveaxis(self.cross[f], 1, 0)),
+                                      list(zip(np.moveaxis(self.relay_M[f], 1, 0),
+                                               np.moveaxis(self.relay_N[f], 1, 0), strict=True)))
+                    self.cross[f] = np.stack(T, axis=1)
                 cam_off = bool(self.cam_off[k, f])
                 zc = read_camera(self.truth[:, f], self.truth[:, f - 1, :2], noise=self.cam_noise[k][:, f],
                                  range_std=sen.camera_range_std, bearing_std=sen.camera_bearing_std,
@@ -773,10 +806,24 @@ class _Batch:
                     continue
                 # the predecessor's estimate, after its own update of this step, with its covariance
                 lxy = self.x[:, f - 1, :2]
-                Rm = camera_effective_noise(self.x[:, f], lxy, self.R_cam, self.P[:, f - 1, :2, :2])
-                u = ekf_update(self.x[:, f], self.P[:, f], np.where(fuse[:, None], zc, np.nan), camera_model,
-                               camera_jacobian, Rm, args=(lxy,), residual=camera_residual,
-                               gate_probability=self.gate)
+                zf = np.where(fuse[:, None], zc, np.nan)
+                if self.tracked:
+                    C = limit_cross(T[-1], self.P[:, f], self.P[:, f - 1])
+                    c = consider_update(self.x[:, f], self.P[:, f], C, zf, camera_model, camera_jacobian,
+                                        _camera_jacobian_pose, self.R_cam, self.P[:, f - 1], args=(lxy,),
+                                        residual=camera_residual, gate_probability=self.gate)
+                    u, acc = c.update, c.update.accepted
+                    KJ = u.K @ _camera_jacobian_pose(self.x[:, f], lxy)
+                    new = update_cross(c.A, KJ, [*T[:-1], C], list(np.moveaxis(self.cross[f - 1], 1, 0)),
+                                       self.P[:, f - 1])
+                    self.cross[f] = np.where(acc[:, None, None, None], np.stack(new, axis=1), self.cross[f])
+                    Mf = self.err_M[:, f]
+                    self.err_M[:, f] = np.where(acc[:, None, None], c.A @ Mf, Mf)
+                    self.err_N[:, f] = np.where(acc[:, None, None], -KJ, 0.0)
+                else:
+                    Rm = camera_effective_noise(self.x[:, f], lxy, self.R_cam, self.P[:, f - 1, :2, :2])
+                    u = ekf_update(self.x[:, f], self.P[:, f], zf, camera_model, camera_jacobian, Rm,
+                                   args=(lxy,), residual=camera_residual, gate_probability=self.gate)
                 self.x[:, f], self.P[:, f] = u.x, u.P
                 nis = np.where(fuse, u.nis, np.nan)
                 cam_nis[:, f] = nis
@@ -870,6 +917,12 @@ class _Batch:
             event_value=value[order].astype(float),
             **{name: np.moveaxis(a, 0, 1) for name, a in self.log.items()},
         )
+
+
+def _camera_jacobian_pose(x, leader_xy) -> np.ndarray:
+    """The camera reading's Jacobian with respect to the predecessor's pose (heading column zero)."""
+    J = camera_jacobian_leader(x, leader_xy)
+    return np.concatenate([J, np.zeros((*J.shape[:-1], 1))], axis=-1)
 
 
 def _zeros(shape: tuple, dtype=float) -> np.ndarray:
