@@ -170,7 +170,7 @@ COURSE: tuple[Lesson, ...] = (
         "Is the filter honest?",
         "NEES and NIS: checking the uncertainty a filter reports, over many runs",
         "Eqs. (9)-(21), Sec. VI-VIII",
-        ("lfteach.consistency", "lfteach.montecarlo"),
+        ("lfteach.consistency", "lfteach.montecarlo", "lfteach.crosscov"),
     ),
 )
 

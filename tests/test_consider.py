@@ -183,3 +183,74 @@ def test_the_float_kernel_equals_the_numpy_consider_update():
                                       leader_P=(Pl[0, 0], Pl[0, 1], Pl[1, 1]),
                                       gate=ekf.chi2_gate_threshold(0.999, 2))
             np.testing.assert_allclose(k.update.P, f.P, atol=1e-12)
+
+
+def _tuple(a):
+    return tuple(np.asarray(a, dtype=float).ravel().tolist())
+
+
+def test_the_float_bookkeeping_equals_the_numpy_bookkeeping():
+    """kernels.cross_predict / cross_update / cross_limit (tuples, one robot) against lfteach.crosscov
+    (numpy), for a follower with two robots ahead, missing transitions included."""
+    from lfteach import crosscov, kernels
+
+    rng = np.random.default_rng(21)
+    for trial in range(30):
+        F = np.eye(3) + rng.normal(size=(3, 3)) * 0.1
+        cross = [rng.normal(size=(3, 3)) * 0.05 for _ in range(2)]
+        trans = [(np.eye(3) + rng.normal(size=(3, 3)) * 0.1, None),
+                 (np.eye(3) + rng.normal(size=(3, 3)) * 0.1, rng.normal(size=(3, 3)) * 0.2)]
+        if trial % 5 == 0:
+            trans[0] = None
+        T = crosscov.predict_cross(F, cross, trans)
+        Tk = kernels.cross_predict(_tuple(F), [_tuple(c) for c in cross],
+                                   [None if t is None else (_tuple(t[0]), None if t[1] is None else _tuple(t[1]))
+                                    for t in trans])
+        for a, b in zip(T, Tk, strict=True):
+            np.testing.assert_allclose(np.reshape(b, (3, 3)), a, atol=1e-14)
+        A, KJ = np.eye(3) - rng.normal(size=(3, 3)) * 0.2, rng.normal(size=(3, 3)) * 0.2
+        pred_cross, pred_P = [rng.normal(size=(3, 3)) * 0.05], joint_covariance(rng)[0]
+        S = crosscov.update_cross(A, KJ, T, pred_cross, pred_P)
+        Sk = kernels.cross_update(_tuple(A), _tuple(KJ), Tk, [_tuple(pred_cross[0])], _tuple(pred_P))
+        for a, b in zip(S, Sk, strict=True):
+            np.testing.assert_allclose(np.reshape(b, (3, 3)), a, atol=1e-14)
+        P, C, Pl, _ = joint_covariance(rng, n=3, k=3)
+        C = C * (1.0 if trial % 2 else 3.0)          # every other one claims too much
+        np.testing.assert_allclose(np.reshape(kernels.cross_limit(_tuple(C), _tuple(P), _tuple(Pl)), (3, 3)),
+                                   crosscov.limit_cross(C, P, Pl), atol=1e-13)
+
+
+def test_the_limit_keeps_the_joint_covariance_valid_and_leaves_a_valid_one_alone():
+    from lfteach import crosscov
+
+    rng = np.random.default_rng(8)
+    untouched = 0
+    for _ in range(200):
+        P, C, Pl, _ = joint_covariance(rng, n=3, k=3)
+        lim = crosscov.limit_cross(C, P, Pl)
+        untouched += np.array_equal(lim, C)      # a C from a valid joint covariance mostly passes
+        Cs = crosscov.limit_cross(C * 5.0, P, Pl)
+        Y = (Cs.T @ np.linalg.solve(P, Cs))[:2, :2]
+        # what the follower's error explains of the predecessor's position is at most CROSS_LIMIT of it
+        assert np.linalg.eigvalsh(crosscov.CROSS_LIMIT * Pl[:2, :2] - Y).min() > -1e-12
+    assert untouched > 150
+
+
+def test_the_full_system_is_honest_only_with_the_cross_covariances_kept():
+    """The default system through a GPS outage and a link loss (60 s, 30 runs): with the
+    cross-covariances kept every robot passes the recipe; with the predecessor's covariance only
+    folded into R (erratum 6 alone) both followers fail it, overconfident."""
+    from lfteach import load_scenario, montecarlo
+
+    sc = load_scenario().with_values({"simulation": {"duration": 60.0}})
+    kept = montecarlo.run(sc, n_runs=30, seed=5).consistency()
+    for robot, v in kept["nees"].items():
+        assert v["passed"], (robot, v["reason"])
+    for robot, v in kept["nis"]["camera"].items():
+        assert v["passed"], (robot, v["reason"])
+    ignored = montecarlo.run(sc.with_values({"estimator": {"cross_covariance": "ignored"}}), n_runs=30,
+                             seed=5).consistency()
+    assert ignored["nees"]["leader"]["passed"]
+    for robot in ("follower_1", "follower_2"):
+        v = ignored["nees"][robot]
+        assert not v["passed"] and v["time_mean"] > 3.6, robot

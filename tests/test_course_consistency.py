@@ -291,15 +291,17 @@ def test_summarise_rejects_what_is_not_a_batch():
 
 
 def test_the_full_system_claims_of_notebook_13():
-    """The notebook states, without running it, what a smaller Q0 does: the leader turns honest and
-    the followers get much more overconfident. Check the claim on a smaller batch."""
+    """The notebook states, without running it, what the larger Q0 of earlier versions does with the
+    cross-covariances ignored: the leader turns underconfident (about 1.7) and the followers look
+    less overconfident (about 11 and 18) than with the right Q0. Check the claim on a smaller batch."""
     from lfteach import load_scenario, montecarlo
 
-    sc = load_scenario().with_values({"simulation": {"duration": 30.0}, "faults": []})
-    small = sc.with_values({"estimator": {"process_position_std": 0.001, "process_heading_std": 0.0002}})
-    default = montecarlo.run(sc, n_runs=20, seed=13).consistency()["nees"]
-    smaller = montecarlo.run(small, n_runs=20, seed=13).consistency()["nees"]
-    assert default["leader"]["time_mean"] < 2.5 < smaller["leader"]["time_mean"] < 3.6
-    assert 6.0 < default["follower_1"]["time_mean"] < default["follower_2"]["time_mean"]
-    assert smaller["follower_1"]["time_mean"] > 3 * default["follower_1"]["time_mean"]
-    assert smaller["follower_2"]["time_mean"] > 3 * default["follower_2"]["time_mean"]
+    sc = load_scenario().with_values({"simulation": {"duration": 30.0}, "faults": [],
+                                      "estimator": {"cross_covariance": "ignored"}})
+    old = sc.with_values({"estimator": {"process_position_std": 0.01, "process_heading_std": 0.002}})
+    right = montecarlo.run(sc, n_runs=20, seed=13).consistency()["nees"]
+    larger = montecarlo.run(old, n_runs=20, seed=13).consistency()["nees"]
+    assert larger["leader"]["time_mean"] < 2.0 < 2.3 < right["leader"]["time_mean"] < 3.6
+    assert 6.0 < larger["follower_1"]["time_mean"] < larger["follower_2"]["time_mean"] < 40.0
+    assert right["follower_1"]["time_mean"] > 3 * larger["follower_1"]["time_mean"]
+    assert right["follower_2"]["time_mean"] > 3 * larger["follower_2"]["time_mean"]
