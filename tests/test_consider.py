@@ -203,9 +203,9 @@ def test_the_float_bookkeeping_equals_the_numpy_bookkeeping():
         if trial % 5 == 0:
             trans[0] = None
         T = crosscov.predict_cross(F, cross, trans)
-        Tk = kernels.cross_predict(_tuple(F), [_tuple(c) for c in cross],
-                                   [None if t is None else (_tuple(t[0]), None if t[1] is None else _tuple(t[1]))
-                                    for t in trans])
+        as_tuples = [None if t is None else (_tuple(t[0]), None if t[1] is None else _tuple(t[1]))
+                     for t in trans]
+        Tk = kernels.cross_predict(_tuple(F), [_tuple(c) for c in cross], as_tuples)
         for a, b in zip(T, Tk, strict=True):
             np.testing.assert_allclose(np.reshape(b, (3, 3)), a, atol=1e-14)
         A, KJ = np.eye(3) - rng.normal(size=(3, 3)) * 0.2, rng.normal(size=(3, 3)) * 0.2
