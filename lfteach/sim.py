@@ -34,13 +34,19 @@ What happens in one step ``k`` (time ``t_k = k dt``), robot by robot, leader fir
      drifted estimate) the position is re-seeded from the fix;
    * a follower fuses its camera reading of the predecessor, but only against a
      *fresh* broadcast (received this step): the predecessor's estimated
-     position with its covariance folded into the camera noise (erratum 6). A
-     late or missing message means no camera update that step, so a stale
-     position is never fused as if it were exact.
+     position with its uncertainty (erratum 6). By default
+     (``cross_covariance = "tracked"``) the follower also keeps the
+     cross-covariance of its error with the errors of the robots ahead and
+     fuses with a consider update (:mod:`lfteach.crosscov`), so an error it
+     shares with its predecessor is not counted again at every step;
+     ``"ignored"`` folds the predecessor's covariance into the camera noise
+     and nothing more. A late or missing message means no camera update that
+     step, so a stale position is never fused as if it were exact.
 4. **Low-pass filter** (Eq. 22) on each estimate: what the controllers see
    when ``controller_input = "filtered"``.
 5. **Broadcast.** Each robot sends ``(t, pose, v, omega, P)`` to the robot
-   behind it. The link drops a message at random (``comm_drop_probability``)
+   behind it (with ``"tracked"`` also how its error moved this step, and what
+   it received of the robots ahead: :class:`Message`). The link drops a message at random (``comm_drop_probability``)
    and drops all of them during a scripted ``comm_loss``. The link monitor of
    §VIII switches the follower to dead-reckoning mode after ``comm_timeout``
    without a message, and back on the next one.
