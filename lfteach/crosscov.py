@@ -52,6 +52,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from lfteach.ekf import _inv3
+
 __all__ = ["limit_cross", "predict_cross", "update_cross"]
 
 #: The largest share of the predecessor's position covariance that the follower's error may explain.
@@ -59,7 +61,9 @@ CROSS_LIMIT = 0.99
 
 
 def _mT(A: np.ndarray) -> np.ndarray:
-    return np.swapaxes(A, -1, -2)
+    # contiguous for a batch: numpy's stacked matmul is twice as slow on a transposed view
+    A = np.swapaxes(A, -1, -2)
+    return A if A.ndim == 2 else np.ascontiguousarray(A)
 
 
 def predict_cross(F, cross: Sequence, transitions: Sequence) -> list:
@@ -170,7 +174,11 @@ def limit_cross(C, P, P_pred) -> np.ndarray:
     P = np.asarray(P, dtype=float)
     L = np.asarray(P_pred, dtype=float)[..., :2, :2]
     with np.errstate(invalid="ignore", divide="ignore"):
-        Y = (_mT(C) @ np.linalg.solve(P, C))[..., :2, :2]
+        try:
+            Pinv_C = _inv3(P) @ C if P.ndim > 2 and P.shape[-1] == 3 else np.linalg.solve(P, C)
+        except np.linalg.LinAlgError:
+            return C
+        Y = (_mT(C) @ Pinv_C)[..., :2, :2]
         a = L[..., 0, 0] * L[..., 1, 1] - L[..., 0, 1] * L[..., 0, 1]
         b = Y[..., 0, 0] * L[..., 1, 1] + Y[..., 1, 1] * L[..., 0, 0] - 2.0 * Y[..., 0, 1] * L[..., 0, 1]
         c = Y[..., 0, 0] * Y[..., 1, 1] - Y[..., 0, 1] * Y[..., 0, 1]

@@ -227,6 +227,20 @@ def _inv(S: np.ndarray) -> np.ndarray:
 _all_true = np.logical_and.reduce  # the C reduction, without ndarray.all's Python wrapper
 
 
+def _inv3(P: np.ndarray) -> np.ndarray:
+    """Inverse of a stack ``(..., 3, 3)`` of symmetric matrices, by cofactors (LAPACK's loop over tiny
+    matrices is slower); ``LinAlgError`` if one is singular."""
+    p00, p01, p02 = P[..., 0, 0], P[..., 0, 1], P[..., 0, 2]
+    p11, p12, p22 = P[..., 1, 1], P[..., 1, 2], P[..., 2, 2]
+    a00, a01, a02 = p11 * p22 - p12 * p12, p02 * p12 - p01 * p22, p01 * p12 - p02 * p11
+    a11, a12, a22 = p00 * p22 - p02 * p02, p01 * p02 - p00 * p12, p00 * p11 - p01 * p01
+    det = p00 * a00 + p01 * a01 + p02 * a02
+    if not _all_true(det != 0.0, axis=None):
+        raise np.linalg.LinAlgError("singular matrix")
+    out = np.stack([a00, a01, a02, a01, a11, a12, a02, a12, a22], axis=-1) / det[..., None]
+    return out.reshape(P.shape)
+
+
 def _all_finite(a: np.ndarray) -> bool:
     return bool(_all_true(np.isfinite(a), axis=None))
 
@@ -744,11 +758,12 @@ def consider_update(
     J = np.asarray(J_jacobian(x, *args), dtype=float)
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
         try:
-            G = _T(np.linalg.solve(P, C))  # C^T P^-1, (..., k, n)
+            # C^T P^-1, (..., k, n)
+            G = _T(C) @ _inv3(P) if n == 3 and P.ndim > 2 else _T(np.linalg.solve(P, C))
         except np.linalg.LinAlgError:
             raise ValueError("consider_update: P must be positive definite") from None
         H_eff = H + J @ G
-        R_eff = np.asarray(R, dtype=float) + J @ (P_c - G @ C) @ _T(J)
+        R_eff = np.asarray(R, dtype=float) + J @ (P_c - G @ C) @ _Tc(J)
     u = update(x, P, z, h, lambda *_: H_eff, R_eff, args=args, residual=residual,
                gate_probability=gate_probability, angular_states=angular_states)
     A = _eye(n) - u.K @ H

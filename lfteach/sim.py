@@ -46,8 +46,9 @@ What happens in one step ``k`` (time ``t_k = k dt``), robot by robot, leader fir
    when ``controller_input = "filtered"``.
 5. **Broadcast.** Each robot sends ``(t, pose, v, omega, P)`` to the robot
    behind it (with ``"tracked"`` also how its error moved this step, and what
-   it received of the robots ahead: :class:`Message`). The link drops a message at random (``comm_drop_probability``)
-   and drops all of them during a scripted ``comm_loss``. The link monitor of
+   it received of the robots ahead: :class:`Message`). The link drops a
+   message at random (``comm_drop_probability``) and drops all of them during
+   a scripted ``comm_loss``. The link monitor of
    §VIII switches the follower to dead-reckoning mode after ``comm_timeout``
    without a message, and back on the next one.
 6. **Control.** The leader follows its path with pure pursuit (erratum 3:
