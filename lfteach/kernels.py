@@ -1014,7 +1014,7 @@ def cross_predict(F, cross, transitions) -> tuple:
             M, N = tr
             T = _mm3t(mm3(F, S), M)
             if N is not None and prev is not None:
-                T = tuple(t + u for t, u in zip(T, _mm3t(prev, N), strict=True))
+                T = tuple(map(float.__add__, T, _mm3t(prev, N)))
         out.append(T)
         prev = T
     return tuple(out)
@@ -1026,8 +1026,26 @@ def cross_update(A, KJ, T, predecessor_cross, predecessor_P) -> tuple:
     if len(X) != len(T):
         raise ValueError(f"the predecessor must relay one cross-covariance per robot ahead of it: "
                          f"{len(T) - 1} expected, got {len(predecessor_cross)}")
-    return tuple(tuple(a - b for a, b in zip(mm3(A, Tj), mm3(KJ, Xj), strict=True))
-                 for Tj, Xj in zip(T, X, strict=True))
+    return tuple(_ab_minus_cd(A, Tj, KJ, Xj) for Tj, Xj in zip(T, X, strict=True))
+
+
+def _ab_minus_cd(a, b, c, d) -> tuple:
+    """``a @ b - c @ d`` for row-major 3x3 tuples, in one pass."""
+    a00, a01, a02, a10, a11, a12, a20, a21, a22 = a
+    b00, b01, b02, b10, b11, b12, b20, b21, b22 = b
+    c00, c01, c02, c10, c11, c12, c20, c21, c22 = c
+    d00, d01, d02, d10, d11, d12, d20, d21, d22 = d
+    return (
+        a00 * b00 + a01 * b10 + a02 * b20 - c00 * d00 - c01 * d10 - c02 * d20,
+        a00 * b01 + a01 * b11 + a02 * b21 - c00 * d01 - c01 * d11 - c02 * d21,
+        a00 * b02 + a01 * b12 + a02 * b22 - c00 * d02 - c01 * d12 - c02 * d22,
+        a10 * b00 + a11 * b10 + a12 * b20 - c10 * d00 - c11 * d10 - c12 * d20,
+        a10 * b01 + a11 * b11 + a12 * b21 - c10 * d01 - c11 * d11 - c12 * d21,
+        a10 * b02 + a11 * b12 + a12 * b22 - c10 * d02 - c11 * d12 - c12 * d22,
+        a20 * b00 + a21 * b10 + a22 * b20 - c20 * d00 - c21 * d10 - c22 * d20,
+        a20 * b01 + a21 * b11 + a22 * b21 - c20 * d01 - c21 * d11 - c22 * d21,
+        a20 * b02 + a21 * b12 + a22 * b22 - c20 * d02 - c21 * d12 - c22 * d22,
+    )
 
 
 def cross_limit(C, P, leader_P) -> tuple:

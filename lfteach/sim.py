@@ -204,9 +204,10 @@ _Z9 = (0.0,) * 9
 class _PoseEKF:
     """Design (a): 3-state EKF, encoders as the prediction's input, plain-float kernels."""
 
-    __slots__ = ("F", "M", "N", "P", "Q0", "b", "r", "var", "w", "x")
+    __slots__ = ("F", "M", "N", "P", "Q0", "b", "r", "track", "var", "w", "x")
 
-    def __init__(self, x0, P0, Q0, wheel_radius, wheel_base, encoder_var):
+    def __init__(self, x0, P0, Q0, wheel_radius, wheel_base, encoder_var, track=True):
+        self.track = track  # keep F, M, N for the cross-covariance bookkeeping
         self.x = tuple(float(v) for v in x0)
         self.P = tuple(float(v) for v in np.asarray(P0, dtype=float).ravel())
         self.Q0 = tuple(float(v) for v in np.asarray(Q0, dtype=float)[:3, :3].ravel())
@@ -218,10 +219,11 @@ class _PoseEKF:
 
     def predict(self, omega_l, omega_r, dt, var_scale=1.0):
         self.w = (omega_l, omega_r)
-        vdt = self.r * (omega_l + omega_r) / 2.0 * dt
-        th = self.x[2]
-        self.F = self.M = (1.0, 0.0, -vdt * math.sin(th), 0.0, 1.0, vdt * math.cos(th), 0.0, 0.0, 1.0)
-        self.N = None
+        if self.track:
+            vdt = self.r * (omega_l + omega_r) / 2.0 * dt
+            th = self.x[2]
+            self.F = self.M = (1.0, 0.0, -vdt * math.sin(th), 0.0, 1.0, vdt * math.cos(th), 0.0, 0.0, 1.0)
+            self.N = None
         self.x, self.P = kernels.encoder_predict(
             self.x, self.P, omega_l, omega_r, dt, self.r, self.b, self.var * var_scale, self.Q0
         )
@@ -230,7 +232,8 @@ class _PoseEKF:
         u = kernels.gps_update(self.x, self.P, z, R, gate=gate, gate1=gate1)
         if u.accepted:
             self.x, self.P = u.x, u.P
-            self.M = kernels.mm3(kernels.error_transition(u.K, _H_GPS), self.M)
+            if self.track:
+                self.M = kernels.mm3(kernels.error_transition(u.K, _H_GPS), self.M)
         return u.nis, u.accepted
 
     def camera(self, z, leader_xy, R, leader_P, gate):
@@ -240,15 +243,15 @@ class _PoseEKF:
         return u.nis, u.accepted
 
     def camera_consider(self, z, leader_xy, R, leader_P, C, gate):
-        """The consider update (:func:`kernels.camera_consider_update`): nis, accepted, A, K J."""
+        """The consider update (:func:`kernels.camera_consider_update`): nis, accepted, A, K J, C."""
         c = kernels.camera_consider_update(self.x, self.P, z, leader_xy, R, leader_P, C, gate=gate)
         u = c.update
         if not u.accepted:
-            return u.nis, False, None, None
+            return u.nis, False, None, None, None
         self.x, self.P = u.x, u.P
         self.M = kernels.mm3(c.A, self.M)
         self.N = tuple(-v for v in c.KJ)
-        return u.nis, True, c.A, c.KJ
+        return u.nis, True, c.A, c.KJ, c.C
 
     def reseed(self, z, var):
         P = list(self.P)
@@ -354,11 +357,11 @@ class _AugmentedEKF:
                             np.diag(R), leader_P, args=(lxy,), residual=camera_residual)
         u = c.update
         if not (bool(u.accepted) and u.dof == 2 and u.nis <= gate):
-            return (float(u.nis) if u.dof else math.nan), False, None, None
+            return (float(u.nis) if u.dof else math.nan), False, None, None, None
         KJ = u.K @ J(self.x, lxy)
         self.x, self.P = u.x, u.P
         self.M, self.N = c.A @ self.M, -KJ
-        return float(u.nis), True, c.A, KJ
+        return float(u.nis), True, c.A, KJ, c.C
 
     def reseed(self, z, var):
         self.M = np.diag([0.0, 0.0, 1.0, 1.0, 1.0]) @ self.M
@@ -559,7 +562,8 @@ class _Run:
             if est.encoder_design == "input":
                 P0 = np.diag(np.square(p_std))
                 Q0 = np.diag([est.process_position_std**2] * 2 + [est.process_heading_std**2])
-                ekf = _PoseEKF(x0, P0, Q0, rob.wheel_radius, rob.wheel_base, enc_var)
+                ekf = _PoseEKF(x0, P0, Q0, rob.wheel_radius, rob.wheel_base, enc_var,
+                               track=est.cross_covariance == "tracked")
             else:
                 P0 = np.diag([*np.square(p_std), 0.1**2, 0.1**2])
                 Q = np.diag(
@@ -734,11 +738,12 @@ class _Run:
                     if self.tracked:
                         C = (kernels.cross_limit if floats else limit_cross)(T[-1], r.ekf.P, msg.P)
                         T = (*T[:-1], C)
-                        cam_nis, ok, A, KJ = r.ekf.camera_consider(z_cam, msg.pose[:2], self.R_cam, msg.P, C,
-                                                                   self.gate2)
-                        if ok:
-                            r.cross = (kernels.cross_update if floats else update_cross)(A, KJ, T, msg.cross,
-                                                                                        msg.P)
+                        cam_nis, ok, A, KJ, C_new = r.ekf.camera_consider(z_cam, msg.pose[:2], self.R_cam,
+                                                                          msg.P, C, self.gate2)
+                        if ok:  # the predecessor's from the update itself, the others' as crosscov says
+                            ahead = ((kernels.cross_update if floats else update_cross)(
+                                A, KJ, T[:-1], msg.cross[:-1], msg.cross[-1]) if r.index > 1 else ())
+                            r.cross = (*ahead, C_new)
                     else:
                         cam_nis, ok = r.ekf.camera(z_cam, msg.pose[:2], self.R_cam, msg.P_xy, self.gate2)
                     if not ok:
