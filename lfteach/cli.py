@@ -22,6 +22,7 @@ import sys
 from pathlib import Path
 
 from lfteach import __version__
+from lfteach._io import atomic_file, check_writable_folder, write_text_atomic
 from lfteach.scenario import ScenarioError
 
 __all__ = ["consistency_table", "main"]
@@ -200,14 +201,14 @@ def _messages_to_stderr(enabled: bool):
 
 
 def _out_folder(name: str) -> Path:
-    """The --out folder, created if missing; a one-line error if it cannot be."""
+    """The --out folder, created if missing and checked writable before any work starts."""
     out = Path(name)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise _UsageError(f"--out {out}: cannot create the folder ({exc.strerror or exc})") from None
-    if not out.is_dir():
+    if out.exists() and not out.is_dir():
         raise _UsageError(f"--out {out}: not a folder")
+    try:
+        check_writable_folder(out)
+    except OSError as exc:
+        raise _UsageError(f"--out {out}: cannot write into the folder ({exc.strerror or exc})") from None
     return out
 
 
@@ -231,7 +232,7 @@ def _run(args) -> int:
     metrics = result.metrics()
     written = []
     try:
-        (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+        write_text_atomic(out / "metrics.json", json.dumps(metrics, indent=2) + "\n")
         written.append(out / "metrics.json")
         result.save(out / "result.npz")
         written.append(out / "result.npz")
@@ -244,6 +245,8 @@ def _run(args) -> int:
             written += save_figures(result, out)
     except OSError as exc:
         raise _UsageError(f"--out {out}: cannot write ({exc.strerror or exc})") from None
+    except ValueError as exc:  # SimResult.save names the file it could not write
+        raise _UsageError(f"--out {out}: {exc}") from None
     print(
         f"lfteach run: {scenario.source}, seed {result.seed}, {result.duration:g} s, "
         f"{len(result.robots)} robots"
@@ -326,7 +329,7 @@ def _montecarlo(args) -> int:
     }
     written = []
     try:
-        (out / "montecarlo.json").write_text(json.dumps(summary, indent=2) + "\n")
+        write_text_atomic(out / "montecarlo.json", json.dumps(summary, indent=2) + "\n")
         written.append(out / "montecarlo.json")
         if not args.no_plots:
             import matplotlib
@@ -338,7 +341,8 @@ def _montecarlo(args) -> int:
 
             fig = plot_consistency(result)
             try:
-                fig.savefig(out / "nees_nis.png", dpi=120)
+                with atomic_file(out / "nees_nis.png") as f:
+                    fig.savefig(f, dpi=120, format="png")
             finally:
                 plt.close(fig)
             written.append(out / "nees_nis.png")
@@ -361,7 +365,7 @@ def _scenario(args) -> int:
         sys.stdout.write(text)
         return 0
     try:
-        Path(args.out).write_text(text)
+        write_text_atomic(args.out, text)
     except OSError as exc:
         raise _UsageError(f"--out {args.out}: cannot write ({exc.strerror or exc})") from None
     print(f"wrote {args.out}")

@@ -36,6 +36,7 @@ from matplotlib.backend_bases import FigureCanvasBase
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
+from lfteach._io import atomic_file
 from lfteach._validate import check_nonnegative, check_positive
 from lfteach.outages import outage_runs
 from lfteach.result import SimResult
@@ -528,8 +529,10 @@ FIGURES = {
 def save_figures(result: SimResult, out_dir, *, dpi: float = 120, formats=("png",)) -> list[Path]:
     """Draw every figure of :data:`FIGURES` and write it to ``out_dir/<name>.<format>``.
 
-    Each figure is closed once written (also if writing fails), so a long
-    session or a batch of runs does not pile up open figures.
+    Each file is written atomically (a temporary file renamed into place), so an
+    interrupted run never leaves a truncated figure. Each figure is closed once
+    written (also if writing fails), so a long session or a batch of runs does
+    not pile up open figures.
 
     Parameters
     ----------
@@ -570,7 +573,8 @@ def save_figures(result: SimResult, out_dir, *, dpi: float = 120, formats=("png"
         try:
             for fmt in formats:
                 path = out / f"{name}.{fmt}"
-                fig.savefig(path, dpi=dpi, format=fmt)
+                with atomic_file(path) as f:   # never a half-written figure
+                    fig.savefig(f, dpi=dpi, format=fmt)
                 paths.append(path)
         finally:
             plt.close(fig)

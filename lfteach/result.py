@@ -57,6 +57,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from lfteach._io import atomic_file
 from lfteach._validate import check_count, check_covariance, check_nonnegative, check_positive
 from lfteach.angles import angle_diff
 from lfteach.outages import outage_runs
@@ -801,9 +802,15 @@ def npz_path(path) -> Path:
 
 
 def write_npz(path: Path, arrays: dict, noun: str) -> Path:
-    """``np.savez_compressed`` with a ``ValueError`` naming the file if it cannot be written."""
+    """``np.savez_compressed``, atomically, with a ``ValueError`` naming the file if it cannot be written.
+
+    The archive is written to a temporary file beside ``path`` and renamed onto
+    it (:func:`lfteach._io.atomic_file`): an interrupted save or a full disk
+    never leaves a truncated file.
+    """
     try:
-        np.savez_compressed(path, **arrays)
+        with atomic_file(path) as f:
+            np.savez_compressed(f, **arrays)
     except OSError as exc:
         raise ValueError(f"{path}: cannot write the {noun} ({exc.strerror or exc})") from None
     return path

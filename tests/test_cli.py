@@ -186,3 +186,85 @@ def test_lab_opens_jupyterlab_on_the_course(capsys, tmp_path):
     assert capsys.readouterr().out.strip().endswith(f"--notebook-dir={tmp_path} --no-browser")
     assert main(["lab", "--dir", str(tmp_path / "missing")]) == 2
     _one_line_error(capsys, "--dir", "missing")
+
+
+# ----------------------------------------------------------------- nothing lost (atomic outputs)
+def _no_work(*args, **kwargs):
+    raise AssertionError("the simulation started although the output folder is unusable")
+
+
+@pytest.mark.parametrize("command", ["run", "montecarlo"])
+def test_unwritable_out_folder_is_refused_before_any_work(tmp_path, short_file, capsys, monkeypatch, command):
+    import lfteach.montecarlo
+    import lfteach.sim
+
+    monkeypatch.setattr(lfteach.sim, "simulate", _no_work)
+    monkeypatch.setattr(lfteach.montecarlo, "run", _no_work)
+    # /proc/self is a folder nobody, not even root, can create a file in
+    assert main([command, str(short_file), "--out", "/proc/self", "--no-plots"]) == 2
+    _one_line_error(capsys, "--out /proc/self", "cannot write")
+    assert main([command, str(short_file), "--out", "/proc/self/new/folder", "--no-plots"]) == 2
+    _one_line_error(capsys, "--out /proc/self/new/folder")
+
+
+def _run_twice_with_a_failing_second_save(tmp_path, short_file, monkeypatch, fail):
+    """Run once (good files), then again with ``fail`` patched in; return (out folder, old bytes)."""
+    out = tmp_path / "out"
+    assert main(["run", str(short_file), "--out", str(out), "--no-plots", "--seed", "1"]) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert sorted(before) == ["metrics.json", "result.npz"]
+    fail(monkeypatch)
+    return out, before
+
+
+def test_a_full_disk_leaves_the_previous_files_whole(tmp_path, short_file, capsys, monkeypatch):
+    import errno
+
+    import lfteach._io
+
+    def fail(mp):
+        def full(fd):
+            raise OSError(errno.ENOSPC, "No space left on device")
+
+        mp.setattr(lfteach._io.os, "fsync", full)
+
+    out, before = _run_twice_with_a_failing_second_save(tmp_path, short_file, monkeypatch, fail)
+    capsys.readouterr()
+    assert main(["run", str(short_file), "--out", str(out), "--no-plots", "--seed", "2"]) == 2
+    _one_line_error(capsys, "No space left on device")
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before   # untouched, no temporary files
+
+
+def test_an_interrupted_save_leaves_no_truncated_result(tmp_path, short_file, capsys, monkeypatch):
+    import lfteach.result
+
+    def fail(mp):
+        real = np.savez_compressed
+
+        def interrupted(file, **arrays):
+            real(file, **arrays)
+            file.truncate(file.tell() // 2)       # half the archive is on disk...
+            raise KeyboardInterrupt                # ... when the learner presses Ctrl-C
+
+        mp.setattr(lfteach.result.np, "savez_compressed", interrupted)
+
+    out, before = _run_twice_with_a_failing_second_save(tmp_path, short_file, monkeypatch, fail)
+    capsys.readouterr()
+    assert main(["run", str(short_file), "--out", str(out), "--no-plots", "--seed", "2"]) == 130
+    assert capsys.readouterr().err.strip() == "lfteach: interrupted"
+    files = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert sorted(files) == ["metrics.json", "result.npz"]            # no .part file left
+    assert files["result.npz"] == before["result.npz"]                 # the old result, whole
+    assert load_result(out / "result.npz").seed == 1
+    assert json.loads(files["metrics.json"])                           # the new metrics, whole
+
+
+def test_outputs_are_written_with_the_usual_file_mode(tmp_path, short_file):
+    import os
+
+    out = tmp_path / "mode"
+    assert main(["run", str(short_file), "--out", str(out)]) == 0
+    umask = os.umask(0)
+    os.umask(umask)
+    modes = {p.name: p.stat().st_mode & 0o777 for p in out.iterdir()}
+    assert len(modes) == 6 and set(modes.values()) == {0o666 & ~umask}

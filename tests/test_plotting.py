@@ -1,5 +1,7 @@
 """Figures: the plotted data are the run's arrays, and the shaded spans are its outages and link losses."""
 
+from pathlib import Path
+
 import matplotlib
 
 matplotlib.use("Agg")    # headless, before pyplot is imported
@@ -274,7 +276,11 @@ def test_save_figures_closes_its_figure_when_writing_fails(run, tmp_path, monkey
     with pytest.raises(OSError, match="disk full"):
         plotting.save_figures(run, tmp_path)
     assert plt.get_fignums() == []
-    assert calls == [(tmp_path / "trajectories.png", {"dpi": 120.0, "format": "png"})]    # the defaults
+    ((file, kwargs),) = calls
+    assert kwargs == {"dpi": 120.0, "format": "png"}                                        # the defaults
+    # written through a temporary file beside the target, removed when writing fails
+    assert Path(file.name).parent == tmp_path and Path(file.name).name.startswith(".trajectories.png.")
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_save_figures_and_plots_reject_bad_arguments(run, tmp_path):
