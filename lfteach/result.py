@@ -764,20 +764,21 @@ class SimResult:
         Raises
         ------
         ValueError
-            Naming the file (and the key) if it is missing, not a result file,
-            lacks a key, or holds an invalid result.
+            Naming the file (and the key) if it is missing, not a result file
+            (junk, someone else's ``.npz``, a Monte Carlo file), from an
+            incompatible version (its ``format_version`` is not
+            :data:`FORMAT_VERSION`), lacks a key, or holds an invalid result.
         """
         p = Path(path)
-        values = read_npz(p, _FILE_KEYS, "result file", "SimResult.save", optional=("spawn_key",))
+        values = read_npz(p, _FILE_KEYS, "result file", "SimResult.save", optional=("spawn_key",),
+                          version=FORMAT_VERSION)
         spawn_key = ()
         if "spawn_key" in values:
             raw = values.pop("spawn_key")
             if raw.ndim != 1 or raw.dtype.kind not in "iu":
                 raise ValueError(f"{p}: spawn_key must be a 1-D integer array, got {raw.dtype}")
             spawn_key = tuple(raw.tolist())
-        version = values.pop("format_version")
-        if version.shape != () or version.dtype.kind not in "iu" or int(version) != FORMAT_VERSION:
-            raise ValueError(f"{p}: format_version must be {FORMAT_VERSION}, got {version!r}")
+        values.pop("format_version")  # checked by read_npz
         try:
             scenario = json.loads(str(values.pop("scenario")))
             events = events_from_arrays(values, "event")
@@ -804,23 +805,29 @@ def npz_path(path) -> Path:
 def write_npz(path: Path, arrays: dict, noun: str) -> Path:
     """``np.savez_compressed``, atomically, with a ``ValueError`` naming the file if it cannot be written.
 
-    The archive is written to a temporary file beside ``path`` and renamed onto
-    it (:func:`lfteach._io.atomic_file`): an interrupted save or a full disk
-    never leaves a truncated file.
+    The ``noun`` is stored as the key ``lfteach_file``, so :func:`read_npz` can
+    tell one kind of lfteach file from another. The archive is written to a
+    temporary file beside ``path`` and renamed onto it
+    (:func:`lfteach._io.atomic_file`): an interrupted save or a full disk never
+    leaves a truncated file.
     """
     try:
         with atomic_file(path) as f:
-            np.savez_compressed(f, **arrays)
+            np.savez_compressed(f, **arrays, lfteach_file=np.array(noun))
     except OSError as exc:
         raise ValueError(f"{path}: cannot write the {noun} ({exc.strerror or exc})") from None
     return path
 
 
-def read_npz(path, keys, noun: str, writer: str, optional=()) -> dict:
+def read_npz(path, keys, noun: str, writer: str, optional=(), version: int | None = None) -> dict:
     """Read ``keys`` (and those of ``optional`` present) from an ``.npz`` written without pickle.
 
     Every failure is a ``ValueError`` naming the file and, where it applies, the
-    key: a missing file, junk bytes, a bare ``.npy``, a missing or unreadable key.
+    key: a missing file, junk bytes, a bare ``.npy``, another kind of lfteach
+    file (its ``lfteach_file`` says which), and, when ``version`` is given, a
+    file with no ``format_version`` (not one of ours) or another
+    ``format_version`` (checked before the other keys, whose layout may
+    differ); then a missing or unreadable key.
     """
     p = Path(path)
     try:
@@ -833,6 +840,7 @@ def read_npz(path, keys, noun: str, writer: str, optional=()) -> dict:
         raise ValueError(f"{p}: not a {noun} written by {writer} (a single .npy array)")
     values = {}
     with data:
+        _check_identity(p, data, noun, writer, version)
         for key in (*keys, *optional):
             if key not in data.files:
                 if key in optional:
@@ -843,6 +851,26 @@ def read_npz(path, keys, noun: str, writer: str, optional=()) -> dict:
             except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
                 raise ValueError(f"{p}: cannot read key {key!r} ({exc})") from None
     return values
+
+
+def _check_identity(p: Path, data, noun: str, writer: str, version: int | None) -> None:
+    """The ``lfteach_file`` and ``format_version`` checks of :func:`read_npz`."""
+    try:
+        kind = str(data["lfteach_file"]) if "lfteach_file" in data.files else noun
+        found = data["format_version"] if "format_version" in data.files else None
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
+        raise ValueError(f"{p}: not a {noun} written by {writer} ({exc})") from None
+    if kind != noun:
+        raise ValueError(f"{p}: this is a {kind} of lfteach, not a {noun} written by {writer}")
+    if version is None:
+        return
+    if found is None:
+        raise ValueError(f"{p}: not a {noun} written by {writer}: it has no format_version")
+    if found.shape != () or found.dtype.kind not in "iu":
+        raise ValueError(f"{p}: format_version must be an integer, got {found!r}")
+    if int(found) != version:
+        raise ValueError(f"{p}: incompatible {noun}: it has format_version {int(found)}, this version "
+                         f"of lfteach reads format_version {version} (re-run to write it again)")
 
 
 def events_to_arrays(events, prefix: str) -> dict:

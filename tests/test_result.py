@@ -7,6 +7,7 @@ import zipfile
 import numpy as np
 import pytest
 
+from lfteach import load_scenario
 from lfteach.result import (
     EVENT_KINDS,
     GPS_OUTAGE,
@@ -493,11 +494,42 @@ def test_loading_a_file_with_a_missing_or_bad_key_names_the_file_and_the_key(tmp
     with pytest.raises(ValueError, match=r"pickled\.npz: cannot read key 'robots'"):
         load_result(pickled)
     future = _rewrite(good, tmp_path / "future.npz", format_version=np.array(99))
-    with pytest.raises(ValueError, match=r"future\.npz: format_version must be 1"):
+    with pytest.raises(ValueError, match=r"future\.npz: incompatible result file: it has format_version 99, "
+                       r"this version of lfteach reads format_version 1"):
         load_result(future)
+    # a later layout may rename keys: the version is what the message must name
+    renamed = _rewrite(future, tmp_path / "renamed.npz", truth=None)
+    with pytest.raises(ValueError, match=r"renamed\.npz: incompatible result file: it has format_version 99"):
+        load_result(renamed)
     short = _rewrite(good, tmp_path / "short.npz", estimate=np.zeros((5, 3, 3)))
     with pytest.raises(ValueError, match=r"short\.npz: invalid result: estimate must have shape"):
         load_result(short)
+
+
+def test_a_file_that_is_not_ours_is_refused_by_name(tmp_path, make_result):
+    foreign = tmp_path / "foreign.npz"
+    np.savez(foreign, x=np.arange(3), truth=np.zeros((2, 1, 3)))
+    with pytest.raises(ValueError, match=r"foreign\.npz: not a result file written by SimResult\.save: "
+                       r"it has no format_version"):
+        load_result(foreign)
+    good = make_result().save(tmp_path / "good.npz")
+    with np.load(good) as data:
+        assert str(data["lfteach_file"]) == "result file"
+    other = _rewrite(good, tmp_path / "other.npz", lfteach_file=np.array("Monte Carlo file"))
+    with pytest.raises(ValueError, match=r"other\.npz: this is a Monte Carlo file of lfteach, not a result"):
+        load_result(other)
+    # a file written before the marker existed still loads
+    old = _rewrite(good, tmp_path / "old.npz", lfteach_file=None)
+    assert np.array_equal(load_result(old).truth, load_result(good).truth)
+
+
+def test_a_monte_carlo_file_is_not_a_result_file(tmp_path):
+    from lfteach import montecarlo
+
+    sc = load_scenario().with_values({"simulation": {"duration": 2.0}, "faults": []})
+    mc = montecarlo.run(sc, n_runs=2, seed=0, progress=False).save(tmp_path / "mc.npz")
+    with pytest.raises(ValueError, match=r"mc\.npz: this is a Monte Carlo file of lfteach, not a result"):
+        load_result(mc)
 
 
 def test_a_truncated_file_is_reported_not_raised_from_zipfile(tmp_path, make_result):
