@@ -57,6 +57,7 @@ import tomllib
 from dataclasses import dataclass, fields
 from importlib import resources
 from pathlib import Path as _FilePath
+from typing import NamedTuple
 
 from lfteach import outages, paths
 from lfteach._validate import (
@@ -72,11 +73,13 @@ __all__ = [
     "CONTROLLER_INPUTS",
     "ENCODER_DESIGNS",
     "FAULT_KINDS",
+    "KEY_DOMAINS",
     "MAX_FOLLOWERS",
     "MAX_STEPS",
     "EstimatorConfig",
     "Fault",
     "FollowersConfig",
+    "KeyDomain",
     "LeaderConfig",
     "Scenario",
     "ScenarioError",
@@ -96,6 +99,97 @@ MAX_STEPS = 1_000_000   # a typo such as duration = 1200000 should not freeze a 
 
 _TWO_PI = 2.0 * math.pi
 _FAULT_KEYS = ("kind", "robot", "start", "end")
+
+
+class KeyDomain(NamedTuple):
+    """What one scenario key accepts on its own: its type and its range.
+
+    Attributes
+    ----------
+    kind : str
+        ``"number"`` (int or float, finite), ``"integer"`` (int, not bool),
+        ``"bool"``, ``"text"`` or ``"choice"`` (one of ``choices``).
+    low, high : float
+        Bounds of a number or integer (``-inf``/``inf``: unbounded).
+    low_open, high_open : bool
+        Whether the bound itself is excluded.
+    choices : tuple of str
+        The allowed words of a ``"choice"``.
+    """
+
+    kind: str
+    low: float = -math.inf
+    high: float = math.inf
+    low_open: bool = False
+    high_open: bool = False
+    choices: tuple[str, ...] = ()
+
+    def contains(self, value) -> bool:
+        """Whether ``value`` is inside this domain (type and range).
+
+        Examples
+        --------
+        >>> d = KEY_DOMAINS["sensors"]["gps_outage_probability"]
+        >>> d.contains(0.0), d.contains(1.0), d.contains(1.5), d.contains(True)
+        (True, True, False, False)
+        """
+        if self.kind == "bool":
+            return isinstance(value, bool)
+        if self.kind == "text":
+            return isinstance(value, str)
+        if self.kind == "choice":
+            return isinstance(value, str) and value in self.choices
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            return False
+        if self.kind == "integer" and not isinstance(value, int):
+            return False
+        above = value > self.low if self.low_open else value >= self.low
+        below = value < self.high if self.high_open else value <= self.high
+        return math.isfinite(value) and above and below
+
+
+_POSITIVE = KeyDomain("number", 0.0, math.inf, low_open=True)
+_NONNEGATIVE = KeyDomain("number", 0.0)
+_PROBABILITY = KeyDomain("number", 0.0, 1.0)
+_UNIT = KeyDomain("number", 0.0, 1.0, low_open=True)
+
+#: Every key of a scenario file, section by section, with what it accepts on its
+#: own (``"faults"``: the keys of one ``[[faults]]`` entry). Relations between
+#: keys are checked on top of this (:class:`Scenario`): ``duration`` a whole
+#: number of ``dt`` steps (at most :data:`MAX_STEPS`); speeds within the wheels'
+#: top speed; ``camera_min_range < desired_distance < camera_max_range``; a
+#: fault's ``end > start`` on a robot that exists and can have it; the path
+#: inside the map. The fuzz tests draw their scenarios from this table, so a new
+#: key must be added here (``tests/test_fuzz_scenarios.py`` checks the table
+#: against the default file and against the checks).
+KEY_DOMAINS: dict[str, dict[str, KeyDomain]] = {
+    "simulation": {"dt": _POSITIVE, "duration": _POSITIVE, "seed": KeyDomain("integer", 0),
+                   "map_size": _POSITIVE},
+    "robot": {"wheel_radius": _POSITIVE, "wheel_base": _POSITIVE, "max_wheel_speed": _POSITIVE},
+    "leader": {"path": KeyDomain("text"), "speed": _POSITIVE, "lookahead": _POSITIVE},
+    "followers": {"count": KeyDomain("integer", 0, MAX_FOLLOWERS), "desired_distance": _POSITIVE,
+                  "kp": _NONNEGATIVE, "ki": _NONNEGATIVE, "kd": _NONNEGATIVE, "max_speed": _POSITIVE,
+                  "heading_gain": _POSITIVE, "gps": KeyDomain("bool")},
+    "sensors": {
+        **dict.fromkeys(("gps_noise_std", "encoder_noise_std", "camera_range_std", "camera_bearing_std",
+                         "camera_min_range", "camera_max_range"), _POSITIVE),
+        "camera_field_of_view": KeyDomain("number", 0.0, _TWO_PI, low_open=True),
+        "gps_outage_probability": _PROBABILITY,
+        **dict.fromkeys(("gps_outage_mean_duration", "gps_outage_timeout", "comm_timeout"), _POSITIVE),
+        "comm_drop_probability": _PROBABILITY,
+    },
+    "estimator": {
+        "encoder_design": KeyDomain("choice", choices=ENCODER_DESIGNS),
+        "controller_input": KeyDomain("choice", choices=CONTROLLER_INPUTS),
+        "lowpass_alpha": _UNIT,
+        **dict.fromkeys(("initial_position_std", "initial_heading_std", "process_position_std",
+                         "process_heading_std", "process_speed_std", "process_yaw_rate_std"), _POSITIVE),
+        "gate_probability": _UNIT,
+        "reseed_after_rejections": KeyDomain("integer", 1),
+    },
+    "faults": {"kind": KeyDomain("choice", choices=FAULT_KINDS), "robot": KeyDomain("text"),
+               "start": _NONNEGATIVE, "end": KeyDomain("number")},
+}
 
 
 class ScenarioError(ValueError):
