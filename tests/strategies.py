@@ -1,0 +1,194 @@
+"""Hypothesis strategies for the fuzz tests, and the two settings profiles.
+
+Valid scenarios are drawn key by key from :data:`lfteach.scenario.KEY_DOMAINS`
+(the scenario module's own table of keys and ranges), so a key added there is
+fuzzed without touching this file; only the relations between keys (speeds
+under the wheels' top speed, the camera's range around the desired distance, a
+short time axis, faults on robots that exist) are arranged here.
+
+Profiles (environment variable ``LFTEACH_FUZZ``):
+
+* ``ci`` (default): a few hundred examples in all, derandomized (the same
+  examples on every run, so CI is deterministic), no example database.
+* ``long``: :data:`LONG_EXAMPLES` examples per property, fresh random examples
+  every run; run by hand with ``tools/fuzz_long.py``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+from hypothesis import HealthCheck, settings
+from hypothesis import strategies as st
+
+from lfteach import paths
+from lfteach.scenario import KEY_DOMAINS, KeyDomain, load_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+PATH_DIR = ROOT / "data" / "paths"
+CSV_PATHS = tuple(sorted(p.name for p in PATH_DIR.glob("*.csv")))
+DEFAULTS = load_scenario().to_dict()
+LONG_EXAMPLES = 10_000
+
+settings.register_profile(
+    "ci", deadline=None, derandomize=True, database=None, print_blob=True,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
+settings.register_profile(
+    "long", parent=settings.get_profile("ci"), derandomize=False, max_examples=LONG_EXAMPLES,
+)
+PROFILE = os.environ.get("LFTEACH_FUZZ", "ci")
+if PROFILE not in ("ci", "long"):
+    raise RuntimeError(f"LFTEACH_FUZZ must be 'ci' or 'long', got {PROFILE!r}")
+settings.load_profile(PROFILE)
+
+
+def examples(ci: int) -> settings:
+    """Settings for one property: ``ci`` examples in the CI profile, :data:`LONG_EXAMPLES` in the long one."""
+    return settings(max_examples=ci if PROFILE == "ci" else LONG_EXAMPLES)
+
+
+# ------------------------------------------------------------------ values inside a key's domain
+def _log_around(scale: float, lo_decades: float, hi_decades: float):
+    """Positive floats, log-uniform over ``scale * 10**[lo, hi]``."""
+    return st.floats(lo_decades, hi_decades).map(lambda e: scale * 10.0**e)
+
+
+def in_domain(domain: KeyDomain, default):
+    """A strategy for values a key accepts on its own, from tiny to large."""
+    if domain.kind == "bool":
+        return st.booleans()
+    if domain.kind == "choice":
+        return st.sampled_from(domain.choices)
+    if domain.kind == "integer":
+        hi = min(domain.high, domain.low + 20)
+        return st.integers(int(domain.low), int(hi))
+    if domain.kind != "number":
+        raise ValueError(f"no generic strategy for {domain.kind!r} keys")
+    lo, hi = domain.low, domain.high
+    if math.isfinite(lo) and math.isfinite(hi):          # a bounded interval: edges and inside
+        edges = [v for v, is_open in ((lo, domain.low_open), (hi, domain.high_open)) if not is_open]
+        inside = st.floats(lo, hi, exclude_min=domain.low_open, exclude_max=domain.high_open)
+        return st.one_of(inside, *(st.just(e) for e in edges)) if edges else inside
+    scale = abs(default) if default else 1.0
+    if lo == 0.0:                                          # (0, inf) or [0, inf): "zero" to large
+        values = _log_around(scale, -4.0, 3.0)
+        return values if domain.low_open else st.one_of(st.just(0.0), values)
+    return st.floats(-1e3 * scale, 1e3 * scale)
+
+
+# keys whose value must respect another key; drawn by valid_scenarios itself
+_RELATED = {
+    ("simulation", "dt"), ("simulation", "duration"), ("simulation", "map_size"),
+    ("robot", "wheel_radius"), ("robot", "max_wheel_speed"),
+    ("leader", "path"), ("leader", "speed"),
+    ("followers", "count"), ("followers", "desired_distance"), ("followers", "max_speed"),
+    ("sensors", "camera_min_range"), ("sensors", "camera_max_range"),
+}
+
+
+def _fraction():
+    """A share in (0, 1], often exactly 1 (at the limit)."""
+    return st.one_of(st.just(1.0), st.floats(0.01, 1.0))
+
+
+@st.composite
+def valid_scenario_dicts(draw, max_followers: int = 4, max_steps: int = 80):
+    """A scenario dict every key of which is inside its domain and consistent with the others.
+
+    Time axis: 1 to ``max_steps`` steps of 0.01 to 0.5 s. 0 to ``max_followers``
+    followers. Faults: 0 to 6 windows of any kind on any robot that can have it,
+    overlapping, back to back, at t = 0 and running past the end.
+    """
+    data = {}
+    for section, keys in KEY_DOMAINS.items():
+        if section == "faults":
+            continue
+        data[section] = {key: draw(in_domain(dom, DEFAULTS[section][key]), label=f"{section}.{key}")
+                         for key, dom in keys.items() if (section, key) not in _RELATED}
+    sim, rob, lead, fol, sen = (data[s] for s in ("simulation", "robot", "leader", "followers", "sensors"))
+    dt = draw(st.floats(0.01, 0.5), label="dt")
+    n_steps = draw(st.integers(1, max_steps), label="n_steps")
+    sim.update(dt=dt, duration=n_steps * dt)
+    path = draw(st.sampled_from(paths.PATH_NAMES + CSV_PATHS), label="path")
+    smallest = 50.0 if path in CSV_PATHS else 1.0        # the CSV paths span 5..45 m
+    sim["map_size"] = draw(st.one_of(st.just(smallest), st.floats(smallest, 2000.0)), label="map_size")
+    lead["path"] = path
+    rob["wheel_radius"] = draw(_log_around(0.05, -1.0, 1.0), label="wheel_radius")
+    rob["max_wheel_speed"] = draw(_log_around(30.0, -1.0, 1.0), label="max_wheel_speed")
+    top = rob["wheel_radius"] * rob["max_wheel_speed"]
+    lead["speed"] = top * draw(_fraction(), label="speed share")
+    fol["max_speed"] = top * draw(_fraction(), label="max_speed share")
+    fol["count"] = draw(st.integers(0, max_followers), label="count")
+    lo, hi = sorted(draw(st.lists(_log_around(3.0, -2.0, 2.0), min_size=2, max_size=2, unique=True)))
+    sen.update(camera_min_range=lo, camera_max_range=hi)
+    fol["desired_distance"] = lo + (hi - lo) * draw(st.floats(0.01, 0.99), label="distance share")
+    duration = n_steps * dt
+    data["faults"] = draw(fault_lists(fol["count"], fol["gps"], duration, dt), label="faults")
+    return data
+
+
+@st.composite
+def fault_lists(draw, count: int, followers_gps: bool, duration: float, dt: float):
+    """0 to 6 scripted faults; windows overlap, touch, start at 0 or run past the end."""
+    robots = ["leader", *(f"follower_{k}" for k in range(1, count + 1))]
+    kinds_of = {r: ["gps_outage"] if r == "leader" else
+                (["comm_loss", "camera_loss"] + (["gps_outage"] if followers_gps else [])) for r in robots}
+    faults = []
+    for _ in range(draw(st.integers(0, 6))):
+        robot = draw(st.sampled_from(robots))
+        kind = draw(st.sampled_from(kinds_of[robot]))
+        previous_ends = [f["end"] for f in faults]
+        start = draw(st.one_of(
+            st.just(0.0),
+            st.floats(0.0, 1.2 * duration),
+            *( [st.sampled_from(previous_ends)] if previous_ends else [] ),   # back to back
+            st.integers(0, round(duration / dt)).map(lambda k: k * dt),      # on a step
+        ))
+        length = draw(st.one_of(st.floats(1e-3, 2.0 * duration + 1.0), st.just(dt), st.just(duration)))
+        end = start + length
+        if not end > start:
+            end = math.nextafter(start, math.inf)
+        faults.append({"kind": kind, "robot": robot, "start": float(start), "end": float(end)})
+    return faults
+
+
+# ------------------------------------------------------------------ writing TOML (also broken TOML)
+def toml_value(value) -> str:
+    """A TOML literal for the values the fuzzers use, non-finite floats included."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "nan"
+        if math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+        return repr(value)
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, list):
+        return "[" + ", ".join(toml_value(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k} = {toml_value(v)}" for k, v in value.items()) + "}"
+    raise TypeError(f"no TOML for {value!r}")
+
+
+def to_toml(data: dict) -> str:
+    """A scenario dict as a TOML file (sections as tables, faults as [[faults]])."""
+    faults = data.get("faults")
+    tables = isinstance(faults, list) and faults and all(isinstance(f, dict) for f in faults)
+    # plain values first: after a [table] header they would belong to that table
+    lines = [f"{k} = {toml_value(v)}" for k, v in data.items()
+             if not isinstance(v, dict) and not (k == "faults" and tables)]
+    for section, values in data.items():
+        if isinstance(values, dict):
+            lines.append(f"[{section}]")
+            lines += [f"{k} = {toml_value(v)}" for k, v in values.items()]
+    for fault in faults if tables else []:
+        lines.append("[[faults]]")
+        lines += [f"{k} = {toml_value(v)}" for k, v in fault.items()]
+    return "\n".join(lines) + "\n"
