@@ -356,6 +356,17 @@ def _initial_poses(scenario: Scenario) -> list[tuple[float, float, float]]:
     ]
 
 
+def _gate(probability: float, dof: int) -> float:
+    """The chi-square gate of a scenario's ``gate_probability``: ``inf`` for 1, never 0.
+
+    A tiny probability (1e-300 is valid) has a threshold that underflows to 0,
+    which the kernels refuse; the smallest positive float gates the same way.
+    """
+    if probability >= 1.0:
+        return math.inf
+    return max(chi2_gate_threshold(probability, dof), math.ulp(0.0))
+
+
 def _check_seed(seed) -> tuple[int, tuple[int, ...]]:
     """``(entropy, spawn_key)`` of a seed: a non-negative int, or a SeedSequence made from one."""
     if isinstance(seed, np.random.SeedSequence):
@@ -445,8 +456,7 @@ class _Run:
         self.names = sc.robot_names
         self.events: list[Event] = []
         enc_var = sen.encoder_noise_std**2
-        self.gate2 = chi2_gate_threshold(est.gate_probability, 2) if est.gate_probability < 1 else math.inf
-        self.gate1 = chi2_gate_threshold(est.gate_probability, 1) if est.gate_probability < 1 else math.inf
+        self.gate2, self.gate1 = (_gate(est.gate_probability, dof) for dof in (2, 1))
         self.R_gps = (sen.gps_noise_std**2, 0.0, sen.gps_noise_std**2)
         self.R_cam = (sen.camera_range_std**2, sen.camera_bearing_std**2)
         pid_cfg = replace(distance_keeping_config(fol.max_speed), kp=fol.kp, ki=fol.ki, kd=fol.kd)

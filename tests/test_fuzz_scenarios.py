@@ -181,3 +181,15 @@ def test_the_checks_catch_a_broken_run():
     with pytest.raises(np.linalg.LinAlgError):
         check_run(sc, dataclasses.replace(res, covariance=P))
 
+
+# ------------------------------------------------------------------ bugs the fuzzing found (regressions)
+def test_a_tiny_gate_probability_rejects_fixes_instead_of_crashing():
+    """Found by fuzzing: gate_probability = 5e-324 (valid, in (0, 1]) made the 1-D chi-square threshold
+    underflow to 0, which kernels.gps_update refuses: the run raised ValueError at the first fix."""
+    sc = _build({"simulation": {"duration": 3.0}, "estimator": {"gate_probability": 5e-324},
+                 "sensors": {"gps_outage_probability": 0.0}, "faults": []})
+    res = simulate(sc, seed=0)
+    check_run(sc, res)
+    gated = [e for e in res.events_of("measurement_rejected", "leader") if "gated" in e.detail]
+    assert len(gated) == sc.simulation.n_steps                        # every fix gated ...
+    assert len(res.events_of("gps_reseeded")) == sc.simulation.n_steps // 5   # ... and re-seeded from
