@@ -10,8 +10,9 @@ Profiles (environment variable ``LFTEACH_FUZZ``):
 
 * ``ci`` (default): a few hundred examples in all, derandomized (the same
   examples on every run, so CI is deterministic), no example database.
-* ``long``: :data:`LONG_EXAMPLES` examples per property, fresh random examples
-  every run; run by hand with ``tools/fuzz_long.py``.
+* ``long``: :data:`LONG_EXAMPLES` examples per property (10^4, or
+  ``LFTEACH_FUZZ_EXAMPLES``), fresh random examples every run; run by hand with
+  ``tools/fuzz_long.py``.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PATH_DIR = ROOT / "data" / "paths"
 CSV_PATHS = tuple(sorted(p.name for p in PATH_DIR.glob("*.csv")))
 DEFAULTS = load_scenario().to_dict()
-LONG_EXAMPLES = 10_000
+LONG_EXAMPLES = int(os.environ.get("LFTEACH_FUZZ_EXAMPLES", "10000"))
 
 settings.register_profile(
     "ci", deadline=None, derandomize=True, database=None, print_blob=True,

@@ -113,7 +113,8 @@ def check_run(sc, res):
     assert len(res.events_of("fault_start")) == len(starts)
     assert len(res.events_of("fault_end")) == sum(f.end <= t[-1] + TOL for f in sc.faults)
     for f in starts:
-        assert any(math.isclose(e.t, f.start) and f.kind in e.detail for e in res.events_of("fault_start", f.robot))
+        mine = res.events_of("fault_start", f.robot)
+        assert any(math.isclose(e.t, f.start) and f.kind in e.detail for e in mine)
     for j, name in enumerate(res.robots):
         gps = res.gps_mode[:, j]
         if not (j == 0 or sc.followers.gps):
@@ -124,9 +125,9 @@ def check_run(sc, res):
                            sc.sensors.gps_outage_timeout, faults)
             # case 6: persistent exactly a timeout after the last valid fix (on the step grid)
             for k in _transitions(gps, GPS_PERSISTENT):
-                last_ok = t[:k][gps[:k] == GPS_OK][-1]
-                waited = t[k] - last_ok
-                assert sc.sensors.gps_outage_timeout - TOL <= waited < sc.sensors.gps_outage_timeout + dt + TOL
+                waited = t[k] - t[:k][gps[:k] == GPS_OK][-1]
+                timeout = sc.sensors.gps_outage_timeout
+                assert timeout - TOL <= waited < timeout + dt + TOL
             for f in faults:
                 assert np.all(np.isnan(res.gps[f.active(t), j]))
         link = res.link_mode[:, j]
