@@ -537,7 +537,7 @@ def update(
             x_new[..., i] = wrap_angle(x_new[..., i])
         P_new = joseph_update(P, K, H, R)  # (13), Joseph form
 
-    accepted = dof >= 1
+    accepted = (dof >= 1) & (nis < np.inf)  # an overflowed NIS (a 1e300 reading) is never fused
     if gate_probability is not None:
         accepted = accepted & (nis <= _gate_thresholds(gate_probability, dof))
     if x.ndim == 1:

@@ -528,7 +528,7 @@ def update2(x, P, y, H, R, gate: float = _INF) -> KernelUpdate:
         # S^-1 = [[S11, -S01], [-S01, S00]] / det
         i00, i01, i11 = S11 / det, -S01 / det, S00 / det
         nis = y0 * (i00 * y0 + i01 * y1) + y1 * (i01 * y0 + i11 * y1)
-        if not nis <= gate:  # also a NaN NIS
+        if not nis <= gate or nis == _INF:  # also a NaN NIS; an overflowed one is never fused
             if _isfinite(nis):
                 return KernelUpdate(x, P, nis, False, 2)
             if _isfinite(y0) and _isfinite(y1):
@@ -583,8 +583,8 @@ def _update_axis(x, P, px, py, th, p00, p01, p02, p11, p12, p22, i: int, z_i: fl
     if not S > 0.0:
         return _reject(x, P, _NAN, 1)
     nis = y * y / S
-    if not nis <= gate1:
-        return KernelUpdate(x, P, nis, False, 1) if _isfinite(nis) else _reject(x, P, _NAN, 1)
+    if not nis <= gate1 or nis == _INF:  # an overflowed NIS (a 1e300 fix) is never fused
+        return KernelUpdate(x, P, nis, False, 1) if _isfinite(nis) else _reject(x, P, nis, 1)
     k0, k1, k2 = c0 / S, c1 / S, c2 / S  # (11)
     x_new = (px + k0 * y, py + k1 * y, wrap_angle(th + k2 * y))  # (12)
     # (13) Joseph form with A = I - K e_i^T: (A P)_jl = p_jl - k_j c_l, its column i is
@@ -680,8 +680,8 @@ def gps_update(x, P, z, R, gate: float = _INF, gate1: float = _INF) -> KernelUpd
             return _reject(x, P, _NAN, 2)
         i00, i01, i11 = S11 / det, -S01 / det, S00 / det
         nis = y0 * (i00 * y0 + i01 * y1) + y1 * (i01 * y0 + i11 * y1)
-        if not nis <= gate:
-            return KernelUpdate(x, P, nis, False, 2) if _isfinite(nis) else _reject(x, P, _NAN, 2)
+        if not nis <= gate or nis == _INF:  # an overflowed NIS (a 1e300 fix) is never fused
+            return KernelUpdate(x, P, nis, False, 2) if _isfinite(nis) else _reject(x, P, nis, 2)
         # (11) K = P H^T S^-1, P H^T being the first two columns of P
         k00, k01 = p00 * i00 + p01 * i01, p00 * i01 + p01 * i11
         k10, k11 = p01 * i00 + p11 * i01, p01 * i01 + p11 * i11
