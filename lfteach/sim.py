@@ -640,7 +640,9 @@ class _Run:
                     field_of_view=sen.camera_field_of_view,
                 ):
                     self._event(t, r.name, "measurement_rejected", "camera: out of range or field of view")
-                elif link.accepted:  # fresh broadcast only (erratum 6)
+                elif link.accepted and link.message_age <= 1e-9:
+                    # fresh broadcast only (erratum 6): a late message, though newer than the last
+                    # one, holds where the predecessor was, not where it is
                     cam_nis, ok = r.ekf.camera(z_cam, msg.pose[:2], self.R_cam, msg.P_xy, self.gate2)
                     if not ok:
                         self._event(t, r.name, "measurement_rejected", f"camera: gated (NIS {cam_nis:.1f})")

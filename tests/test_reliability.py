@@ -9,7 +9,8 @@ test_readme).
 import numpy as np
 import pytest
 
-from lfteach import ekf, outages, sensors
+from lfteach import ekf, load_scenario, outages, sensors, simulate
+from lfteach import sim as sim_module
 from lfteach.kinematics import DifferentialDrive, body_to_wheel, unicycle_jacobian_x, unicycle_step
 
 ROBOT = DifferentialDrive(wheel_radius=0.05, wheel_base=0.30, max_wheel_speed=30.0)
@@ -163,3 +164,80 @@ def test_config_arrays_are_read_only():
         cfg.P0[0, 0] = 5.0
     with pytest.raises(TypeError):
         cfg.R["camera"] = np.eye(2)
+
+
+# ----------------------------------------------------------------- cases 14-15 in the whole simulation
+def _deliver(monkeypatch, robot_index, plan):
+    """Wrap the simulation so that follower ``robot_index`` receives ``plan(k, history)`` at step k.
+
+    ``history`` holds its predecessor's broadcasts of the steps before; ``plan`` returns a Message,
+    None (nothing arrives) or ``"honest"``. Only the test changes what arrives; the library is untouched.
+    """
+    real = sim_module._Run._estimate
+    history = []
+
+    def estimate(run, r, k, t, prev):
+        if r.index != robot_index:
+            return real(run, r, k, t, prev)
+        honest = prev.message
+        chosen = plan(k, history)
+        prev.message = honest if chosen == "honest" else chosen
+        try:
+            real(run, r, k, t, prev)
+        finally:
+            prev.message = honest
+            history.append(honest)
+
+    monkeypatch.setattr(sim_module._Run, "_estimate", estimate)
+
+
+QUIET = load_scenario().with_values({
+    "simulation": {"duration": 12.0}, "faults": [],
+    "sensors": {"gps_outage_probability": 0.0, "comm_drop_probability": 0.0},
+})
+
+
+def test_case14_a_late_message_is_used_for_steering_but_never_fused_as_exact(monkeypatch):
+    """Found by fuzzing the message stream: a message that arrives late but is newer than the last one
+    was fused by the camera update as if the predecessor were still where it was."""
+    def plan(k, history):
+        if 50 <= k < 55:
+            return None                       # five steps of silence ...
+        if k == 55:
+            return history[-3]                # ... then the broadcast of step 52 arrives, 0.3 s late
+        return "honest"
+
+    _deliver(monkeypatch, 1, plan)
+    res = simulate(QUIET, seed=0)
+    assert np.isfinite(res.camera_nis[45:50, 1]).all()          # fresh messages: fused
+    assert np.isnan(res.camera_nis[50:56, 1]).all()             # silence, then the late one: not fused
+    assert np.isfinite(res.camera_nis[56:60, 1]).all()          # fresh again
+    assert not res.events_of("comm_lost")                        # 0.6 s of silence is no link loss
+
+
+def test_case15_stale_duplicate_and_future_messages_are_ignored(monkeypatch):
+    """Older than the last accepted, the same again, from the future or NaN-stamped: ignored (no camera
+    update, the link timer not reset), and the follower keeps steering by the newest one."""
+    import dataclasses
+
+    kinds = {}
+
+    def plan(k, history):
+        if 40 <= k < 100 and history:
+            kind = ("duplicate", "old", "future", "nan")[k % 4]
+            kinds[k] = kind
+            last = history[38]                     # history[i] is step i + 1: the last one accepted, step 39
+            return {"duplicate": last, "old": history[10],
+                    "future": dataclasses.replace(last, t=k * 0.1 + 3.0),
+                    "nan": dataclasses.replace(last, t=float("nan"))}[kind]
+        return "honest"
+
+    _deliver(monkeypatch, 1, plan)
+    res = simulate(QUIET, seed=1)
+    assert np.isnan(res.camera_nis[40:100, 1]).all()
+    lost = res.events_of("comm_lost", "follower_1")
+    restored = res.events_of("comm_restored", "follower_1")
+    # none of them reset the timer: lost 5 s after the last good message (t = 3.9 s), back at step 100
+    assert len(lost) == 1 and abs(lost[0].t - (3.9 + QUIET.sensors.comm_timeout)) <= 0.1 + 1e-9
+    assert len(restored) == 1 and abs(restored[0].t - 10.0) < 1e-9
+    assert np.isfinite(res.estimate).all() and set(kinds.values()) == {"duplicate", "old", "future", "nan"}
