@@ -88,6 +88,7 @@ LINK_NONE, LINK_OK, LINK_DEAD_RECKONING = -1, 0, 1
 EVENT_KINDS = (
     "fault_start", "fault_end", "gps_outage", "gps_outage_persistent", "gps_restored",
     "comm_lost", "comm_restored", "measurement_rejected", "gps_reseeded", "encoder_fault",
+    "camera_reseeded",
 )
 #: Kinds of scripted fault a scenario can hold in ``scenario["faults"]``.
 FAULT_KINDS = ("gps_outage", "comm_loss", "camera_loss")

@@ -36,7 +36,10 @@ What happens in one step ``k`` (time ``t_k = k dt``), robot by robot, leader fir
      *fresh* broadcast (received this step): the predecessor's estimated
      position with its covariance folded into the camera noise (erratum 6). A
      late or missing message means no camera update that step, so a stale
-     position is never fused as if it were exact.
+     position is never fused as if it were exact. After
+     ``reseed_after_rejections`` camera readings gated in a row (a follower
+     sure of a wrong position, with no GPS to re-seed from) the position is
+     re-seeded from the camera reading (event ``camera_reseeded``).
 4. **Low-pass filter** (Eq. 22) on each estimate: what the controllers see
    when ``controller_input = "filtered"``.
 5. **Broadcast.** Each robot sends ``(t, pose, v, omega, P)`` to the robot
@@ -117,13 +120,20 @@ from lfteach.sensors import (
     read_gps,
 )
 
-__all__ = ["ENCODER_FAULT_INFLATION", "ENCODER_HOLD_TIME", "STREAMS", "Message", "robot_streams", "simulate"]
+__all__ = [
+    "CAMERA_RESEED_HEADING_STD", "ENCODER_FAULT_INFLATION", "ENCODER_HOLD_TIME", "STREAMS", "Message",
+    "robot_streams", "simulate",
+]
 
 #: How long (s) an invalid encoder reading is bridged by the last valid one (§VII.3).
 ENCODER_HOLD_TIME = 0.5
 #: Factor on the encoder variance once the hold time has run out: the held
 #: reading still drives the prediction, but P grows fast enough to say so.
 ENCODER_FAULT_INFLATION = 100.0
+
+#: Heading uncertainty (rad) a camera re-seed leaves at least: the lock-out says the
+#: heading may be as wrong as the position, and one reading cannot tell it.
+CAMERA_RESEED_HEADING_STD = 0.3
 
 _GPS_CODES = {"ok": GPS_OK, "outage": GPS_OUTAGE, "persistent": GPS_PERSISTENT}
 #: The random streams of each robot, in the order they are spawned (:func:`robot_streams`).
@@ -202,12 +212,14 @@ class _PoseEKF:
             self.x, self.P = u.x, u.P
         return u.nis, u.accepted
 
-    def reseed(self, z, var):
+    def reseed(self, z, var, heading_var=None):
         P = list(self.P)
         for i in (0, 1):
             for j in range(3):
                 P[3 * i + j] = P[3 * j + i] = 0.0
         P[0] = P[4] = var
+        if heading_var is not None:
+            P[8] = heading_var
         self.x, self.P = (z[0], z[1], self.x[2]), tuple(P)
 
     def pose(self):
@@ -282,13 +294,16 @@ class _AugmentedEKF:
             self.x, self.P = u.x, u.P
         return (float(u.nis) if u.dof else math.nan), ok
 
-    def reseed(self, z, var):
+    def reseed(self, z, var, heading_var=None):
         self.x = self.x.copy()
         self.x[:2] = z
         self.P = self.P.copy()
         self.P[:2, :] = 0.0
         self.P[:, :2] = 0.0
         self.P[0, 0] = self.P[1, 1] = var
+        if heading_var is not None:
+            self.P[2, :] = self.P[:, 2] = 0.0
+            self.P[2, 2] = heading_var
 
     def pose(self):
         return (float(self.x[0]), float(self.x[1]), float(self.x[2]))
@@ -319,6 +334,7 @@ class _Robot:
     gps_mon: object = None
     gps_was_ok: bool = True
     rejections: int = 0
+    camera_rejections: int = 0
     link_mon: object = None
     last_msg: Message | None = None
     pid: object = None
@@ -646,6 +662,9 @@ class _Run:
                     cam_nis, ok = r.ekf.camera(z_cam, msg.pose[:2], self.R_cam, msg.P_xy, self.gate2)
                     if not ok:
                         self._event(t, r.name, "measurement_rejected", f"camera: gated (NIS {cam_nis:.1f})")
+                    r.camera_rejections = 0 if ok or not math.isfinite(cam_nis) else r.camera_rejections + 1
+                    if r.camera_rejections >= sc.estimator.reseed_after_rejections:
+                        self._camera_reseed(r, t, z_cam, msg)
         pose = r.ekf.pose()
         r.filtered = tuple(lowpass_pose_step(r.filtered, pose, sc.estimator.lowpass_alpha).tolist())
         P = r.ekf.cov()
@@ -659,6 +678,29 @@ class _Run:
         lg["link_mode"].append(link_mode)
         lg["gps_nis"].append(gps_nis)
         lg["cam_nis"].append(cam_nis)
+
+    def _camera_reseed(self, r: _Robot, t: float, z_cam, msg: Message):
+        """A gate lock-out on the camera: put the position where the reading says it is.
+
+        After ``reseed_after_rejections`` camera readings gated in a row, the
+        filter is sure of a position the camera keeps contradicting (a long
+        encoder fault, a link loss). Like the GPS re-seed, the position is set
+        from the measurement, ``p = p_pred - d [cos(theta + alpha), sin(theta + alpha)]``,
+        with a variance covering the reading, the heading and the predecessor's
+        uncertainty: ``sigma_d^2 + d^2 (sigma_alpha^2 + P_theta) + max(P_pred)``.
+        """
+        sen = self.sc.sensors
+        d, alpha = z_cam
+        th = r.ekf.pose()[2]
+        var_th = max(r.ekf.cov()[8], CAMERA_RESEED_HEADING_STD**2)
+        lx, ly = msg.pose[:2]
+        phi = th + alpha
+        var = (sen.camera_range_std**2 + d * d * (sen.camera_bearing_std**2 + var_th)
+               + max(msg.P_xy[0], msg.P_xy[2]))
+        r.ekf.reseed((lx - d * math.cos(phi), ly - d * math.sin(phi)), var, var_th)
+        r.camera_rejections = 0
+        self._event(t, r.name, "camera_reseeded",
+                    f"{self.sc.estimator.reseed_after_rejections} camera readings gated in a row")
 
     # ------------------------------------------------------------------ control
     def _control(self, r: _Robot, t: float) -> tuple[float, float]:

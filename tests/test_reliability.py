@@ -241,3 +241,38 @@ def test_case15_stale_duplicate_and_future_messages_are_ignored(monkeypatch):
     assert len(lost) == 1 and abs(lost[0].t - (3.9 + QUIET.sensors.comm_timeout)) <= 0.1 + 1e-9
     assert len(restored) == 1 and abs(restored[0].t - 10.0) < 1e-9
     assert np.isfinite(res.estimate).all() and set(kinds.values()) == {"duplicate", "old", "future", "nan"}
+
+
+def _kidnap(monkeypatch, robot_index, k_jump, offset):
+    """Move one robot's estimate by ``offset`` (m) at step ``k_jump``, its P unchanged: a filter sure
+    of a wrong position (what a long encoder fault with a link loss leaves behind)."""
+    real = sim_module._Run._estimate
+
+    def estimate(run, r, k, t, prev):
+        if r.index == robot_index and k == k_jump:
+            x, y, th = r.ekf.x
+            r.ekf.x = (x + offset[0], y + offset[1], th)
+        return real(run, r, k, t, prev)
+
+    monkeypatch.setattr(sim_module._Run, "_estimate", estimate)
+
+
+def test_case8_a_camera_gate_lock_out_is_ended_by_re_seeding_from_the_camera(monkeypatch):
+    """Found by fuzzing the streams: a follower 4 m off with a small P had every camera reading gated
+    to the end of the run (no GPS to re-seed from). Now the camera re-seeds it after
+    reseed_after_rejections gated readings, and the error is back to normal within a few seconds."""
+    sc = QUIET.with_values({"simulation": {"duration": 20.0}})
+    clean = simulate(sc, seed=2)
+    _kidnap(monkeypatch, 1, 50, (3.0, -2.5))
+    res = simulate(sc, seed=2)
+    n = sc.estimator.reseed_after_rejections
+    gated = [e for e in res.events_of("measurement_rejected", "follower_1") if "camera: gated" in e.detail]
+    reseeds = res.events_of("camera_reseeded", "follower_1")
+    assert len(gated) >= n and reseeds and reseeds[0].t == pytest.approx(gated[n - 1].t)
+    err, normal = res.position_error()[:, 1], clean.position_error()[30:, 1]
+    assert err[51] > 3.5                                               # kidnapped
+    back = np.flatnonzero(err[51:] < 2 * np.sqrt(np.mean(normal**2)) + 0.1)
+    assert back.size and back[0] * 0.1 < 5.0                            # back within 5 s
+    assert np.all(err[120:] < 0.5)                                      # and stays
+    print(f"\ncamera lock-out: {len(gated)} readings gated, {len(reseeds)} re-seed(s), "
+          f"back under 2x normal + 0.1 m after {back[0] * 0.1:.1f} s")
