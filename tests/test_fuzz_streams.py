@@ -13,6 +13,7 @@ the error is back under twice its normal level within a bounded time.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -282,10 +283,13 @@ class _Injector:
         mp.setattr(sim_module._Run, "_estimate", estimate)
 
 
-def _rejections(res, k, j, what):
-    t = res.t[k]
-    return [e for e in res.events_of("measurement_rejected", res.robots[j])
-            if abs(e.t - t) < 1e-9 and e.detail.startswith(what)]
+def _rejections_by_step(res) -> dict:
+    """``(step, robot index) -> [details]`` of the run's measurement_rejected events."""
+    index = {name: j for j, name in enumerate(res.robots)}
+    out = {}
+    for e in res.events_of("measurement_rejected"):
+        out.setdefault((round(e.t / res.dt), index[e.robot]), []).append(e.detail)
+    return out
 
 
 def _windowed_rms(err, width):
@@ -293,12 +297,17 @@ def _windowed_rms(err, width):
     return np.sqrt((c[width:] - c[:-width]) / width)       # [i] = RMS of err[i : i + width]
 
 
+@functools.cache
+def _clean_run(seed: int):
+    return simulate(SCENARIO, seed=seed)
+
+
 @examples(40)
-@given(hell(), st.integers(0, 2**16))
+@given(hell(), st.integers(0, 31))
 def test_the_simulation_survives_streams_from_hell_and_recovers(spec, seed):
     n, streams, values = spec
     sc = SCENARIO
-    clean = simulate(sc, seed=seed)
+    clean = _clean_run(seed)
     inj = _Injector(sc, n, streams, values)
     with pytest.MonkeyPatch.context() as mp:
         inj.install(mp)
@@ -307,23 +316,28 @@ def test_the_simulation_survives_streams_from_hell_and_recovers(spec, seed):
     k1 = inj.k0 + n
     wmax, map_size = sc.robot.max_wheel_speed, sc.simulation.map_size
     cam = sc.sensors
+    rejected_at = _rejections_by_step(res)
+
+    def rejections(k, j, what):
+        return [d for d in rejected_at.get((k, j), []) if d.startswith(what)]
+
     for (stream, k, j), (kind, value) in inj.injected.items():
         if stream == "gps":
-            rejected = _rejections(res, k, j, "gps")
+            rejected = rejections(k, j, "gps")
             if not sensors.gps_fix_valid(value, map_size):
-                assert len(rejected) == 1 and "not finite" in rejected[0].detail    # invalid: counted
+                assert len(rejected) == 1 and "not finite" in rejected[0]    # invalid: counted
                 assert math.isnan(res.gps_nis[k, j])                               # and never fused
             else:                                                                   # fused, or gated
                 assert len(rejected) == 1 or math.isfinite(res.gps_nis[k, j])
         elif stream == "encoders":
             if not sensors.encoder_reading_valid(value, wmax):
-                assert len(_rejections(res, k, j, "encoders")) == 1
+                assert len(rejections(k, j, "encoders")) == 1
         elif stream == "camera":
             valid = sensors.camera_reading_valid(value, min_range=cam.camera_min_range,
                                                  max_range=cam.camera_max_range,
                                                  field_of_view=cam.camera_field_of_view)
             if not valid:
-                assert len(_rejections(res, k, j, "camera")) == 1 and math.isnan(res.camera_nis[k, j])
+                assert len(rejections(k, j, "camera")) == 1 and math.isnan(res.camera_nis[k, j])
         elif kind != "normal" and value is not None and not value.t == res.t[k]:
             # a duplicate, old, stale, future or NaN-stamped message: never fused by the camera
             assert math.isnan(res.camera_nis[k, j]), (kind, value.t, res.t[k])
