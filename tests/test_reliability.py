@@ -3,7 +3,8 @@
 Single-module cases live with their module's tests: 1 (test_jacobians), 2, 5, 9, 10,
 18-20 (test_ekf), 3 (test_angles), 6 and 14-15 monitors (test_outages), 16
 (test_kinematics), 23 (test_pure_pursuit), 24 (test_pid), 25 (test_sensors,
-test_readme).
+test_readme). Here: 4, 6-8 and 11-15 with several modules or the whole simulation;
+the fuzz tests (test_fuzz_*.py) check 6, 10-12, 15-17 and 25 over generated inputs.
 """
 
 import numpy as np
@@ -276,3 +277,97 @@ def test_case8_a_camera_gate_lock_out_is_ended_by_re_seeding_from_the_camera(mon
     assert np.all(err[120:] < 0.5)                                      # and stays
     print(f"\ncamera lock-out: {len(gated)} readings gated, {len(reseeds)} re-seed(s), "
           f"back under 2x normal + 0.1 m after {back[0] * 0.1:.1f} s")
+
+
+# ----------------------------------------------------------------- cases 6-8: GPS outages in the simulation
+def _leader_outage(**sensors):
+    return load_scenario().with_values({
+        "simulation": {"duration": 60.0}, "followers": {"count": 0},
+        "sensors": {"gps_outage_probability": 0.0, **sensors},
+        "faults": [{"kind": "gps_outage", "robot": "leader", "start": 20.0, "end": 50.0}],
+    })
+
+
+def test_case6_persistent_outage_logged_once_predicting_throughout(caplog):
+    """Persistent at the last fix + timeout (on the step grid), one warning, P grows while only the
+    encoders drive the estimate, cleared with one info message on the first accepted fix."""
+    import logging
+
+    sc = _leader_outage()
+    caplog.set_level(logging.INFO, logger="lfteach")
+    res = simulate(sc, seed=4)
+    (pers,) = res.events_of("gps_outage_persistent")
+    (back,) = res.events_of("gps_restored")
+    timeout = sc.sensors.gps_outage_timeout
+    assert 19.9 + timeout - 1e-9 <= pers.t < 19.9 + timeout + res.dt         # last fix at 19.9 s
+    assert back.t == pytest.approx(50.0) and np.isfinite(res.gps_nis[500, 0])  # the first fix, fused
+    warnings = [r for r in caplog.records if r.levelno == logging.WARNING]
+    infos = [r for r in caplog.records if r.levelno == logging.INFO and "restored" in r.getMessage()]
+    assert len(warnings) == 1 and "persistent" in warnings[0].getMessage() and len(infos) == 1
+    inside = (res.t >= 20.0 - 1e-9) & (res.t < 50.0 - 1e-9)
+    logdet = np.linalg.slogdet(res.covariance[inside, 0, :2, :2])[1]
+    assert np.all(np.diff(logdet) >= -1e-9) and logdet[-1] > logdet[0] + 2.0
+
+
+def test_case7_the_first_fix_after_a_30_s_outage_passes_a_99_percent_gate():
+    """With the project's own (correct) Q, the first fix after the outage has d^2 < 9.21 in all but
+    a few runs (a 99% gate rejects 1% of good fixes: count them, do not assert none)."""
+    sc = _leader_outage()
+    first = np.array([simulate(sc, seed=s).gps_nis[500, 0] for s in range(60)])
+    gate = ekf.chi2_gate_threshold(0.99, 2)
+    print(f"\ncase 7: first-fix d^2 over 60 runs: mean {first.mean():.2f}, max {first.max():.2f}, "
+          f"{(first > gate).sum()} above {gate:.2f}")
+    assert np.isfinite(first).all()
+    assert (first > gate).sum() <= 2            # measured 0 of 60
+    assert first.mean() < 2.8                   # chi-square(2) has mean 2; measured 1.48 (Q conservative)
+
+
+def test_case8_a_gps_gate_lock_out_is_ended_by_re_seeding(monkeypatch):
+    """A filter whose Q is 100x too small drifts unseen through the outage; every fix after it is
+    gated. Without re-seeding many runs stay locked out; re-seeding after 5 rejections converges."""
+    real = sim_module._PoseEKF.__init__
+
+    def overconfident(self, x0, P0, Q0, r, b, encoder_var):
+        real(self, x0, P0, np.asarray(Q0) * 0.01, r, b, encoder_var * 0.01)
+
+    monkeypatch.setattr(sim_module._PoseEKF, "__init__", overconfident)
+    sc = _leader_outage(encoder_noise_std=0.5)
+    summary = {}
+    for n in (5, 10**9):
+        runs = [simulate(sc.with_values({"estimator": {"reseed_after_rejections": n}}), seed=s)
+                for s in range(40)]
+        final = np.array([r.position_error()[-10:, 0].mean() for r in runs])
+        locked = sum(len([e for e in r.events_of("measurement_rejected") if e.t > 50]) > 50 for r in runs)
+        summary[n] = (float(np.sqrt(np.mean(final**2))), locked)
+        if n == 5:
+            for r in runs:
+                for e in r.events_of("gps_reseeded"):
+                    k = round(e.t / r.dt)
+                    gated = [g for g in r.events_of("measurement_rejected") if k - 5 < round(g.t / r.dt) <= k]
+                    assert len(gated) == 5                                  # after 5 gated fixes in a row
+                    assert r.covariance[k, 0, 0, 0] < 1.2 * 0.5**2 + 0.01  # P reset to the GPS variance
+    print(f"\ncase 8: final RMS with re-seeding {summary[5][0]:.2f} m ({summary[5][1]}/40 locked out), "
+          f"without {summary[10**9][0]:.2f} m ({summary[10**9][1]}/40 locked out)")
+    assert summary[10**9][1] >= 8 and summary[10**9][0] > 2.0       # measured 15/40, 4.64 m
+    assert summary[5][1] == 0 and summary[5][0] < 1.0               # measured 0/40, 0.47 m
+
+
+# ----------------------------------------------------------------- case 13 on the simulation's kernels
+def test_case13_predecessor_behind_on_the_kernels(rng):
+    """The plain-float camera update with the predecessor behind (bearing near +/-pi) equals the
+    generic one, stays bounded and finite, and keeps the heading wrapped."""
+    from lfteach import kernels
+
+    x, P = (0.0, 0.0, 0.0), kernels.cov_tuple(np.diag([0.1, 0.1, 0.05]))
+    lead = (-3.0, 0.001)
+    R = (0.05**2, np.radians(1.0) ** 2)
+    for _ in range(200):
+        z = sensors.read_camera(np.array(x), np.array(lead), rng, range_std=0.05, bearing_std=np.radians(1.0))
+        u = kernels.camera_update(x, P, tuple(z.tolist()), lead, R)
+        g = ekf.update(np.array(x), np.array(P).reshape(3, 3), z, sensors.camera_model,
+                       sensors.camera_jacobian, np.diag(R), args=(np.array(lead),),
+                       residual=sensors.camera_residual)
+        assert u.accepted and abs(g.y[1]) < 0.2
+        assert np.allclose(u.x, g.x, atol=1e-12) and np.allclose(u.P, g.P.ravel(), atol=1e-12)
+        x, P = u.x, u.P
+        assert all(map(np.isfinite, (*x, *P))) and -np.pi <= x[2] < np.pi
