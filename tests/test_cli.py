@@ -268,3 +268,18 @@ def test_outputs_are_written_with_the_usual_file_mode(tmp_path, short_file):
     os.umask(umask)
     modes = {p.name: p.stat().st_mode & 0o777 for p in out.iterdir()}
     assert len(modes) == 6 and set(modes.values()) == {0o666 & ~umask}
+
+
+def test_montecarlo_on_a_full_disk_leaves_nothing_behind(tmp_path, short_file, capsys, monkeypatch):
+    import errno
+
+    import lfteach._io
+
+    def full(fd):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(lfteach._io.os, "fsync", full)
+    out = tmp_path / "mc"
+    assert main(["montecarlo", str(short_file), "--runs", "2", "--out", str(out), "--no-progress"]) == 2
+    _one_line_error(capsys, "No space left on device")
+    assert list(out.iterdir()) == []
