@@ -27,7 +27,7 @@ from hypothesis import strategies as st
 
 from lfteach import paths
 from lfteach.result import GPS_NONE, GPS_OK, GPS_PERSISTENT, LINK_DEAD_RECKONING, LINK_NONE, LINK_OK
-from lfteach.scenario import KEY_DOMAINS, KeyDomain, load_scenario
+from lfteach.scenario import KEY_DOMAINS, KeyDomain, _toml_value, load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 PATH_DIR = ROOT / "data" / "paths"
@@ -161,24 +161,14 @@ def fault_lists(draw, count: int, followers_gps: bool, duration: float, dt: floa
 
 # ------------------------------------------------------------------ writing TOML (also broken TOML)
 def toml_value(value) -> str:
-    """A TOML literal for the values the fuzzers use, non-finite floats included."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        if math.isnan(value):
-            return "nan"
-        if math.isinf(value):
-            return "inf" if value > 0 else "-inf"
-        return repr(value)
-    if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    """A TOML literal: the scenario writer's, plus non-finite floats, arrays and inline tables."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")
     if isinstance(value, list):
         return "[" + ", ".join(toml_value(v) for v in value) + "]"
     if isinstance(value, dict):
         return "{" + ", ".join(f"{k} = {toml_value(v)}" for k, v in value.items()) + "}"
-    raise TypeError(f"no TOML for {value!r}")
+    return _toml_value(value)
 
 
 def to_toml(data: dict) -> str:
