@@ -126,7 +126,9 @@ def valid_scenario_dicts(draw, max_followers: int = 4, max_steps: int = 80):
     lead["speed"] = top * draw(_fraction(), label="speed share")
     fol["max_speed"] = top * draw(_fraction(), label="max_speed share")
     fol["count"] = draw(st.integers(0, max_followers), label="count")
-    lo, hi = sorted(draw(st.lists(_log_around(3.0, -2.0, 2.0), min_size=2, max_size=2, unique=True)))
+    # two nearly equal ranges would leave no float strictly between them for the desired distance
+    lo = draw(_log_around(3.0, -2.0, 1.0), label="camera_min_range")
+    hi = lo * 10.0 ** draw(st.floats(0.01, 3.0), label="max/min range, decades")
     sen.update(camera_min_range=lo, camera_max_range=hi)
     fol["desired_distance"] = lo + (hi - lo) * draw(st.floats(0.01, 0.99), label="distance share")
     duration = n_steps * dt
