@@ -776,7 +776,7 @@ def consider_update(
 
 def _finish_update(x, P, R, x_new, P_new, y, S, K, nis, dof, gate_probability) -> UpdateResult:
     """The gate, and the prior kept wherever the update is rejected or came out non-finite."""
-    accepted = dof >= 1
+    accepted = (dof >= 1) & (nis < np.inf)  # an overflowed NIS (a 1e300 reading) is never fused
     if gate_probability is not None:
         accepted = accepted & (nis <= _gate_thresholds(gate_probability, dof))
     if x.ndim == 1:

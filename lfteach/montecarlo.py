@@ -105,7 +105,14 @@ from lfteach.sensors import (
     read_encoders,
     read_gps,
 )
-from lfteach.sim import ENCODER_FAULT_INFLATION, ENCODER_HOLD_TIME, _check_seed, _initial_poses, robot_streams
+from lfteach.sim import (
+    CAMERA_RESEED_HEADING_STD,
+    ENCODER_FAULT_INFLATION,
+    ENCODER_HOLD_TIME,
+    _check_seed,
+    _initial_poses,
+    robot_streams,
+)
 
 __all__ = ["EVENT_CODES", "FORMAT_VERSION", "PROGRESS_MIN_ROBOT_STEPS", "MonteCarloResult", "load", "run"]
 
@@ -131,9 +138,11 @@ EVENT_CODES = (
     ("comm_restored", "last message {value:.1f} s ago"),
     ("measurement_rejected", "camera: out of range or field of view"),
     ("measurement_rejected", "camera: gated (NIS {value:.1f})"),
+    ("camera_reseeded", "{reseed} camera readings gated in a row"),
 )
 (_ENC_REJECTED, _ENC_FAULT, _GPS_INVALID, _GPS_GATED, _GPS_RESEEDED, _GPS_PERSISTENT_EVENT, _GPS_RESTORED,
- _GPS_OUTAGE_EVENT, _COMM_LOST, _COMM_RESTORED, _CAM_INVALID, _CAM_GATED) = range(len(EVENT_CODES))
+ _GPS_OUTAGE_EVENT, _COMM_LOST, _COMM_RESTORED, _CAM_INVALID, _CAM_GATED,
+ _CAM_RESEEDED) = range(len(EVENT_CODES))
 
 # per-run series: name -> trailing shape after (runs, N, R)
 _SERIES = {
@@ -671,6 +680,7 @@ class _Batch:
         self.cross = [np.zeros((B, f, 3, 3)) for f in range(R)]
         self.relay_M = [np.zeros((B, f, 3, 3)) for f in range(R)]
         self.relay_N = [np.zeros((B, f, 3, 3)) for f in range(R)]
+        self.cam_rejections = np.zeros((B, R), dtype=np.int64)
         # time-first while running (each step writes one contiguous block), runs-first views at the end
         self.log = {name: _zeros((N, B, R, *tail)) for name, tail in _SERIES.items()}
         for name in ("gps_mode", "link_mode"):
@@ -828,6 +838,7 @@ class _Batch:
                 nis = np.where(fuse, u.nis, np.nan)
                 cam_nis[:, f] = nis
                 self._event(k, _CAM_GATED, fuse & ~u.accepted, f, nis)
+                self._camera_lockout(k, f, fuse, u, zc)
         self.filtered = lowpass_pose_step(self.filtered, self.x, est.lowpass_alpha)
         if R > 1:
             got = link.accepted
@@ -843,6 +854,39 @@ class _Batch:
         lg["link_mode"][k] = link_mode
         lg["gps_nis"][k] = gps_nis
         lg["camera_nis"][k] = cam_nis
+
+    def _camera_lockout(self, k: int, f: int, tried, u, zc):
+        """The camera gate lock-out of :mod:`lfteach.sim` (``_Run._camera_reseed``), for the rows in it."""
+        sen, est = self.sc.sensors, self.sc.estimator
+        rej = self.cam_rejections[:, f]
+        rej = np.where(tried, np.where(u.accepted | ~np.isfinite(u.nis), 0, rej + 1), rej)
+        now = tried & (rej >= est.reseed_after_rejections)
+        self.cam_rejections[:, f] = np.where(now, 0, rej)
+        if not now.any():
+            return
+        d, alpha = zc[:, 0], zc[:, 1]
+        x, P, Pp = self.x[:, f], self.P[:, f], self.P[:, f - 1]
+        var_th = np.maximum(P[:, 2, 2], CAMERA_RESEED_HEADING_STD**2)
+        phi = x[:, 2] + alpha
+        var = (sen.camera_range_std**2 + d * d * (sen.camera_bearing_std**2 + var_th)
+               + np.maximum(Pp[:, 0, 0], Pp[:, 1, 1]))
+        xr = x.copy()
+        xr[:, 0] = self.x[:, f - 1, 0] - d * np.cos(phi)
+        xr[:, 1] = self.x[:, f - 1, 1] - d * np.sin(phi)
+        Pr = P.copy()
+        Pr[:, :2, :] = 0.0
+        Pr[:, :, :2] = 0.0
+        Pr[:, 0, 0] = Pr[:, 1, 1] = var
+        Pr[:, 2, 2] = var_th
+        self.x[:, f] = np.where(now[:, None], xr, x)
+        self.P[:, f] = np.where(now[:, None, None], Pr, P)
+        if self.tracked:  # a new start: what it shared with the robots ahead is not known any more
+            Mr = self.err_M[:, f].copy()
+            Mr[:, :2, :] = 0.0
+            self.err_M[:, f] = np.where(now[:, None, None], Mr, self.err_M[:, f])
+            self.err_N[:, f] = np.where(now[:, None, None], 0.0, self.err_N[:, f])
+            self.cross[f] = np.where(now[:, None, None, None], 0.0, self.cross[f])
+        self._event(k, _CAM_RESEEDED, now, f)
 
     def _initial_log(self):
         lg = self.log

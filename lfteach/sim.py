@@ -41,7 +41,10 @@ What happens in one step ``k`` (time ``t_k = k dt``), robot by robot, leader fir
      shares with its predecessor is not counted again at every step;
      ``"ignored"`` folds the predecessor's covariance into the camera noise
      and nothing more. A late or missing message means no camera update that
-     step, so a stale position is never fused as if it were exact.
+     step, so a stale position is never fused as if it were exact. After
+     ``reseed_after_rejections`` camera readings gated in a row (a follower
+     sure of a wrong position, with no GPS to re-seed from) the position is
+     re-seeded from the camera reading (event ``camera_reseeded``).
 4. **Low-pass filter** (Eq. 22) on each estimate: what the controllers see
    when ``controller_input = "filtered"``.
 5. **Broadcast.** Each robot sends ``(t, pose, v, omega, P)`` to the robot
@@ -126,13 +129,20 @@ from lfteach.sensors import (
     read_gps,
 )
 
-__all__ = ["ENCODER_FAULT_INFLATION", "ENCODER_HOLD_TIME", "STREAMS", "Message", "robot_streams", "simulate"]
+__all__ = [
+    "CAMERA_RESEED_HEADING_STD", "ENCODER_FAULT_INFLATION", "ENCODER_HOLD_TIME", "STREAMS", "Message",
+    "robot_streams", "simulate",
+]
 
 #: How long (s) an invalid encoder reading is bridged by the last valid one (§VII.3).
 ENCODER_HOLD_TIME = 0.5
 #: Factor on the encoder variance once the hold time has run out: the held
 #: reading still drives the prediction, but P grows fast enough to say so.
 ENCODER_FAULT_INFLATION = 100.0
+
+#: Heading uncertainty (rad) a camera re-seed leaves at least: the lock-out says the
+#: heading may be as wrong as the position, and one reading cannot tell it.
+CAMERA_RESEED_HEADING_STD = 0.3
 
 _GPS_CODES = {"ok": GPS_OK, "outage": GPS_OUTAGE, "persistent": GPS_PERSISTENT}
 #: The random streams of each robot, in the order they are spawned (:func:`robot_streams`).
@@ -253,12 +263,14 @@ class _PoseEKF:
         self.N = tuple(-v for v in c.KJ)
         return u.nis, True, c.A, c.KJ, c.C
 
-    def reseed(self, z, var):
+    def reseed(self, z, var, heading_var=None):
         P = list(self.P)
         for i in (0, 1):
             for j in range(3):
                 P[3 * i + j] = P[3 * j + i] = 0.0
         P[0] = P[4] = var
+        if heading_var is not None:
+            P[8] = heading_var
         self.x, self.P = (z[0], z[1], self.x[2]), tuple(P)
         # the position error is now the fix's own, independent of the past
         self.M = kernels.mm3((0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0), self.M)
@@ -363,7 +375,7 @@ class _AugmentedEKF:
         self.M, self.N = c.A @ self.M, -KJ
         return float(u.nis), True, c.A, KJ, c.C
 
-    def reseed(self, z, var):
+    def reseed(self, z, var, heading_var=None):
         self.M = np.diag([0.0, 0.0, 1.0, 1.0, 1.0]) @ self.M
         self.x = self.x.copy()
         self.x[:2] = z
@@ -371,6 +383,9 @@ class _AugmentedEKF:
         self.P[:2, :] = 0.0
         self.P[:, :2] = 0.0
         self.P[0, 0] = self.P[1, 1] = var
+        if heading_var is not None:
+            self.P[2, :] = self.P[:, 2] = 0.0
+            self.P[2, 2] = heading_var
 
     def pose(self):
         return (float(self.x[0]), float(self.x[1]), float(self.x[2]))
@@ -401,6 +416,7 @@ class _Robot:
     gps_mon: object = None
     gps_was_ok: bool = True
     rejections: int = 0
+    camera_rejections: int = 0
     link_mon: object = None
     last_msg: Message | None = None
     cross: list = field(default_factory=list)  # E[e_self e_j^T] for every robot j ahead (crosscov)
@@ -438,6 +454,17 @@ def _initial_poses(scenario: Scenario) -> list[tuple[float, float, float]]:
         (x0 - k * d * math.cos(th), y0 - k * d * math.sin(th), th)
         for k in range(scenario.followers.count + 1)
     ]
+
+
+def _gate(probability: float, dof: int) -> float:
+    """The chi-square gate of a scenario's ``gate_probability``: ``inf`` for 1, never 0.
+
+    A tiny probability (1e-300 is valid) has a threshold that underflows to 0,
+    which the kernels refuse; the smallest positive float gates the same way.
+    """
+    if probability >= 1.0:
+        return math.inf
+    return max(chi2_gate_threshold(probability, dof), math.ulp(0.0))
 
 
 def _check_seed(seed) -> tuple[int, tuple[int, ...]]:
@@ -529,8 +556,7 @@ class _Run:
         self.names = sc.robot_names
         self.events: list[Event] = []
         enc_var = sen.encoder_noise_std**2
-        self.gate2 = chi2_gate_threshold(est.gate_probability, 2) if est.gate_probability < 1 else math.inf
-        self.gate1 = chi2_gate_threshold(est.gate_probability, 1) if est.gate_probability < 1 else math.inf
+        self.gate2, self.gate1 = (_gate(est.gate_probability, dof) for dof in (2, 1))
         self.R_gps = (sen.gps_noise_std**2, 0.0, sen.gps_noise_std**2)
         self.R_cam = (sen.camera_range_std**2, sen.camera_bearing_std**2)
         pid_cfg = replace(distance_keeping_config(fol.max_speed), kp=fol.kp, ki=fol.ki, kd=fol.kd)
@@ -707,11 +733,12 @@ class _Run:
             if link.event is not None:
                 self._event(t, r.name, link.event, f"last message {link.time_since_message:.1f} s ago")
             link_mode = LINK_DEAD_RECKONING if link.mode == "dead_reckoning" else LINK_OK
+            fresh = link.accepted and link.message_age <= 1e-9  # sent this step
             if self.tracked:
                 # the cross-covariances with the robots ahead, carried through this step (crosscov);
                 # a lost message is bridged with the last transitions received (the robots ahead move
                 # their errors in much the same way from one step to the next)
-                if link.accepted:
+                if fresh:
                     r.relay = (*msg.relay, (msg.M, msg.N))
                 floats = isinstance(r.ekf, _PoseEKF)
                 T = (kernels.cross_predict if floats else predict_cross)(r.ekf.M, r.cross, r.relay)
@@ -734,7 +761,9 @@ class _Run:
                     field_of_view=sen.camera_field_of_view,
                 ):
                     self._event(t, r.name, "measurement_rejected", "camera: out of range or field of view")
-                elif link.accepted:  # fresh broadcast only (erratum 6)
+                elif fresh:
+                    # fresh broadcast only (erratum 6): a late message, though newer than the last
+                    # one, holds where the predecessor was, not where it is
                     if self.tracked:
                         C = (kernels.cross_limit if floats else limit_cross)(T[-1], r.ekf.P, msg.P)
                         T = (*T[:-1], C)
@@ -748,6 +777,9 @@ class _Run:
                         cam_nis, ok = r.ekf.camera(z_cam, msg.pose[:2], self.R_cam, msg.P_xy, self.gate2)
                     if not ok:
                         self._event(t, r.name, "measurement_rejected", f"camera: gated (NIS {cam_nis:.1f})")
+                    r.camera_rejections = 0 if ok or not math.isfinite(cam_nis) else r.camera_rejections + 1
+                    if r.camera_rejections >= sc.estimator.reseed_after_rejections:
+                        self._camera_reseed(r, t, z_cam, msg)
         pose = r.ekf.pose()
         r.filtered = tuple(lowpass_pose_step(r.filtered, pose, sc.estimator.lowpass_alpha).tolist())
         P = r.ekf.cov()
@@ -761,6 +793,33 @@ class _Run:
         lg["link_mode"].append(link_mode)
         lg["gps_nis"].append(gps_nis)
         lg["cam_nis"].append(cam_nis)
+
+    def _camera_reseed(self, r: _Robot, t: float, z_cam, msg: Message):
+        """A gate lock-out on the camera: put the position where the reading says it is.
+
+        After ``reseed_after_rejections`` camera readings gated in a row, the
+        filter is sure of a position the camera keeps contradicting (a long
+        encoder fault, a link loss). Like the GPS re-seed, the position is set
+        from the measurement, ``p = p_pred - d [cos(theta + alpha), sin(theta + alpha)]``,
+        with a variance covering the reading, the heading and the predecessor's
+        uncertainty: ``sigma_d^2 + d^2 (sigma_alpha^2 + P_theta) + max(P_pred)``.
+        """
+        sen = self.sc.sensors
+        d, alpha = z_cam
+        th = r.ekf.pose()[2]
+        var_th = max(r.ekf.cov()[8], CAMERA_RESEED_HEADING_STD**2)
+        lx, ly = msg.pose[:2]
+        phi = th + alpha
+        var = (sen.camera_range_std**2 + d * d * (sen.camera_bearing_std**2 + var_th)
+               + max(msg.P_xy[0], msg.P_xy[2]))
+        r.ekf.reseed((lx - d * math.cos(phi), ly - d * math.sin(phi)), var, var_th)
+        r.camera_rejections = 0
+        if self.tracked:  # a new start: what it shared with the robots ahead is not known any more
+            r.cross = tuple(np.zeros_like(np.asarray(c, dtype=float)) if not isinstance(c, tuple) else _Z9
+                            for c in r.cross)
+            r.ekf.N = None
+        self._event(t, r.name, "camera_reseeded",
+                    f"{self.sc.estimator.reseed_after_rejections} camera readings gated in a row")
 
     # ------------------------------------------------------------------ control
     def _control(self, r: _Robot, t: float) -> tuple[float, float]:
