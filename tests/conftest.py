@@ -33,3 +33,12 @@ def leaders(rng, poses):
     # keep |dy| >= 0.05 d, so the paper's d alpha / d x error is visible everywhere
     phi = np.where(np.abs(np.sin(phi)) < 0.05, phi + 0.3, phi)
     return poses[:, :2] + np.column_stack([d * np.cos(phi), d * np.sin(phi)])
+
+
+def pytest_terminal_summary(terminalreporter, config):
+    """Say where the browser tests put their screenshots (tests/browser_util.py)."""
+    from browser_util import SCREENSHOTS_KEY
+
+    folder = config.stash.get(SCREENSHOTS_KEY, None)
+    if folder is not None:
+        terminalreporter.write_line(f"browser screenshots (what a learner sees): {folder}")

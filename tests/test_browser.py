@@ -1,0 +1,211 @@
+"""The course as a learner meets it: JupyterLab in a real (headless) browser.
+
+nbval runs every notebook's code, but it cannot see the front end: a widget
+extension that is missing or mismatched ("Error displaying widget"), a slider
+that redraws nothing, a figure that never appears. These tests start
+``jupyter lab`` from this environment on 127.0.0.1 (a random token, a free port,
+throwaway config and runtime folders), open notebooks in Chromium, run all cells
+from the Run menu as a learner would, and check what is on the page:
+
+* every code cell ran and the saved notebook holds no error output;
+* no "Error displaying widget" or "Loading widget..." is left;
+* every widget shows its figure, and moving its first slider one step with the
+  keyboard changes the figure (its screenshot before and after differ);
+* every animation shows a frame, and its "Next frame" button changes it;
+* the kernel is still alive at the end, and nothing but 127.0.0.1 was contacted (other
+  hosts are blocked; the only attempt allowed is the known, harmless one in
+  ``browser_util.OPTIONAL_REMOTE``).
+
+A screenshot of each notebook (at its first widget, after the slider moved) goes to
+``$LFTEACH_SCREENSHOTS`` or ``build/screenshots/``; the terminal summary names the folder.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import pytest
+from browser_util import (
+    ROOT,
+    JupyterLab,
+    chromium,
+    loopback_only,
+    require_browser,
+    screenshot_folder,
+    unexpected_remote,
+)
+
+pytestmark = pytest.mark.browser
+
+#: The full simulation plus two quick widget notebooks (one with a toggle among its controls).
+NOTEBOOKS = ["03-ekf-prediction", "08-pid-distance-keeping", "12-full-simulation"]
+SOLUTIONS = ROOT / "notebooks" / "solutions"
+VIEWPORT = {"width": 1280, "height": 1000}
+TIMEOUT_MS = 60_000
+
+
+@pytest.fixture(scope="module")
+def chromium_path():
+    return require_browser()
+
+
+@pytest.fixture(scope="module")
+def lab(chromium_path, tmp_path_factory):
+    """A JupyterLab server on a copy of the notebooks; stopped at the end, whatever happened."""
+    home = tmp_path_factory.mktemp("jupyter")
+    root = home / "notebooks"
+    root.mkdir()
+    for slug in NOTEBOOKS:
+        shutil.copy(SOLUTIONS / f"{slug}.ipynb", root)
+    server = JupyterLab(root, home)
+    try:
+        yield server
+    finally:
+        server.stop()
+
+
+@pytest.fixture(scope="module")
+def browser(chromium_path):
+    with chromium(chromium_path) as b:
+        yield b
+
+
+@pytest.fixture(scope="module")
+def screenshots(request):
+    return screenshot_folder(request.config)
+
+
+def _code_cells(slug: str) -> list[str]:
+    nb = json.loads((SOLUTIONS / f"{slug}.ipynb").read_text())
+    return ["".join(c["source"]) for c in nb["cells"] if c["cell_type"] == "code"]
+
+
+def _wait(page, predicate, what: str, timeout_ms: int = TIMEOUT_MS, step_ms: int = 200):
+    """Poll ``predicate()`` while Playwright keeps serving the page (never ``time.sleep``:
+    the sync API handles the page's routed requests only while it is called)."""
+    for _ in range(timeout_ms // step_ms):
+        value = predicate()
+        if value:
+            return value
+        page.wait_for_timeout(step_ms)
+    raise AssertionError(f"timed out after {timeout_ms / 1000:g} s waiting for {what}")
+
+
+def _kernel_state(lab, name):
+    session = lab.session(name)
+    return session and session["kernel"]["execution_state"]
+
+
+def _menu(page, menu: str, item: str):
+    """Click ``menu`` in the menu bar, then its entry ``item`` (its label, without the shortcut)."""
+    page.get_by_role("menuitem", name=menu, exact=True).click()
+    page.locator(".lm-Menu .lm-Menu-itemLabel").get_by_text(item, exact=True).click()
+
+
+_ALL_RAN = """([panel, n]) => {
+    const prompts = [...panel.querySelectorAll('.jp-CodeCell .jp-InputPrompt')];
+    return prompts.length === n && prompts.every(p => /^\\[\\d+\\]:$/.test(p.textContent.trim()));
+}"""
+
+
+def _saved_outputs(lab, name):
+    model = lab.api(f"/api/contents/{name}?content=1")["content"]
+    return [c for c in model["cells"] if c["cell_type"] == "code"]
+
+
+def _snapshot(locator) -> bytes | None:
+    """A screenshot of the element, or None while it is being replaced (a redraw swaps the <img>)."""
+    from playwright.sync_api import Error as PlaywrightError
+
+    try:
+        return locator.screenshot(timeout=5_000)
+    except PlaywrightError:
+        return None
+
+
+def _changes_after(page, locator, act, what: str):
+    """Screenshot the element ``locator`` finds, run ``act()``, wait until its screenshot differs."""
+    locator.scroll_into_view_if_needed()
+    before = _snapshot(locator)
+    assert before, f"no screenshot of {locator}"
+    act()
+    _wait(page, lambda: _snapshot(locator) not in (None, before), what)
+
+
+@pytest.mark.parametrize("slug", NOTEBOOKS)
+def test_notebook_works_in_jupyterlab(slug, lab, browser, screenshots, record_property):
+    name = f"{slug}.ipynb"
+    sources = _code_cells(slug)
+    n_widgets = sum(src.count("interactive_figure(") for src in sources)
+    context = browser.new_context(viewport=VIEWPORT)
+    blocked = loopback_only(context)
+    try:
+        page = context.new_page()
+        page.set_default_timeout(TIMEOUT_MS)
+        page.goto(lab.url(name, workspace=slug))
+        panel = page.locator(".jp-NotebookPanel:visible")
+        panel.wait_for()
+        _wait(page, lambda: _kernel_state(lab, name) == "idle", f"{name}'s kernel to start")
+
+        _menu(page, "Run", "Run All Cells")
+        handle = panel.element_handle()
+        _wait(page, lambda: page.evaluate(_ALL_RAN, [handle, len(sources)]), f"every cell of {name} to run")
+        _wait(page, lambda: _kernel_state(lab, name) == "idle", f"{name}'s kernel to finish")
+
+        # every cell finished without an error
+        text = panel.inner_text()
+        assert "Traceback (most recent call last)" not in text, f"{name}: an error is shown"
+        _menu(page, "File", "Save Notebook")
+        _wait(page, lambda: all(c["execution_count"] for c in _saved_outputs(lab, name)), f"saving {name}")
+        errors = [o for c in _saved_outputs(lab, name) for o in c["outputs"] if o["output_type"] == "error"]
+        assert not errors, f"{name}: error outputs {[(e['ename'], e['evalue']) for e in errors]}"
+
+        # widgets: rendered by the front end, each with its figure
+        _wait(page, lambda: page.get_by_text("Loading widget").count() == 0, "the widgets to load")
+        assert page.get_by_text("Error displaying widget").count() == 0, f"{name}: a widget failed to display"
+        boxes = panel.locator(".jp-OutputArea-output > .widget-vbox")
+        assert n_widgets >= 1 and boxes.count() == n_widgets, (name, n_widgets, boxes.count())
+        for i in range(n_widgets):
+            box = boxes.nth(i)
+            figure = box.locator(".widget-output img")
+            assert figure.count() == 1, f"{name}: widget {i} shows {figure.count()} figures"
+            assert figure.evaluate("img => img.naturalWidth") > 0, f"{name}: widget {i}'s figure is empty"
+            knob = box.locator(".widget-slider .noUi-handle").first
+            value = knob.get_attribute("aria-valuenow")
+
+            def nudge(knob=knob):
+                knob.focus()
+                page.keyboard.press("ArrowRight")
+
+            _changes_after(page, figure, nudge, f"{name}: widget {i}'s figure to change")
+            assert knob.get_attribute("aria-valuenow") != value, f"{name}: widget {i}'s slider did not move"
+            assert page.get_by_text("Error displaying widget").count() == 0
+
+        # animations (matplotlib's JavaScript player): a frame shown, "Next frame" shows another
+        frames = panel.locator('img[id^="_anim_img"]')
+        n_animations = sum(src.count("animation_html(") for src in sources)
+        assert frames.count() == n_animations, (name, n_animations, frames.count())
+        for i in range(n_animations):
+            frame = frames.nth(i)
+            assert frame.evaluate("img => img.naturalWidth") > 0, f"{name}: animation {i} shows no frame"
+            button = frame.locator("xpath=..").get_by_role("button", name="Next frame")
+            src = frame.get_attribute("src")
+            button.click()
+            _wait(page, lambda frame=frame, src=src: frame.get_attribute("src") != src, "the next frame")
+
+        # what a learner sees, at the first widget
+        boxes.first.scroll_into_view_if_needed()
+        shot = screenshots / f"{slug}.png"
+        page.screenshot(path=shot)
+        record_property("screenshot", str(shot))
+
+        state = _kernel_state(lab, name)
+        assert state == "idle", f"{name}: the kernel is {state!r} at the end"
+        extra = unexpected_remote(blocked)
+        assert not extra, f"{name}: requests to other hosts were attempted (and blocked): {extra}"
+    finally:
+        context.close()
+        session = lab.session(name)
+        if session:  # free the CPU for the next notebook
+            lab.api(f"/api/sessions/{session['id']}", method="DELETE")
