@@ -7,6 +7,7 @@
     lfteach montecarlo --runs 200 --seed 1 --out mc/   # many runs at once: NEES/NIS verdicts
     lfteach scenario > my.toml           # start a scenario of your own from the default
     lfteach lab                          # open the course notebooks in JupyterLab
+    lfteach site --out site/             # the course as a static HTML site (executes every notebook)
 
 Errors in what you give it (a bad scenario file, a bad seed, an output folder it
 cannot write) are one line on stderr and exit code 2; there is no traceback.
@@ -172,6 +173,23 @@ def build_parser() -> argparse.ArgumentParser:
     )
     lab.add_argument("--dry-run", action="store_true", help="print the command instead of running it")
     lab.add_argument("jupyter_args", nargs=argparse.REMAINDER, metavar="...", help="passed on to JupyterLab")
+    site = sub.add_parser(
+        "site",
+        help="execute the course and write it as a static HTML site",
+        description="Execute every worked notebook (notebooks/solutions/) in a fresh kernel and write a "
+        "static site into DIR: index.html with the course map, one page per notebook with its figures and "
+        "animations and previous/next links, and the notebooks to download. Readable offline; MathJax and "
+        "the live widgets load from a CDN when there is a network.",
+    )
+    site.add_argument(
+        "--out", metavar="DIR", default="lfteach-site",
+        help="folder to write into, created if missing (default: %(default)s)",
+    )  # fmt: skip
+    site.add_argument(
+        "--notebooks", nargs="+", metavar="N",
+        help="build only these notebooks (numbers such as 03 or file stems); the links skip the others",
+    )  # fmt: skip
+    site.add_argument("--source", metavar="DIR", help="the notebooks' folder (default: notebooks/solutions/)")
     return parser
 
 
@@ -395,6 +413,31 @@ def _lab(args) -> int:
     return 0  # pragma: no cover
 
 
+def _site(args) -> int:
+    from lfteach.course import lesson
+    from lfteach.site import SiteError, build_site
+
+    try:
+        for number in args.notebooks or ():
+            lesson(number)  # before anything is written
+    except ValueError as exc:
+        raise _UsageError(f"site: --notebooks: {exc}") from None
+    out = _out_folder(args.out)
+    try:
+        index = build_site(
+            out,
+            notebooks=args.notebooks,
+            source=args.source,
+            progress=lambda line: print(f"lfteach site: wrote {line}", file=sys.stderr),
+        )
+    except (SiteError, ValueError) as exc:
+        raise _UsageError(f"site: {exc}") from None
+    except OSError as exc:
+        raise _UsageError(f"--out {out}: cannot write ({exc.strerror or exc})") from None
+    print(f"wrote {index} (open it in a browser)")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``lfteach`` command; returns the exit code.
 
@@ -409,7 +452,7 @@ def main(argv: list[str] | None = None) -> int:
     """
     try:
         args = build_parser().parse_args(argv)
-        commands = {"run": _run, "montecarlo": _montecarlo, "scenario": _scenario, "lab": _lab}
+        commands = {"run": _run, "montecarlo": _montecarlo, "scenario": _scenario, "lab": _lab, "site": _site}
         return commands[args.command](args)
     except (_UsageError, ScenarioError) as exc:
         message = " ".join(str(exc).split())  # one line, whatever the message

@@ -1,0 +1,327 @@
+"""The course as a static HTML site: every notebook executed, one page each, an index with the map.
+
+``lfteach site --out DIR`` (or :func:`build_site`) runs each worked notebook of
+``notebooks/solutions/`` in a fresh kernel (nbclient) and writes:
+
+* ``index.html``: the course map (:data:`lfteach.course.COURSE`), one row per
+  notebook, linking to its page;
+* ``NN-slug.html``: the notebook with its outputs (figures, tables, animations),
+  with index / previous / next links above and below it, in course order;
+* ``notebooks/NN-slug.ipynb``: the notebook itself, to download and run.
+
+The pages work offline: the styles are inlined and every figure and animation
+frame is embedded in the page. Three things come from a CDN when there is a
+network, and only add to what is readable without it: MathJax typesets the
+formulas (offline they show as TeX source), and require.js with the ipywidgets
+HTML manager draws the widgets from their embedded state. Offline, each widget
+shows the figure it drew at its default values (taken from the widget state
+that nbclient saves). The widgets cannot redraw in a static page: moving a
+slider needs the kernel, so the page says to open the notebook in JupyterLab.
+
+Examples
+--------
+>>> [page_name(les) for les in COURSE[:2]]
+['00-start-here.html', '01-kinematics.html']
+"""
+
+from __future__ import annotations
+
+import html
+import os
+import re
+import shutil
+import tempfile
+import time
+from collections.abc import Callable, Iterable
+from pathlib import Path
+
+from lfteach.course import COURSE, Lesson, lesson
+
+__all__ = ["SOURCE", "SiteError", "build_site", "page_name"]
+
+#: The worked notebooks, in the repository next to the package (the course comes with a clone).
+SOURCE = Path(__file__).resolve().parents[1] / "notebooks" / "solutions"
+
+WIDGET_STATE = "application/vnd.jupyter.widget-state+json"
+WIDGET_VIEW = "application/vnd.jupyter.widget-view+json"
+
+#: matplotlib's animation player links Font Awesome from a CDN for its button icons; the
+#: site drops the link and draws the icons itself (:data:`_CSS`), so the player works offline.
+_FONT_AWESOME_LINK = re.compile(r'<link rel="stylesheet"\s+href="https://maxcdn\.bootstrapcdn\.com/font-awesome/[^"]*">')
+
+_CSS = """
+.lf-nav { display: flex; gap: 1.5em; align-items: baseline; flex-wrap: wrap; max-width: 1100px;
+  margin: 0.5em auto; padding: 0.6em 1em; border-bottom: 1px solid #ccc; font-family: sans-serif; }
+.lf-nav.lf-bottom { border-top: 1px solid #ccc; border-bottom: none; margin-top: 2em; }
+.lf-nav .lf-next { margin-left: auto; }
+.lf-nav a { text-decoration: none; }
+.lf-widget { flex: 1 1 auto; min-width: 0; }
+.lf-widget-snapshot { border-left: 3px solid #9ab; padding-left: 0.8em; }
+.lf-widget-snapshot img { max-width: 100%; }
+.lf-widget-snapshot p { font-style: italic; color: #555; margin: 0.3em 0; }
+.jupyter-widgets:has(.widget-box) + .lf-widget-snapshot { display: none; }
+.anim-buttons .fa { font-style: normal; font-family: sans-serif; }
+.anim-buttons .fa-minus::before { content: "\\2212"; }
+.anim-buttons .fa-plus::before { content: "+"; }
+.anim-buttons .fa-fast-backward::before { content: "|\\25C0\\25C0"; }
+.anim-buttons .fa-step-backward::before { content: "|\\25C0"; }
+.anim-buttons .fa-play::before { content: "\\25B6"; }
+.anim-buttons .fa-pause::before { content: "\\2016"; }
+.anim-buttons .fa-step-forward::before { content: "\\25B6|"; }
+.anim-buttons .fa-fast-forward::before { content: "\\25B6\\25B6|"; }
+.anim-buttons .fa-play.fa-flip-horizontal { display: inline-block; transform: scaleX(-1); }
+"""
+
+_TEMPLATE = """{%- extends 'lab/index.html.j2' -%}
+{% block extra_css %}<style type="text/css">{{ resources.lfteach.css }}</style>{% endblock extra_css %}
+{%- block body_header -%}{{ super() }}{{ resources.lfteach.nav_top }}{%- endblock body_header -%}
+{% block body_footer %}{{ resources.lfteach.nav_bottom }}{{ super() }}{% endblock body_footer %}
+{%- block data_widget_view scoped -%}
+<div class="lf-widget">
+{{ super() }}
+{%- if output.metadata.lfteach_snapshot %}
+<div class="lf-widget-snapshot">
+<p>The widget at its default values. Its controls need a running kernel: open the notebook in
+JupyterLab (<code>lfteach lab</code>) to move them.</p>
+{%- for png in output.metadata.lfteach_snapshot %}
+<img src="data:image/png;base64,{{ png }}" alt="the widget's figure">
+{%- endfor %}
+</div>
+{%- endif %}
+</div>
+{%- endblock data_widget_view -%}
+"""
+
+
+class SiteError(ValueError):
+    """A notebook that cannot be read or executed, or a source folder without the course."""
+
+
+def page_name(les: Lesson) -> str:
+    """File name of a lesson's page, ``"NN-slug.html"``."""
+    return f"{les.slug}.html"
+
+
+def _lessons(notebooks: Iterable[str] | None) -> list[Lesson]:
+    if notebooks is None:
+        return list(COURSE)
+    if isinstance(notebooks, str):
+        raise TypeError("notebooks must be a list of lesson numbers or slugs, not one string")
+    wanted = {lesson(n).slug for n in notebooks}  # ValueError naming a bad entry
+    return [les for les in COURSE if les.slug in wanted]  # course order, no repeats
+
+
+def _snapshot(state: dict, model_id: str) -> list[str]:
+    """PNG figures (base64) in the Output widgets under ``model_id``, depth first."""
+    model = state.get(model_id)
+    if model is None:
+        return []
+    found = []
+    if model.get("model_name") == "OutputModel":
+        for out in model["state"].get("outputs", []):
+            png = out.get("data", {}).get("image/png")
+            if png:
+                found.append(png.replace("\n", ""))
+    for child in model["state"].get("children", []):
+        if isinstance(child, str) and child.startswith("IPY_MODEL_"):
+            found += _snapshot(state, child.removeprefix("IPY_MODEL_"))
+    return found
+
+
+def _prepare_outputs(nb) -> None:
+    """Attach each widget's figures to its output (offline fallback); drop the player's CDN link."""
+    state = nb.metadata.get("widgets", {}).get(WIDGET_STATE, {}).get("state", {})
+    for cell in nb.cells:
+        for out in cell.get("outputs", []):
+            data = out.get("data", {})
+            if WIDGET_VIEW in data:
+                figures = _snapshot(state, data[WIDGET_VIEW]["model_id"])
+                out.setdefault("metadata", {})["lfteach_snapshot"] = figures
+            if "text/html" in data:
+                data["text/html"] = _FONT_AWESOME_LINK.sub("", data["text/html"])
+
+
+def _execute(path: Path, timeout: float):
+    """The notebook at ``path``, executed in a fresh kernel with the widget state stored."""
+    import nbformat
+    from nbclient import NotebookClient
+    from nbclient.exceptions import CellExecutionError, CellTimeoutError, DeadKernelError
+
+    try:
+        nb = nbformat.read(path, as_version=4)
+    except (OSError, ValueError) as exc:  # nbformat's read errors are ValueErrors
+        raise SiteError(f"{path}: cannot read the notebook ({exc})") from None
+    # the kernel draws inline whatever the caller's MPLBACKEND (CI sets Agg)
+    env = dict(os.environ, MPLBACKEND="module://matplotlib_inline.backend_inline")
+    client = NotebookClient(
+        nb,
+        timeout=timeout,
+        kernel_name="python3",
+        store_widget_state=True,
+        resources={"metadata": {"path": str(path.parent)}},
+    )
+    with tempfile.TemporaryFile() as kernel_log:  # the kernel's own chatter, shown only on failure
+        try:
+            client.execute(env=env, stderr=kernel_log)
+        except CellExecutionError as exc:
+            raise SiteError(f"{path.name}: a cell failed: {exc.ename}: {exc.evalue}") from None
+        except CellTimeoutError:
+            raise SiteError(f"{path.name}: a cell ran longer than the timeout ({timeout:g} s)") from None
+        except DeadKernelError:
+            kernel_log.seek(0)
+            tail = kernel_log.read().decode(errors="replace").strip().splitlines()[-1:]
+            raise SiteError(f"{path.name}: the kernel died {' '.join(tail)}") from None
+    return nb
+
+
+def _link(les: Lesson | None, rel: str, arrow: str) -> str:
+    if les is None:
+        return f'<span class="lf-{rel}"></span>'
+    text = f"{les.number} {html.escape(les.title)}"
+    text = f"{arrow} {text}" if rel == "prev" else f"{text} {arrow}"
+    return f'<a class="lf-{rel}" rel="{rel}" href="{page_name(les)}">{text}</a>'
+
+
+def _nav(les: Lesson, prev: Lesson | None, nxt: Lesson | None, where: str) -> str:
+    return (
+        f'<nav class="lf-nav lf-{where}"><a class="lf-index" href="index.html">Course map</a>'
+        f"{_link(prev, 'prev', '←')}"
+        f'<a class="lf-notebook" href="notebooks/{les.slug}.ipynb" download>Download the notebook</a>'
+        f"{_link(nxt, 'next', '→')}</nav>"
+    )
+
+
+def _exporter():
+    from jinja2 import DictLoader
+    from nbconvert import HTMLExporter
+
+    return HTMLExporter(
+        template_name="lab",
+        template_file="lfteach_site.html.j2",
+        extra_loaders=[DictLoader({"lfteach_site.html.j2": _TEMPLATE})],
+        embed_images=True,
+    )
+
+
+def _index_html(built: list[Lesson]) -> str:
+    names = {les.slug for les in built}
+    rows = []
+    for les in COURSE:
+        title = f"{les.number} {html.escape(les.title)}"
+        cell = f'<a href="{page_name(les)}">{title}</a>' if les.slug in names else f"{title} (not built)"
+        modules = ", ".join(f"<code>{html.escape(m)}</code>" for m in les.modules) or "—"
+        rows.append(
+            f"<tr><td>{cell}</td><td>{html.escape(les.idea)}</td><td>{html.escape(les.paper)}</td>"
+            f"<td>{modules}</td></tr>"
+        )
+    body = "\n".join(rows)
+    return f"""<!DOCTYPE html>
+<html lang="en">
+<head>
+<meta charset="utf-8">
+<meta name="viewport" content="width=device-width, initial-scale=1.0">
+<title>lfteach: the course</title>
+<style>
+body {{ font-family: sans-serif; max-width: 1100px; margin: 2em auto; padding: 0 1em; line-height: 1.45; }}
+table {{ border-collapse: collapse; width: 100%; }}
+th, td {{ border-bottom: 1px solid #ddd; padding: 0.45em 0.6em; text-align: left; vertical-align: top; }}
+th {{ background: #f3f3f3; }}
+a {{ text-decoration: none; }}
+</style>
+</head>
+<body>
+<h1>lfteach: multi-robot state estimation, one idea at a time</h1>
+<p>A leader drives a path with pure pursuit, followers keep their distance with PID control, and
+every robot estimates its pose with an Extended Kalman Filter fed by GPS, wheel encoders and a
+camera, through GPS outages and lost radio links. Each notebook below teaches one idea, in the
+paper's order. These pages show the worked notebooks with their outputs; to change a value or move
+a slider, open the notebook in JupyterLab (<code>lfteach lab</code>, or download it from its page).</p>
+<table>
+<thead><tr><th>notebook</th><th>idea</th><th>paper</th><th>introduces</th></tr></thead>
+<tbody>
+{body}
+</tbody>
+</table>
+<p>Built with <code>lfteach site</code>.</p>
+</body>
+</html>
+"""
+
+
+def build_site(
+    out: str | os.PathLike,
+    *,
+    notebooks: Iterable[str] | None = None,
+    source: str | os.PathLike | None = None,
+    timeout: float = 600.0,
+    progress: Callable[[str], None] | None = None,
+) -> Path:
+    """Execute the course's notebooks and write the static site into ``out``.
+
+    Parameters
+    ----------
+    out : path
+        Folder to write into (created if missing; existing pages are replaced).
+    notebooks : list of str, optional
+        Lesson numbers or slugs (``["00", "12-full-simulation"]``) to build; default all of
+        :data:`lfteach.course.COURSE`. Pages are linked in course order; the index lists
+        every lesson and links the built ones.
+    source : path, optional
+        Folder holding ``NN-slug.ipynb`` (default :data:`SOURCE`, the repository's
+        ``notebooks/solutions/``).
+    timeout : float, optional
+        Longest a single cell may run, s.
+    progress : callable, optional
+        Called with a short line (``"12-full-simulation.html (4.8 s)"``) after each page.
+
+    Returns
+    -------
+    Path
+        ``out / "index.html"``.
+
+    Raises
+    ------
+    SiteError
+        A notebook is missing, unreadable, or fails (naming the notebook and the error).
+    ValueError
+        An entry of ``notebooks`` is not a lesson (naming it), or ``timeout`` is not > 0.
+    """
+    if not timeout > 0:
+        raise ValueError(f"timeout must be > 0 s, got {timeout!r}")
+    built = _lessons(notebooks)
+    folder = Path(source) if source is not None else SOURCE
+    if not folder.is_dir():
+        raise SiteError(
+            f"source {folder}: no such folder (the course notebooks come with a clone of the repository, "
+            "installed with `pip install -e .`)"
+        )
+    paths = [folder / f"{les.slug}.ipynb" for les in built]
+    missing = [p for p in paths if not p.is_file()]
+    if missing:
+        raise SiteError(f"source {folder}: no {', '.join(p.name for p in missing)}")
+    out = Path(out)
+    (out / "notebooks").mkdir(parents=True, exist_ok=True)
+    exporter = _exporter()
+    for i, (les, path) in enumerate(zip(built, paths, strict=True)):
+        start = time.perf_counter()
+        nb = _execute(path, timeout)
+        _prepare_outputs(nb)
+        prev = built[i - 1] if i > 0 else None
+        nxt = built[i + 1] if i + 1 < len(built) else None
+        resources = {
+            "metadata": {"name": f"{les.number} · {les.title}"},
+            "lfteach": {
+                "css": _CSS,
+                "nav_top": _nav(les, prev, nxt, "top"),
+                "nav_bottom": _nav(les, prev, nxt, "bottom"),
+            },
+        }
+        body, _ = exporter.from_notebook_node(nb, resources=resources)
+        (out / page_name(les)).write_text(body, encoding="utf-8")
+        shutil.copyfile(path, out / "notebooks" / path.name)
+        if progress is not None:
+            progress(f"{page_name(les)} ({time.perf_counter() - start:.1f} s)")
+    index = out / "index.html"
+    index.write_text(_index_html(built), encoding="utf-8")
+    return index
+

@@ -1,0 +1,230 @@
+"""The static site (``lfteach site``): pages, links in course order, outputs, and a headless browser's view.
+
+The site is built once from two notebooks (the first, and the full simulation with
+its animation and widget) to keep CI short; ``lfteach site`` builds all of them
+the same way.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from html.parser import HTMLParser
+from pathlib import Path
+from urllib.parse import urlsplit
+
+import pytest
+from browser_util import chromium, loopback_only, require_browser, screenshot_folder
+
+from lfteach import site
+from lfteach.cli import main
+from lfteach.course import COURSE, lesson
+
+BUILT = ["00", "12"]
+
+#: Remote scripts a page may ask for (blocked here): each only adds to what is readable offline.
+SITE_OPTIONAL = {
+    "https://cdnjs.cloudflare.com/ajax/libs/mathjax/": "typesets the formulas (offline: TeX source)",
+    "https://cdnjs.cloudflare.com/ajax/libs/require.js/": "loads the widget manager",
+    "https://unpkg.com/@jupyter-widgets/html-manager": "draws the widgets from their embedded state",
+}
+
+
+class _Links(HTMLParser):
+    """Every ``href``/``src`` of a page, and the ``rel`` of each link."""
+
+    def __init__(self):
+        super().__init__()
+        self.hrefs, self.rels, self.srcs = [], {}, []
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        if tag == "a" and "href" in a:
+            self.hrefs.append(a["href"])
+            if "rel" in a:
+                self.rels.setdefault(a["rel"], []).append(a["href"])
+        if tag in ("img", "script") and a.get("src"):
+            self.srcs.append(a["src"])
+
+
+def _links(path: Path) -> _Links:
+    parser = _Links()
+    parser.feed(path.read_text(encoding="utf-8"))
+    return parser
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    out = tmp_path_factory.mktemp("site")
+    lines = []
+    index = site.build_site(out, notebooks=BUILT, progress=lines.append)
+    assert index == out / "index.html"
+    assert [line.split()[0] for line in lines] == [site.page_name(lesson(n)) for n in BUILT]
+    return out
+
+
+def test_pages_are_linked_in_course_order(built):
+    pages = [lesson(n) for n in BUILT]
+    assert sorted(p.name for p in built.glob("*.html")) == sorted(["index.html", *map(site.page_name, pages)])
+    for i, les in enumerate(pages):
+        links = _links(built / site.page_name(les))
+        prev = [site.page_name(pages[i - 1])] * 2 if i > 0 else []
+        nxt = [site.page_name(pages[i + 1])] * 2 if i + 1 < len(pages) else []
+        assert links.rels.get("prev", []) == prev, les.slug  # above and below the notebook
+        assert links.rels.get("next", []) == nxt, les.slug
+        assert links.hrefs.count("index.html") == 2
+        assert f"notebooks/{les.slug}.ipynb" in links.hrefs
+
+
+def test_every_internal_link_resolves(built):
+    for page in built.glob("*.html"):
+        for href in _links(page).hrefs:
+            parts = urlsplit(href)
+            if parts.scheme or href.startswith("#"):
+                continue
+            target = built / parts.path
+            assert target.is_file(), f"{page.name}: link {href!r} leads nowhere"
+
+
+def test_index_lists_every_lesson_and_links_the_built_ones(built):
+    text = (built / "index.html").read_text(encoding="utf-8")
+    rows = re.findall(r"<tr><td>(.*?)</td>", text)
+    assert len(rows) == len(COURSE)
+    for les, row in zip(COURSE, rows, strict=True):
+        assert les.title in row
+        linked = f'href="{site.page_name(les)}"' in row
+        assert linked == (les.number in BUILT), row
+    assert _links(built / "index.html").hrefs == [site.page_name(lesson(n)) for n in BUILT]
+
+
+def test_the_page_holds_the_executed_outputs(built):
+    text = (built / "12-full-simulation.html").read_text(encoding="utf-8")
+    source = json.loads((site.SOURCE / "12-full-simulation.ipynb").read_text())
+    plots = sum("".join(c["source"]).count("plt.show()") for c in source["cells"] if c["cell_type"] == "code")
+    figures = re.findall(r'<img [^>]*src="data:image/png;base64,', text)
+    assert plots >= 1 and len(figures) >= plots  # inline figures although CI sets MPLBACKEND=Agg
+    assert len(re.findall(r'<img [^>]*id="_anim_img', text)) == 1  # the animation, its frames in the page
+    assert "application/vnd.jupyter.widget-state+json" in text  # ipywidgets' embedded state
+    assert text.count('class="lf-widget-snapshot"') == 1  # the widget's figure, offline
+    assert "font-awesome" not in text
+    assert "Traceback" not in text
+    # the downloadable notebook is the source, unexecuted
+    assert (built / "notebooks" / "12-full-simulation.ipynb").read_bytes() == (
+        site.SOURCE / "12-full-simulation.ipynb"
+    ).read_bytes()
+
+
+@pytest.mark.browser
+def test_index_and_a_lesson_in_a_headless_browser(built, request):
+    exe = require_browser()
+    shots = screenshot_folder(request.config)
+    with chromium(exe) as browser:
+        context = browser.new_context(viewport={"width": 1200, "height": 900})
+        blocked = loopback_only(context)
+        page = context.new_page()
+        page.goto((built / "index.html").as_uri())
+        assert page.locator("table tbody tr").count() == len(COURSE)
+        page.screenshot(path=shots / "site-index.png")
+        page.get_by_role("link", name="12 The full three-robot simulation").click()
+        page.wait_for_load_state("load")
+        assert page.url.endswith("/12-full-simulation.html")
+        assert page.locator("h1").first.inner_text().startswith("12 · The full three-robot simulation")
+
+        images = page.locator("main img")
+        assert images.count() >= 5
+        sizes = images.evaluate_all("imgs => imgs.map(i => [i.complete, i.naturalWidth])")
+        assert all(done and width > 0 for done, width in sizes), sizes
+
+        frame = page.locator('img[id^="_anim_img"]')
+        assert frame.count() == 1 and frame.evaluate("i => i.naturalWidth") > 0
+        first = frame.get_attribute("src")
+        frame.locator("xpath=..").get_by_role("button", name="Next frame").click()
+        assert frame.get_attribute("src") != first, "the animation's Next frame button does nothing"
+        icon = frame.locator("xpath=..").locator(".fa-play").first
+        assert icon.evaluate("i => getComputedStyle(i, '::before').content") not in ("none", "normal", "")
+
+        snapshot = page.locator(".lf-widget-snapshot img")
+        assert snapshot.count() == 1 and snapshot.evaluate("i => i.naturalWidth") > 0
+        snapshot.scroll_into_view_if_needed()
+        page.screenshot(path=shots / "site-12-full-simulation.png")
+
+        page.locator("nav.lf-top a[rel=prev]").click()
+        page.wait_for_load_state("load")
+        assert page.url.endswith("/00-start-here.html")
+        assert page.locator("nav.lf-top a[rel=prev]").count() == 0
+        page.locator("nav.lf-bottom a.lf-index").click()
+        assert page.url.endswith("/index.html")
+        context.close()
+    remote = [u for u in blocked if not any(u.startswith(p) for p in SITE_OPTIONAL)]
+    assert not remote, f"the pages asked for other remote files: {remote}"
+
+
+def test_build_site_refuses_bad_input(tmp_path):
+    with pytest.raises(ValueError, match="'99'"):
+        site.build_site(tmp_path / "a", notebooks=["99"])
+    with pytest.raises(TypeError, match="list"):
+        site.build_site(tmp_path / "a", notebooks="12")
+    with pytest.raises(ValueError, match="timeout"):
+        site.build_site(tmp_path / "a", timeout=0)
+    with pytest.raises(site.SiteError, match=r"00-start-here\.ipynb"):
+        site.build_site(tmp_path / "a", notebooks=["00"], source=tmp_path)
+    assert not (tmp_path / "a").exists()
+
+
+def _notebook(path: Path, code: str) -> None:
+    cell = {"id": "c0", "cell_type": "code", "execution_count": None, "metadata": {}, "outputs": []}
+    cell["source"] = code
+    nb = {
+        "cells": [cell],
+        "metadata": {"kernelspec": {"display_name": "Python 3", "language": "python", "name": "python3"}},
+        "nbformat": 4,
+        "nbformat_minor": 5,
+    }
+    path.write_text(json.dumps(nb))
+
+
+def test_a_failing_notebook_is_named_with_its_error(tmp_path):
+    _notebook(tmp_path / "00-start-here.ipynb", "1 / 0")
+    with pytest.raises(site.SiteError, match=r"00-start-here\.ipynb: a cell failed: ZeroDivisionError"):
+        site.build_site(tmp_path / "out", notebooks=["00"], source=tmp_path)
+    (tmp_path / "00-start-here.ipynb").write_text("{not json")
+    with pytest.raises(site.SiteError, match=r"00-start-here\.ipynb: cannot read"):
+        site.build_site(tmp_path / "out", notebooks=["00"], source=tmp_path)
+
+
+def _one_line_error(capsys, *needles):
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in err, err
+    for needle in needles:
+        assert needle in lines[0], (needle, lines[0])
+
+
+def test_cli_site_builds_and_reports(tmp_path, capsys):
+    _notebook(tmp_path / "00-start-here.ipynb", "print('hello from the course')")
+    out = tmp_path / "site"
+    assert main(["site", "--out", str(out), "--notebooks", "00", "--source", str(tmp_path)]) == 0
+    captured = capsys.readouterr()
+    assert str(out / "index.html") in captured.out
+    assert "00-start-here.html" in captured.err
+    assert "hello from the course" in (out / "00-start-here.html").read_text(encoding="utf-8")
+
+
+def test_cli_site_errors_are_one_line(tmp_path, capsys, monkeypatch):
+    a_file = tmp_path / "file"
+    a_file.write_text("")
+    assert main(["site", "--out", str(a_file / "sub")]) == 2
+    _one_line_error(capsys, "--out", "cannot create")
+    assert main(["site", "--out", str(a_file)]) == 2
+    _one_line_error(capsys, "--out", str(a_file))
+    assert main(["site", "--out", str(tmp_path / "s"), "--notebooks", "99"]) == 2
+    _one_line_error(capsys, "--notebooks", "'99'")
+    assert not (tmp_path / "s").exists()
+    assert main(["site", "--out", str(tmp_path / "s"), "--source", str(tmp_path / "missing")]) == 2
+    _one_line_error(capsys, "missing", "no such folder")
+    monkeypatch.setattr(site, "SOURCE", tmp_path / "no-course")  # an installation without the repository
+    assert main(["site", "--out", str(tmp_path / "s")]) == 2
+    _one_line_error(capsys, "no-course", "clone of the repository")
+    _notebook(tmp_path / "00-start-here.ipynb", "raise RuntimeError('broken on purpose')")
+    assert main(["site", "--out", str(tmp_path / "s"), "--notebooks", "00", "--source", str(tmp_path)]) == 2
+    _one_line_error(capsys, "00-start-here.ipynb", "RuntimeError", "broken on purpose")
