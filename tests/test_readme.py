@@ -88,7 +88,7 @@ def test_every_import_is_declared_in_pyproject():
     # arrives with a declared dependency: scipy with filterpy (design card), IPython with
     # ipywidgets, nbformat with nbval
     provided_by = {"scipy": "filterpy", "IPython": "ipywidgets", "nbformat": "nbval"}
-    local = {"lfteach", "conftest", "synthetic", "make_exercises", "nb"}   # the repo's own modules
+    local = {"lfteach", "conftest", "synthetic", "browser_util", "make_exercises", "nb"}   # the repo's own
     allowed = set(sys.stdlib_module_names) | local | declared
     for path in [*ROOT.glob("lfteach/**/*.py"), *ROOT.glob("tests/**/*.py"), *ROOT.glob("tools/*.py")]:
         for name in _imported_top_levels(path):
