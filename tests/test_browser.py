@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import urllib.error
 
 import pytest
 from browser_util import (
@@ -110,8 +111,20 @@ _ALL_RAN = """([panel, n]) => {
 
 
 def _saved_outputs(lab, name):
-    model = lab.api(f"/api/contents/{name}?content=1")["content"]
+    """The saved notebook's code cells, or None while the server is still writing the file (a read
+    of a half-written notebook is answered with 500)."""
+    try:
+        model = lab.api(f"/api/contents/{name}?content=1")["content"]
+    except urllib.error.HTTPError as exc:
+        if exc.code == 500:
+            return None
+        raise
     return [c for c in model["cells"] if c["cell_type"] == "code"]
+
+
+def _all_saved(lab, name) -> bool:
+    cells = _saved_outputs(lab, name)
+    return bool(cells) and all(c["execution_count"] for c in cells)
 
 
 def _snapshot(locator) -> bytes | None:
@@ -157,8 +170,9 @@ def test_notebook_works_in_jupyterlab(slug, lab, browser, screenshots, record_pr
         text = panel.inner_text()
         assert "Traceback (most recent call last)" not in text, f"{name}: an error is shown"
         _menu(page, "File", "Save Notebook")
-        _wait(page, lambda: all(c["execution_count"] for c in _saved_outputs(lab, name)), f"saving {name}")
-        errors = [o for c in _saved_outputs(lab, name) for o in c["outputs"] if o["output_type"] == "error"]
+        _wait(page, lambda: _all_saved(lab, name), f"saving {name}")
+        saved = _saved_outputs(lab, name) or []
+        errors = [o for c in saved for o in c["outputs"] if o["output_type"] == "error"]
         assert not errors, f"{name}: error outputs {[(e['ename'], e['evalue']) for e in errors]}"
 
         # widgets: rendered by the front end, each with its figure
