@@ -921,9 +921,9 @@ def camera_consider_update(x, P, z, leader_xy, R, leader_P, C, gate: float = _IN
         return ConsiderUpdate(g, C, _I9)
     y, H, *_, sd2, sa2 = g
     try:
-        p00, p01, p02, _, p11, p12, _, _, p22 = (_f(v) for v in P)
-        l00, l01, _, _, l11, _, _, _, _ = (_f(v) for v in leader_P)
-        c00, c01, _, c10, c11, _, c20, c21, _ = (_f(v) for v in C)
+        p00, p01, p02, _, p11, p12, _, _, p22 = map(_f, P)
+        l00, l01, _, _, l11, _, _, _, _ = map(_f, leader_P)
+        c00, c01, _, c10, c11, _, c20, c21, _ = map(_f, C)
     except (TypeError, ValueError):
         _check_sizes(P=P, C=C)
         if len(leader_P) != 9:
