@@ -759,7 +759,7 @@ def consider_update(
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
         try:
             # C^T P^-1, (..., k, n)
-            G = _T(C) @ _inv3(P) if n == 3 and P.ndim > 2 else _T(np.linalg.solve(P, C))
+            G = _Tc(C) @ _inv3(P) if n == 3 and P.ndim > 2 else _T(np.linalg.solve(P, C))
         except np.linalg.LinAlgError:
             raise ValueError("consider_update: P must be positive definite") from None
         H_eff = H + J @ G

@@ -824,8 +824,9 @@ class _Batch:
                                         residual=camera_residual, gate_probability=self.gate)
                     u, acc = c.update, c.update.accepted
                     KJ = u.K @ _camera_jacobian_pose(self.x[:, f], lxy)
-                    new = update_cross(c.A, KJ, [*T[:-1], C], list(np.moveaxis(self.cross[f - 1], 1, 0)),
-                                       self.P[:, f - 1])
+                    # with the predecessor: from the update itself; with the robots ahead of it: crosscov
+                    ahead = list(np.moveaxis(self.cross[f - 1], 1, 0))
+                    new = [*(update_cross(c.A, KJ, T[:-1], ahead[:-1], ahead[-1]) if f > 1 else ()), c.C]
                     self.cross[f] = np.where(acc[:, None, None, None], np.stack(new, axis=1), self.cross[f])
                     Mf = self.err_M[:, f]
                     self.err_M[:, f] = np.where(acc[:, None, None], c.A @ Mf, Mf)
