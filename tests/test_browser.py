@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import time
 
 import pytest
 from browser_util import (
@@ -84,7 +85,8 @@ def _code_cells(slug: str) -> list[str]:
 def _wait(page, predicate, what: str, timeout_ms: int = TIMEOUT_MS, step_ms: int = 200):
     """Poll ``predicate()`` while Playwright keeps serving the page (never ``time.sleep``:
     the sync API handles the page's routed requests only while it is called)."""
-    for _ in range(timeout_ms // step_ms):
+    deadline = time.monotonic() + timeout_ms / 1000
+    while time.monotonic() < deadline:
         value = predicate()
         if value:
             return value

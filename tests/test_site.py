@@ -15,7 +15,6 @@ from urllib.parse import urlsplit
 
 import pytest
 from browser_util import chromium, loopback_only, require_browser, screenshot_folder
-from test_cli import _one_line_error  # the CLI's error format, checked the same way everywhere
 
 from lfteach import site
 from lfteach.cli import main
@@ -191,6 +190,15 @@ def test_a_failing_notebook_is_named_with_its_error(tmp_path):
     (tmp_path / "00-start-here.ipynb").write_text("{not json")
     with pytest.raises(site.SiteError, match=r"00-start-here\.ipynb: cannot read"):
         site.build_site(tmp_path / "out", notebooks=["00"], source=tmp_path)
+
+
+def _one_line_error(capsys, *needles):
+    """The CLI's error format (as tests/test_cli.py checks it): one line on stderr, no traceback."""
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in err, err
+    for needle in needles:
+        assert needle in lines[0], (needle, lines[0])
 
 
 def test_cli_site_builds_and_reports(tmp_path, capsys):
