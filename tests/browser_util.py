@@ -22,7 +22,6 @@ import socket
 import subprocess
 import sys
 import time
-import urllib.error
 import urllib.parse
 import urllib.request
 from pathlib import Path
@@ -223,11 +222,10 @@ def chromium(executable: str):
             browser.close()
 
 
-def loopback_only(context, allowed_prefix: str | None = None) -> list[str]:
+def loopback_only(context) -> list[str]:
     """Abort every request of ``context`` that is not to 127.0.0.1 (or a file/data URL).
 
-    Returns the list the aborted URLs are appended to. With ``allowed_prefix``,
-    loopback requests outside it are aborted too.
+    Returns the list the aborted URLs are appended to.
     """
     blocked: list[str] = []
 
@@ -236,7 +234,7 @@ def loopback_only(context, allowed_prefix: str | None = None) -> list[str]:
         scheme = urllib.parse.urlsplit(url).scheme
         host = urllib.parse.urlsplit(url).hostname
         local = scheme in ("data", "blob", "file") or (host == "127.0.0.1" and scheme in ("http", "ws"))
-        if local and (allowed_prefix is None or url.startswith(allowed_prefix) or scheme != "http"):
+        if local:
             route.continue_()
         else:
             blocked.append(url)
