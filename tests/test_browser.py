@@ -17,11 +17,13 @@ from the Run menu as a learner would, and check what is on the page:
   ``browser_util.OPTIONAL_REMOTE``).
 
 A screenshot of each notebook (at its first widget, after the slider moved) goes to
-``$LFTEACH_SCREENSHOTS`` or ``build/screenshots/``; the terminal summary names the folder.
+``$LFTEACH_SCREENSHOTS`` or ``build/screenshots/`` (``NN-slug-FAILED.png`` when a check
+fails: the page at that moment); the terminal summary names the folder.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import shutil
 import time
@@ -142,8 +144,8 @@ def test_notebook_works_in_jupyterlab(slug, lab, browser, screenshots, record_pr
     n_widgets = sum(src.count("interactive_figure(") for src in sources)
     context = browser.new_context(viewport=VIEWPORT)
     blocked = loopback_only(context)
+    page = context.new_page()
     try:
-        page = context.new_page()
         page.set_default_timeout(TIMEOUT_MS)
         page.goto(lab.url(name, workspace=slug))
         panel = page.locator(".jp-NotebookPanel:visible")
@@ -163,15 +165,18 @@ def test_notebook_works_in_jupyterlab(slug, lab, browser, screenshots, record_pr
         errors = [o for c in _saved_outputs(lab, name) for o in c["outputs"] if o["output_type"] == "error"]
         assert not errors, f"{name}: error outputs {[(e['ename'], e['evalue']) for e in errors]}"
 
-        # widgets: rendered by the front end, each with its figure
-        _wait(page, lambda: page.get_by_text("Loading widget").count() == 0, "the widgets to load")
-        assert page.get_by_text("Error displaying widget").count() == 0, f"{name}: a widget failed to display"
+        # widgets: rendered by the front end (asynchronously, after the kernel is idle), each with its figure
         boxes = panel.locator(".jp-OutputArea-output > .widget-vbox")
-        assert n_widgets >= 1 and boxes.count() == n_widgets, (name, n_widgets, boxes.count())
+        assert n_widgets >= 1, f"{name} has no widget to drive"
+        loading, failed = page.get_by_text("Loading widget"), page.get_by_text("Error displaying widget")
+        _wait(page, lambda: boxes.count() == n_widgets or failed.count(), f"{name}'s {n_widgets} widget(s)")
+        _wait(page, lambda: loading.count() == 0, "the widgets to finish loading")
+        assert failed.count() == 0, f"{name}: a widget failed to display"
+        assert boxes.count() == n_widgets, (name, n_widgets, boxes.count())
         for i in range(n_widgets):
             box = boxes.nth(i)
             figure = box.locator(".widget-output img")
-            assert figure.count() == 1, f"{name}: widget {i} shows {figure.count()} figures"
+            _wait(page, lambda figure=figure: figure.count() == 1, f"{name}: widget {i}'s figure")
             assert figure.evaluate("img => img.naturalWidth") > 0, f"{name}: widget {i}'s figure is empty"
             knob = box.locator(".widget-slider .noUi-handle").first
             value = knob.get_attribute("aria-valuenow")
@@ -182,12 +187,12 @@ def test_notebook_works_in_jupyterlab(slug, lab, browser, screenshots, record_pr
 
             _changes_after(page, figure, nudge, f"{name}: widget {i}'s figure to change")
             assert knob.get_attribute("aria-valuenow") != value, f"{name}: widget {i}'s slider did not move"
-            assert page.get_by_text("Error displaying widget").count() == 0
+            assert failed.count() == 0
 
         # animations (matplotlib's JavaScript player): a frame shown, "Next frame" shows another
         frames = panel.locator('img[id^="_anim_img"]')
         n_animations = sum(src.count("animation_html(") for src in sources)
-        assert frames.count() == n_animations, (name, n_animations, frames.count())
+        _wait(page, lambda: frames.count() == n_animations, f"{name}'s {n_animations} animation(s)")
         for i in range(n_animations):
             frame = frames.nth(i)
             assert frame.evaluate("img => img.naturalWidth") > 0, f"{name}: animation {i} shows no frame"
@@ -206,6 +211,10 @@ def test_notebook_works_in_jupyterlab(slug, lab, browser, screenshots, record_pr
         assert state == "idle", f"{name}: the kernel is {state!r} at the end"
         extra = unexpected_remote(blocked)
         assert not extra, f"{name}: requests to other hosts were attempted (and blocked): {extra}"
+    except BaseException:
+        with contextlib.suppress(Exception):  # the page as it was when the test failed, for a person
+            page.screenshot(path=screenshots / f"{slug}-FAILED.png")
+        raise
     finally:
         context.close()
         session = lab.session(name)
