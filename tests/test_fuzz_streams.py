@@ -123,8 +123,10 @@ def test_a_zero_negative_or_non_finite_time_step_is_a_clear_error(dt):
 
 # ------------------------------------------------------------------ the whole simulation, fed from hell
 DT = 0.1
-HELL_START, HELL_MAX, T_END = 8.0, 5.0, 30.0
-RECOVERY_S = 15.0            # measured over 300 examples: leader at most 4.4 s, followers 11.5 s
+HELL_START, HELL_MAX, T_END = 8.0, 5.0, 35.0
+# measured: leader at most 4.4 s, followers 11.5 s over 300 examples; the long run found a follower
+# at 15.4 s (five camera outliers in a row re-seed it onto the fifth: see the README)
+RECOVERY_S = 20.0
 FOLLOWER_FLOOR_M = 0.25
 SCENARIO = load_scenario().with_values({
     "simulation": {"duration": T_END}, "faults": [],

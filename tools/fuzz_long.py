@@ -55,10 +55,14 @@ def parse(output: str) -> dict:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--examples", type=int, default=10_000, help="examples per property (default 10^4)")
+    parser.add_argument("--log", default="fuzz_long.log", help="file for pytest's full output")
+    parser.add_argument("-k", dest="select", default=None, help="only the properties pytest -k selects")
     args = parser.parse_args(argv)
     env = dict(os.environ, LFTEACH_FUZZ="long", LFTEACH_FUZZ_EXAMPLES=str(args.examples))
     cmd = [sys.executable, "-m", "pytest", "-p", "no:cacheprovider", "-q", "--hypothesis-show-statistics",
            "-o", "addopts=", "-W", "error::RuntimeWarning", *FILES]
+    if args.select:
+        cmd += ["-k", args.select]
     start = time.perf_counter()
     proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True)
     wall = time.perf_counter() - start
@@ -74,10 +78,10 @@ def main(argv=None) -> int:
     print("|---|---:|---:|---:|")
     for test, s in stats.items():
         print(f"| `{test.split('::')[1]}` | {s['examples']} | {s['failing']} | {s['seconds']:.0f} |")
-    if proc.returncode != 0:
-        print()
-        print(proc.stdout[-6000:])
-        print(proc.stderr[-2000:], file=sys.stderr)
+    log = Path(args.log)
+    log.write_text(proc.stdout + proc.stderr)
+    print()
+    print(f"full pytest output (failing examples with their @reproduce_failure blobs): {log}")
     return proc.returncode
 
 
