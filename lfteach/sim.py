@@ -233,6 +233,22 @@ class _PoseEKF:
         return self.r * (wl + wr) / 2.0, self.r * (wr - wl) / self.b
 
 
+def _update(*args, **kwargs):
+    """:func:`lfteach.ekf.update`, or None when its ``S`` is numerically singular.
+
+    With extreme but valid tuning (a turn-rate variance of 50^2 seen through a
+    wheel Jacobian of ``b / 2r = 3000``, against an encoder variance of 2.5e-7)
+    ``H P H^T`` dwarfs ``R`` and ``S`` cannot be inverted in floating point;
+    the reading is skipped (predict only) rather than ending the run.
+    """
+    try:
+        return ekf_update(*args, **kwargs)
+    except ValueError as exc:
+        if "singular" in str(exc):
+            return None
+        raise
+
+
 class _AugmentedEKF:
     """Design (b): ``[x, y, theta, v, omega]``, encoders as a measurement, generic numpy EKF."""
 
@@ -249,7 +265,7 @@ class _AugmentedEKF:
         # The readings are the wheel speeds of the step just driven: fuse them into
         # [v, omega] first, then move the pose with them (fusing after the motion
         # would use them one step late).
-        u = ekf_update(
+        u = _update(
             self.x,
             self.P,
             np.array([omega_l, omega_r]),
@@ -258,7 +274,7 @@ class _AugmentedEKF:
             self.R_enc * var_scale,
             args=(self.r, self.b),
         )
-        if u.accepted:
+        if u is not None and u.accepted:
             self.x, self.P = u.x, u.P
         self.x, self.P = ekf_predict(
             self.x, self.P, unicycle_cv_step, unicycle_cv_jacobian, self.Q, args=(dt,)
@@ -266,7 +282,9 @@ class _AugmentedEKF:
 
     def gps(self, z, R, gate, gate1):
         Rm = np.array([[R[0], R[1]], [R[1], R[2]]])
-        u = ekf_update(self.x, self.P, np.asarray(z, dtype=float), gps_model, gps_jacobian, Rm)
+        u = _update(self.x, self.P, np.asarray(z, dtype=float), gps_model, gps_jacobian, Rm)
+        if u is None:
+            return math.nan, False
         ok = bool(u.accepted) and u.dof > 0 and u.nis <= (gate if u.dof == 2 else gate1)
         if ok:
             self.x, self.P = u.x, u.P
@@ -279,7 +297,7 @@ class _AugmentedEKF:
         # erratum 6: the predecessor's position covariance joins the camera noise
         Pl = np.array([[leader_P[0], leader_P[1]], [leader_P[1], leader_P[2]]])
         Rm = camera_effective_noise(self.x, lxy, np.diag(R), Pl)
-        u = ekf_update(
+        u = _update(
             self.x,
             self.P,
             np.asarray(z, dtype=float),
@@ -289,6 +307,8 @@ class _AugmentedEKF:
             args=(lxy,),
             residual=camera_residual,
         )
+        if u is None:
+            return math.nan, False
         ok = bool(u.accepted) and u.dof == 2 and u.nis <= gate
         if ok:
             self.x, self.P = u.x, u.P

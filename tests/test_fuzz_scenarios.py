@@ -108,3 +108,20 @@ def test_a_tiny_gate_probability_rejects_fixes_instead_of_crashing():
     gated = [e for e in res.events_of("measurement_rejected", "leader") if "gated" in e.detail]
     assert len(gated) == sc.simulation.n_steps                        # every fix gated ...
     assert len(res.events_of("gps_reseeded")) == sc.simulation.n_steps // 5   # ... and re-seeded from
+
+
+def test_an_ill_conditioned_encoder_update_is_skipped_instead_of_crashing():
+    """Found by the long fuzzing run: design b with a huge turn-rate random walk (50 rad/s per step),
+    a 30 m wheel base on 5 mm wheels and a tiny encoder noise made S = H P H^T + R numerically
+    singular, and ekf.update's ValueError ended the run."""
+    sc = _build({
+        "simulation": {"dt": 0.5, "duration": 1.5, "map_size": 1.0},
+        "robot": {"wheel_base": 30.0, "wheel_radius": 0.005},
+        "leader": {"speed": 0.15}, "followers": {"count": 0, "max_speed": 0.15},
+        "sensors": {"encoder_noise_std": 0.0005, "gps_outage_probability": 0.0},
+        "estimator": {"encoder_design": "measurement", "process_speed_std": 5e-06,
+                      "process_yaw_rate_std": 50.0, "gate_probability": 1.0, "reseed_after_rejections": 1},
+        "faults": [],
+    })
+    res = simulate(sc, seed=0)
+    check_run(sc, res)
