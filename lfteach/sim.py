@@ -286,6 +286,22 @@ class _PoseEKF:
         return self.r * (wl + wr) / 2.0, self.r * (wr - wl) / self.b
 
 
+def _update(*args, **kwargs):
+    """:func:`lfteach.ekf.update`, or None when its ``S`` is numerically singular.
+
+    With extreme but valid tuning (a turn-rate variance of 50^2 seen through a
+    wheel Jacobian of ``b / 2r = 3000``, against an encoder variance of 2.5e-7)
+    ``H P H^T`` dwarfs ``R`` and ``S`` cannot be inverted in floating point;
+    the reading is skipped (predict only) rather than ending the run.
+    """
+    try:
+        return ekf_update(*args, **kwargs)
+    except ValueError as exc:
+        if "singular" in str(exc):
+            return None
+        raise
+
+
 class _AugmentedEKF:
     """Design (b): ``[x, y, theta, v, omega]``, encoders as a measurement, generic numpy EKF."""
 
@@ -304,7 +320,7 @@ class _AugmentedEKF:
         # The readings are the wheel speeds of the step just driven: fuse them into
         # [v, omega] first, then move the pose with them (fusing after the motion
         # would use them one step late).
-        u = ekf_update(
+        u = _update(
             self.x,
             self.P,
             np.array([omega_l, omega_r]),
@@ -314,7 +330,7 @@ class _AugmentedEKF:
             args=(self.r, self.b),
         )
         A = np.eye(5)
-        if u.accepted:
+        if u is not None and u.accepted:
             self.x, self.P = u.x, u.P
             A = A - u.K @ encoder_jacobian(self.x, self.r, self.b)
         self.F = unicycle_cv_jacobian(self.x, dt)
@@ -325,7 +341,9 @@ class _AugmentedEKF:
 
     def gps(self, z, R, gate, gate1):
         Rm = np.array([[R[0], R[1]], [R[1], R[2]]])
-        u = ekf_update(self.x, self.P, np.asarray(z, dtype=float), gps_model, gps_jacobian, Rm)
+        u = _update(self.x, self.P, np.asarray(z, dtype=float), gps_model, gps_jacobian, Rm)
+        if u is None:
+            return math.nan, False
         ok = bool(u.accepted) and u.dof > 0 and u.nis <= (gate if u.dof == 2 else gate1)
         if ok:
             self.x, self.P = u.x, u.P
@@ -339,7 +357,7 @@ class _AugmentedEKF:
         # erratum 6: the predecessor's position covariance joins the camera noise
         Pl = np.array([[leader_P[0], leader_P[1]], [leader_P[1], leader_P[2]]])
         Rm = camera_effective_noise(self.x, lxy, np.diag(R), Pl)
-        u = ekf_update(
+        u = _update(
             self.x,
             self.P,
             np.asarray(z, dtype=float),
@@ -349,6 +367,8 @@ class _AugmentedEKF:
             args=(lxy,),
             residual=camera_residual,
         )
+        if u is None:
+            return math.nan, False
         ok = bool(u.accepted) and u.dof == 2 and u.nis <= gate
         if ok:
             self.x, self.P = u.x, u.P
@@ -357,7 +377,7 @@ class _AugmentedEKF:
     def camera_consider(self, z, leader_xy, R, leader_P, C, gate):
         lxy = np.asarray(leader_xy, dtype=float)
         if math.hypot(lxy[0] - self.x[0], lxy[1] - self.x[1]) < 1e-9:
-            return math.nan, False, None, None
+            return math.nan, False, None, None, None
         n = self.x.size
 
         def J(x, lead):
@@ -365,8 +385,13 @@ class _AugmentedEKF:
             out[:, :2] = camera_jacobian_leader(x, lead)
             return out
 
-        c = consider_update(self.x, self.P, C, np.asarray(z, dtype=float), camera_model, camera_jacobian, J,
-                            np.diag(R), leader_P, args=(lxy,), residual=camera_residual)
+        try:
+            c = consider_update(self.x, self.P, C, np.asarray(z, dtype=float), camera_model, camera_jacobian,
+                                J, np.diag(R), leader_P, args=(lxy,), residual=camera_residual)
+        except ValueError as exc:  # a numerically singular S, as _update
+            if "singular" in str(exc):
+                return math.nan, False, None, None, None
+            raise
         u = c.update
         if not (bool(u.accepted) and u.dof == 2 and u.nis <= gate):
             return (float(u.nis) if u.dof else math.nan), False, None, None, None
