@@ -985,16 +985,7 @@ def mm3(a, b) -> tuple:
 
 def _mm3t(a, b) -> tuple:
     """``a @ b^T`` for two row-major 3x3 tuples."""
-    a00, a01, a02, a10, a11, a12, a20, a21, a22 = a
-    b00, b01, b02, b10, b11, b12, b20, b21, b22 = b
-    return (
-        a00 * b00 + a01 * b01 + a02 * b02, a00 * b10 + a01 * b11 + a02 * b12,
-        a00 * b20 + a01 * b21 + a02 * b22,
-        a10 * b00 + a11 * b01 + a12 * b02, a10 * b10 + a11 * b11 + a12 * b12,
-        a10 * b20 + a11 * b21 + a12 * b22,
-        a20 * b00 + a21 * b01 + a22 * b02, a20 * b10 + a21 * b11 + a22 * b12,
-        a20 * b20 + a21 * b21 + a22 * b22,
-    )
+    return mm3(a, (b[0], b[3], b[6], b[1], b[4], b[7], b[2], b[5], b[8]))
 
 
 _Z9 = (0.0,) * 9
