@@ -167,9 +167,9 @@ class Message:
         Estimated speed (m/s) and turn rate (rad/s).
     P_xy : tuple of 3 float
         ``(P_xx, P_xy, P_yy)`` of the estimate's position covariance, m^2.
-    P : ndarray, shape (n, n), optional
+    P : tuple of 9 floats (design a) or ndarray, shape (5, 5) (design b), optional
         The whole covariance of the estimate (what a follower's consider update needs).
-    M, N : ndarray, shape (n, n), optional
+    M, N : the same kind as P, optional
         How the sender's error moved this step, ``e' = M e + N e_ahead' + noise``
         (:mod:`lfteach.crosscov`); N is None when it fused nothing of the robot ahead.
     relay : tuple, optional
@@ -185,9 +185,9 @@ class Message:
     v: float
     omega: float
     P_xy: tuple
-    P: np.ndarray | None = None
-    M: np.ndarray | None = None
-    N: np.ndarray | None = None
+    P: tuple | np.ndarray | None = None
+    M: tuple | np.ndarray | None = None
+    N: tuple | np.ndarray | None = None
     relay: tuple = ()
     cross: tuple = ()
 
