@@ -137,8 +137,14 @@ __all__ = [
 #: How long (s) an invalid encoder reading is bridged by the last valid one (§VII.3).
 ENCODER_HOLD_TIME = 0.5
 #: Factor on the encoder variance once the hold time has run out: the held
-#: reading still drives the prediction, but P grows fast enough to say so.
-ENCODER_FAULT_INFLATION = 100.0
+#: reading still drives the prediction, but P grows fast enough to say so. With
+#: the default 0.05 rad/s encoder noise, 1000 makes it ~1.6 rad/s per wheel: about
+#: what the commanded wheel speeds change by between a straight and a bend of the
+#: path, which a held reading cannot see. (100 was overconfident: after 4.8 s of
+#: invalid readings through a turn the leader was 1.2 m and 1.1 rad off with
+#: sigmas of 0.1 m and 0.08 rad, and its GPS fixes were gated for 20 s; found by
+#: the long fuzzing run.)
+ENCODER_FAULT_INFLATION = 1000.0
 
 #: Heading uncertainty (rad) a camera re-seed leaves at least: the lock-out says the
 #: heading may be as wrong as the position, and one reading cannot tell it.

@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 from strategies import check_run, examples
 
@@ -306,6 +306,10 @@ def _clean_run(seed: int):
 
 @examples(40)
 @given(hell(), st.integers(0, 31))
+# found by the long run: GPS and encoders invalid together for 4.8 s through a bend; with the held
+# readings' variance only 100x the encoder noise, the leader came out 1.2 m and 1.1 rad off, sure of
+# itself to 0.1 m, and its fixes stayed gated for 20 s (sim.ENCODER_FAULT_INFLATION)
+@example(spec=(48, {"gps": ["nan"] * 48, "encoders": ["nan"] * 48}, [0.0] * 192), seed=9)
 def test_the_simulation_survives_streams_from_hell_and_recovers(spec, seed):
     n, streams, values = spec
     sc = SCENARIO
