@@ -884,6 +884,16 @@ def error_transition(K, H) -> tuple:
             -k20 * h00 - k21 * h10, -k20 * h01 - k21 * h11, 1.0 - k20 * h02 - k21 * h12)
 
 
+def _inv_sym3(p00, p01, p02, p11, p12, p22):
+    """The upper triangle of the inverse of a symmetric 3x3, by cofactors; None if not positive definite."""
+    a00, a01, a02 = p11 * p22 - p12 * p12, p02 * p12 - p01 * p22, p01 * p12 - p02 * p11
+    a11, a12, a22 = p00 * p22 - p02 * p02, p01 * p02 - p00 * p12, p00 * p11 - p01 * p01
+    det = p00 * a00 + p01 * a01 + p02 * a02
+    if not det > 0.0:
+        return None
+    return a00 / det, a01 / det, a02 / det, a11 / det, a12 / det, a22 / det
+
+
 def camera_consider_update(x, P, z, leader_xy, R, leader_P, C, gate: float = _INF) -> ConsiderUpdate:
     """The camera update with the predecessor's pose *considered* (:func:`lfteach.ekf.consider_update`).
 
@@ -930,13 +940,10 @@ def camera_consider_update(x, P, z, leader_xy, R, leader_P, C, gate: float = _IN
             raise ValueError(f"leader_P must hold 9 floats (row-major 3x3), got {len(leader_P)}") from None
         _check_numbers(P=P, leader_P=leader_P, C=C)
         raise
-    # P^-1 (symmetric), by cofactors
-    a00, a01, a02 = p11 * p22 - p12 * p12, p02 * p12 - p01 * p22, p01 * p12 - p02 * p11
-    a11, a12, a22 = p00 * p22 - p02 * p02, p01 * p02 - p00 * p12, p00 * p11 - p01 * p01
-    det = p00 * a00 + p01 * a01 + p02 * a02
-    if not det > 0.0:
+    inv = _inv_sym3(p00, p01, p02, p11, p12, p22)  # P^-1
+    if inv is None:
         raise ValueError(f"P must be positive definite, got {P!r}")
-    a00, a01, a02, a11, a12, a22 = a00 / det, a01 / det, a02 / det, a11 / det, a12 / det, a22 / det
+    a00, a01, a02, a11, a12, a22 = inv
     # G = C^T P^-1, rows 0 and 1 only (J has no heading column): g_a = column a of C, times P^-1
     g00 = c00 * a00 + c10 * a01 + c20 * a02
     g01 = c00 * a01 + c10 * a11 + c20 * a12
@@ -1042,19 +1049,18 @@ def _ab_minus_cd(a, b, c, d) -> tuple:
 def cross_limit(C, P, leader_P) -> tuple:
     """:func:`lfteach.crosscov.limit_cross` on row-major 3x3 tuples (one robot, design a)."""
     p00, p01, p02, _, p11, p12, _, _, p22 = P
-    a00, a01, a02 = p11 * p22 - p12 * p12, p02 * p12 - p01 * p22, p01 * p12 - p02 * p11
-    a11, a12, a22 = p00 * p22 - p02 * p02, p01 * p02 - p00 * p12, p00 * p11 - p01 * p01
-    det = p00 * a00 + p01 * a01 + p02 * a02
-    if not det > 0.0:
+    inv = _inv_sym3(p00, p01, p02, p11, p12, p22)
+    if inv is None:
         return C
+    a00, a01, a02, a11, a12, a22 = inv
     c00, c01, _, c10, c11, _, c20, c21, _ = C
     # columns 0, 1 of P^-1 C, then Y = (C^T P^-1 C)[:2, :2]
-    u0 = (a00 * c00 + a01 * c10 + a02 * c20) / det
-    u1 = (a01 * c00 + a11 * c10 + a12 * c20) / det
-    u2 = (a02 * c00 + a12 * c10 + a22 * c20) / det
-    v0 = (a00 * c01 + a01 * c11 + a02 * c21) / det
-    v1 = (a01 * c01 + a11 * c11 + a12 * c21) / det
-    v2 = (a02 * c01 + a12 * c11 + a22 * c21) / det
+    u0 = a00 * c00 + a01 * c10 + a02 * c20
+    u1 = a01 * c00 + a11 * c10 + a12 * c20
+    u2 = a02 * c00 + a12 * c10 + a22 * c20
+    v0 = a00 * c01 + a01 * c11 + a02 * c21
+    v1 = a01 * c01 + a11 * c11 + a12 * c21
+    v2 = a02 * c01 + a12 * c11 + a22 * c21
     y00 = c00 * u0 + c10 * u1 + c20 * u2
     y01 = c00 * v0 + c10 * v1 + c20 * v2
     y11 = c01 * v0 + c11 * v1 + c21 * v2
