@@ -47,6 +47,7 @@ probability, so no quantile is looked up in the loop.
 from __future__ import annotations
 
 import math
+import operator
 from typing import NamedTuple
 
 import numpy as np
@@ -81,6 +82,7 @@ _cos = math.cos
 _sin = math.sin
 _sqrt = math.sqrt
 _atan2 = math.atan2
+_add = operator.add  # for floats, and for the rows of lfteach.batchkernels
 
 #: A predicted camera range below this (m) is no geometry: H holds 1/d and 1/d^2.
 MIN_CAMERA_RANGE = 1e-9
@@ -1012,7 +1014,7 @@ def cross_predict(F, cross, transitions) -> tuple:
             M, N = tr
             T = _mm3t(mm3(F, S), M)
             if N is not None and prev is not None:
-                T = tuple(map(float.__add__, T, _mm3t(prev, N)))
+                T = tuple(map(_add, T, _mm3t(prev, N)))
         out.append(T)
         prev = T
     return tuple(out)

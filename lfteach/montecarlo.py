@@ -52,11 +52,18 @@ import numpy as np
 
 from lfteach._validate import check_count
 from lfteach.angles import wrap_angle
-from lfteach.crosscov import limit_cross, predict_cross, update_cross
-from lfteach.ekf import consider_update
-from lfteach.ekf import predict as ekf_predict
+from lfteach.batchkernels import (
+    camera_consider_update,
+    cross_limit,
+    encoder_predict,
+    from_rows,
+    gps_update,
+    rows,
+    where,
+)
 from lfteach.ekf import update as ekf_update
-from lfteach.kinematics import body_to_wheel, unicycle_jacobian_x, unicycle_step
+from lfteach.kernels import cross_predict, cross_update, error_transition, mm3
+from lfteach.kinematics import body_to_wheel, unicycle_step
 from lfteach.lowpass import lowpass_pose_step
 from lfteach.outages import (
     gps_monitor_init,
@@ -95,21 +102,19 @@ from lfteach.sensors import (
     camera_model,
     camera_reading_valid,
     camera_residual,
-    encoder_process_noise,
     encoder_reading_valid,
-    encoder_to_body,
     gps_fix_valid,
-    gps_jacobian,
-    gps_model,
     read_camera,
     read_encoders,
     read_gps,
 )
 from lfteach.sim import (
+    _H_GPS,
     CAMERA_RESEED_HEADING_STD,
     ENCODER_FAULT_INFLATION,
     ENCODER_HOLD_TIME,
     _check_seed,
+    _gate,
     _initial_poses,
     robot_streams,
 )
@@ -647,6 +652,10 @@ class _Batch:
         self.x = x0
         self.P = np.broadcast_to(np.diag(p_std**2), (B, R, 3, 3)).copy()
         self.Q0 = np.diag([est.process_position_std**2] * 2 + [est.process_heading_std**2])
+        self.Q0_rows = tuple(self.Q0.ravel().tolist())
+        self.gate2 = _gate(est.gate_probability, 2)
+        self.R_gps_rows = (sen.gps_noise_std**2, 0.0, sen.gps_noise_std**2)
+        self.R_cam_rows = (sen.camera_range_std**2, sen.camera_bearing_std**2)
         self.enc_var = sen.encoder_noise_std**2
         self.filtered = x0.copy()
         self.wheels = np.zeros((B, R, 2))
@@ -674,12 +683,14 @@ class _Batch:
         # the cross-covariance bookkeeping of lfteach.crosscov (estimator.cross_covariance = "tracked"):
         # this step's error transitions M, N of every robot; each follower's cross-covariances with
         # the robots ahead and the (M, N) it last received for them (zero: never received)
+        # (row-major 3x3 matrices as 9-tuples of (B,) rows, the layout of lfteach.batchkernels)
         self.tracked = est.cross_covariance == "tracked"
-        self.err_M = np.broadcast_to(np.eye(3), (B, R, 3, 3)).copy()
-        self.err_N = np.zeros((B, R, 3, 3))
-        self.cross = [np.zeros((B, f, 3, 3)) for f in range(R)]
-        self.relay_M = [np.zeros((B, f, 3, 3)) for f in range(R)]
-        self.relay_N = [np.zeros((B, f, 3, 3)) for f in range(R)]
+        zero, one = np.zeros(B), np.ones(B)
+        eye = (one, zero, zero, zero, one, zero, zero, zero, one)
+        self.err_M = [eye] * R
+        self.err_N = [(zero,) * 9] * R
+        self.cross = [[(zero,) * 9] * f for f in range(R)]
+        self.relay = [[((zero,) * 9, (zero,) * 9)] * f for f in range(R)]
         self.cam_rejections = np.zeros((B, R), dtype=np.int64)
         # time-first while running (each step writes one contiguous block), runs-first views at the end
         self.log = {name: _zeros((N, B, R, *tail)) for name, tail in _SERIES.items()}
@@ -715,15 +726,22 @@ class _Batch:
         self._event(k, _ENC_FAULT, held.fault & ~self.enc_fault, all_robots)
         self.enc_fault = held.fault
         # prediction (erratum 2, design a): the held readings are the input, their noise V M V^T
-        u = encoder_to_body(held.value, rob.wheel_radius, rob.wheel_base)
+        # (kernels.encoder_predict, every robot of every run at once: rows robot-major, b + B i)
         var = np.where(self.enc_fault, self.enc_var * ENCODER_FAULT_INFLATION, self.enc_var)
-        Q = encoder_process_noise(self.x, dt, rob.wheel_radius, rob.wheel_base, 1.0) * var[..., None, None]
+        w = held.value.transpose(2, 1, 0).reshape(2, R * B)
+        x, P, v, omega, F = encoder_predict(
+            rows(self.x.transpose(1, 0, 2).reshape(R * B, 3)), rows(self.P.transpose(1, 0, 2, 3).reshape(R * B, 9)),
+            w[0], w[1], dt,
+            rob.wheel_radius, rob.wheel_base, var.T.reshape(-1), self.Q0_rows,
+        )
+        self.x = from_rows(x, (3,)).reshape(R, B, 3).transpose(1, 0, 2)
+        self.P = from_rows(P, (3, 3)).reshape(R, B, 3, 3).transpose(1, 0, 2, 3)
+        self.velocity = np.stack([v, omega], axis=-1).reshape(R, B, 2).transpose(1, 0, 2)
         if self.tracked:
-            self.err_M = unicycle_jacobian_x(self.x, u, dt)
-            self.err_N = np.zeros_like(self.err_M)
-        self.x, self.P = ekf_predict(self.x, self.P, unicycle_step, unicycle_jacobian_x, Q + self.Q0,
-                                     args=(u, dt))
-        self.velocity = u
+            zero, one = np.zeros(B), np.ones(B)
+            self.err_M = [(one, zero, F[2][i * B:(i + 1) * B], zero, one, F[5][i * B:(i + 1) * B],
+                           zero, zero, one) for i in range(R)]
+            self.err_N = [(zero,) * 9] * R
 
         gps_log = np.full((B, R, 2), np.nan)
         gps_nis = np.full((B, R), np.nan)
@@ -736,16 +754,19 @@ class _Batch:
             fix_ok = ~out & gps_fix_valid(zg, sc.simulation.map_size)
             self._event(k, _GPS_INVALID, ~out & ~fix_ok, G)
             if fix_ok.any():
-                u = ekf_update(self.x[:, G], self.P[:, G], np.where(fix_ok[..., None], zg, np.nan), gps_model,
-                               gps_jacobian, self.R_gps, gate_probability=self.gate)
-                x, P = u.x, u.P
-                if self.tracked:
-                    A = np.eye(3) - u.K @ gps_jacobian(x)
-                    MG = self.err_M[:, G]
-                    self.err_M[:, G] = np.where(u.accepted[..., None, None], A @ MG, MG)
-                nis = np.where(fix_ok, u.nis, np.nan)
-                gated = fix_ok & ~u.accepted
-                self.rejections = np.where(u.accepted, 0, self.rejections + gated)
+                # kernels.gps_update, robot by robot (a fix is fused whole or not at all)
+                x, P = self.x[:, G].copy(), self.P[:, G].copy()
+                nis, accepted = np.full(fix_ok.shape, np.nan), np.zeros(fix_ok.shape, dtype=bool)
+                for gi, i in enumerate(G):
+                    u = gps_update(rows(x[:, gi]), rows(P[:, gi]), (zg[:, gi, 0], zg[:, gi, 1]),
+                                   self.R_gps_rows, self.gate2, fuse=fix_ok[:, gi])
+                    x[:, gi], P[:, gi] = from_rows(u.x, (3,)), from_rows(u.P, (3, 3))
+                    nis[:, gi], accepted[:, gi] = u.nis, u.accepted
+                    if self.tracked:
+                        M = self.err_M[i]
+                        self.err_M[i] = where(u.accepted, mm3(error_transition(u.K, _H_GPS), M), M)
+                gated = fix_ok & ~accepted
+                self.rejections = np.where(accepted, 0, self.rejections + gated)
                 self._event(k, _GPS_GATED, gated, G, nis)
                 reseed = gated & (self.rejections >= est.reseed_after_rejections)
             else:  # no run has a fix (a scripted outage): an update would fuse nothing anywhere
@@ -761,9 +782,9 @@ class _Batch:
                 Pr[..., 0, 0] = Pr[..., 1, 1] = sen.gps_noise_std**2
                 P = np.where(reseed[..., None, None], Pr, P)
                 if self.tracked:  # the position error is now the fix's own
-                    Mr = self.err_M[:, G].copy()
-                    Mr[..., :2, :] = 0.0
-                    self.err_M[:, G] = np.where(reseed[..., None, None], Mr, self.err_M[:, G])
+                    for gi, i in enumerate(G):
+                        M = self.err_M[i]
+                        self.err_M[i] = where(reseed[:, gi], (0.0,) * 6 + M[6:], M)
                 self.rejections = np.where(reseed, 0, self.rejections)
                 self._event(k, _GPS_RESEEDED, reseed, G)
             self.x[:, G], self.P[:, G] = x, P
@@ -793,14 +814,12 @@ class _Batch:
             for f in followers:
                 if self.tracked:
                     # the relay of lfteach.sim: what the predecessor broadcast, or the last one received
-                    got = link.accepted[:, f - 1, None, None, None]
-                    for relay, own in ((self.relay_M, self.err_M), (self.relay_N, self.err_N)):
-                        relay[f] = np.where(got, np.concatenate([relay[f - 1], own[:, f - 1, None]], axis=1),
-                                            relay[f])
-                    T = predict_cross(self.err_M[:, f], list(np.moveaxis(self.cross[f], 1, 0)),
-                                      list(zip(np.moveaxis(self.relay_M[f], 1, 0),
-                                               np.moveaxis(self.relay_N[f], 1, 0), strict=True)))
-                    self.cross[f] = np.stack(T, axis=1)
+                    got = link.accepted[:, f - 1]
+                    sent = [*self.relay[f - 1], (self.err_M[f - 1], self.err_N[f - 1])]
+                    self.relay[f] = [(where(got, Ms, Mo), where(got, Ns, No))
+                                     for (Ms, Ns), (Mo, No) in zip(sent, self.relay[f], strict=True)]
+                    T = cross_predict(self.err_M[f], self.cross[f], self.relay[f])
+                    self.cross[f] = list(T)
                 cam_off = bool(self.cam_off[k, f])
                 zc = read_camera(self.truth[:, f], self.truth[:, f - 1, :2], noise=self.cam_noise[k][:, f],
                                  range_std=sen.camera_range_std, bearing_std=sen.camera_bearing_std,
@@ -818,19 +837,21 @@ class _Batch:
                 lxy = self.x[:, f - 1, :2]
                 zf = np.where(fuse[:, None], zc, np.nan)
                 if self.tracked:
-                    C = limit_cross(T[-1], self.P[:, f], self.P[:, f - 1])
-                    c = consider_update(self.x[:, f], self.P[:, f], C, zf, camera_model, camera_jacobian,
-                                        _camera_jacobian_pose, self.R_cam, self.P[:, f - 1], args=(lxy,),
-                                        residual=camera_residual, gate_probability=self.gate)
-                    u, acc = c.update, c.update.accepted
-                    KJ = u.K @ _camera_jacobian_pose(self.x[:, f], lxy)
+                    # kernels.cross_limit and kernels.camera_consider_update, every run at once
+                    Pf, Pl = rows(self.P[:, f]), rows(self.P[:, f - 1])
+                    C = cross_limit(T[-1], Pf, Pl)
+                    u, C_new, A, KJ = camera_consider_update(
+                        rows(self.x[:, f]), Pf, (zc[:, 0], zc[:, 1]), (lxy[:, 0], lxy[:, 1]), self.R_cam_rows,
+                        Pl, C, self.gate2, fuse=fuse)
+                    acc = u.accepted
+                    u = u._replace(x=from_rows(u.x, (3,)), P=from_rows(u.P, (3, 3)))
                     # with the predecessor: from the update itself; with the robots ahead of it: crosscov
-                    ahead = list(np.moveaxis(self.cross[f - 1], 1, 0))
-                    new = [*(update_cross(c.A, KJ, T[:-1], ahead[:-1], ahead[-1]) if f > 1 else ()), c.C]
-                    self.cross[f] = np.where(acc[:, None, None, None], np.stack(new, axis=1), self.cross[f])
-                    Mf = self.err_M[:, f]
-                    self.err_M[:, f] = np.where(acc[:, None, None], c.A @ Mf, Mf)
-                    self.err_N[:, f] = np.where(acc[:, None, None], -KJ, 0.0)
+                    ahead = self.cross[f - 1]
+                    new = [*(cross_update(A, KJ, T[:-1], ahead[:-1], ahead[-1]) if f > 1 else ()), C_new]
+                    self.cross[f] = [where(acc, n, o) for n, o in zip(new, self.cross[f], strict=True)]
+                    Mf = self.err_M[f]
+                    self.err_M[f] = where(acc, mm3(A, Mf), Mf)
+                    self.err_N[f] = tuple(-v for v in KJ)  # zero where not accepted
                 else:
                     Rm = camera_effective_noise(self.x[:, f], lxy, self.R_cam, self.P[:, f - 1, :2, :2])
                     u = ekf_update(self.x[:, f], self.P[:, f], zf, camera_model, camera_jacobian, Rm,
@@ -882,11 +903,10 @@ class _Batch:
         self.x[:, f] = np.where(now[:, None], xr, x)
         self.P[:, f] = np.where(now[:, None, None], Pr, P)
         if self.tracked:  # a new start: what it shared with the robots ahead is not known any more
-            Mr = self.err_M[:, f].copy()
-            Mr[:, :2, :] = 0.0
-            self.err_M[:, f] = np.where(now[:, None, None], Mr, self.err_M[:, f])
-            self.err_N[:, f] = np.where(now[:, None, None], 0.0, self.err_N[:, f])
-            self.cross[f] = np.where(now[:, None, None, None], 0.0, self.cross[f])
+            M, zero = self.err_M[f], (0.0,) * 9
+            self.err_M[f] = where(now, zero[:6] + M[6:], M)
+            self.err_N[f] = where(now, zero, self.err_N[f])
+            self.cross[f] = [where(now, zero, Cj) for Cj in self.cross[f]]
         self._event(k, _CAM_RESEEDED, now, f)
 
     def _initial_log(self):

@@ -1,0 +1,398 @@
+"""The float kernels of :mod:`lfteach.kernels` for a batch of runs: the same lines, one number per run.
+
+:mod:`lfteach.kernels` writes the 3-state EKF of one robot out entry by entry,
+on Python floats, because numpy's fixed cost per call dominates on 3x3
+matrices. A Monte Carlo batch (:mod:`lfteach.montecarlo`) has the opposite
+problem: a thousand runs, the same tiny matrices in each. numpy's stacked
+``@`` on ``(1000, 3, 3)`` arrays runs a generic loop over tiny matrices (about
+30 us a product, as long as some fifty element-wise operations on 1000
+numbers), and a step of the batch spent most of its time in such calls and in
+the bookkeeping around them.
+
+This module takes the kernels' layout and gives each *entry* a row of numbers,
+one per run: a pose is a tuple ``(x, y, theta)`` of ``(B,)`` arrays, a
+covariance a tuple of 9 ``(B,)`` arrays, row-major, exactly as the kernels hold
+9 floats. The arithmetic is the kernels' own, line for line, so every run of
+a batch computes the same numbers as :mod:`lfteach.simulate` does for it alone
+(``tests/test_batchkernels.py`` holds each function equal to its float kernel
+row by row, and ``tests/test_montecarlo.py`` a whole run to ``simulate``).
+The kernels that are arithmetic only (:func:`lfteach.kernels.mm3`,
+:func:`lfteach.kernels.error_transition`, :func:`lfteach.kernels.cross_predict`,
+:func:`lfteach.kernels.cross_update`) take such tuples as they are and are not
+repeated here.
+
+What differs is how a run is rejected: where a kernel returns early (a
+singular ``S``, a gated NIS, a non-finite result), these compute every row
+and keep the prior wherever the kernel would have returned it, with an
+``accepted`` mask. The inputs are not checked: :mod:`lfteach.montecarlo`
+checks the scenario once, and these run a thousand times per batch.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from lfteach.angles import wrap_angle
+from lfteach.kernels import CROSS_LIMIT, MIN_CAMERA_RANGE, cross_update, error_transition
+
+__all__ = [
+    "RowUpdate",
+    "camera_consider_update",
+    "cross_limit",
+    "encoder_predict",
+    "from_rows",
+    "gps_update",
+    "rows",
+    "where",
+]
+
+_I9 = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+
+
+class RowUpdate(NamedTuple):
+    """An update of every run: :class:`lfteach.kernels.KernelUpdate` with one number per run.
+
+    Attributes
+    ----------
+    x, P : tuples of 3 and 9 arrays (B,)
+        The posterior where ``accepted``, the prior elsewhere.
+    nis : ndarray (B,)
+        ``y^T S^-1 y``; NaN where nothing was fused (no reading, no geometry, singular ``S``).
+    accepted : ndarray of bool (B,)
+    K : tuple of 6 arrays (B,)
+        The gain, row-major 3x2 (meaningful where ``accepted``).
+    """
+
+    x: tuple
+    P: tuple
+    nis: np.ndarray
+    accepted: np.ndarray
+    K: tuple
+
+
+def rows(a: np.ndarray) -> tuple:
+    """A stack ``(B, ...)`` as the tuple of its entries, row-major, each a contiguous ``(B,)`` array.
+
+    >>> x = np.arange(6.0).reshape(2, 3)        # two runs' poses
+    >>> rows(x)[2]                               # every run's heading
+    array([2., 5.])
+    """
+    B = a.shape[0]
+    return tuple(a.reshape(B, -1).T.copy())
+
+
+def from_rows(entries, shape: tuple) -> np.ndarray:
+    """The inverse of :func:`rows`: ``(B, *shape)`` from a tuple of ``(B,)`` arrays (or numbers).
+
+    >>> from_rows((np.array([0.0, 3.0]), np.array([1.0, 4.0]), 2.0), (3,)).tolist()
+    [[0.0, 1.0, 2.0], [3.0, 4.0, 2.0]]
+    """
+    B = max(np.shape(e)[0] for e in entries if np.ndim(e))
+    out = np.empty((len(entries), B))
+    for i, e in enumerate(entries):
+        out[i] = e
+    return out.T.reshape(B, *shape)
+
+
+def where(mask: np.ndarray, new: tuple, old: tuple) -> tuple:
+    """Entry by entry, ``new`` where ``mask`` and ``old`` elsewhere (a shortcut when all or none)."""
+    if mask.all():
+        return tuple(new)
+    if not mask.any():
+        return tuple(old)
+    return tuple(np.where(mask, a, b) for a, b in zip(new, old, strict=True))
+
+
+# --------------------------------------------------------------------- prediction
+def encoder_predict(x, P, omega_l, omega_r, dt: float, wheel_radius: float, wheel_base: float,
+                    encoder_var, Q0):
+    """:func:`lfteach.kernels.encoder_predict` for every run (one encoder variance for both wheels).
+
+    Parameters
+    ----------
+    x, P : tuples of 3 and 9 arrays (B,)
+        The prior.
+    omega_l, omega_r : ndarray (B,)
+        The held encoder readings, rad/s.
+    dt, wheel_radius, wheel_base : float
+    encoder_var : ndarray (B,) or float
+        Each run's encoder variance (inflated where the encoders are faulty), (rad/s)^2.
+    Q0 : tuple of 9 floats
+        The model error added at every step.
+
+    Returns
+    -------
+    x, P : tuples
+        The prediction.
+    v, omega : ndarray (B,)
+        The body velocities of Eq. (1).
+    F : tuple of 9 arrays (B,) or floats
+        The motion Jacobian at the prior, ``(1, 0, a, 0, 1, b, 0, 0, 1)``.
+    """
+    px, py, th = x
+    p00, p01, p02, _, p11, p12, _, _, p22 = P
+    q00, q01, q02, _, q11, q12, _, _, q22 = Q0
+    r, b = wheel_radius, wheel_base
+    var_l = var_r = encoder_var
+    v = r * (omega_l + omega_r) / 2.0
+    omega = r * (omega_r - omega_l) / b
+    c = np.cos(th)
+    s = np.sin(th)
+    g = dt * (r / 2.0)
+    h = dt * (r / b)
+    sum_var = var_l + var_r
+    cg, sg = c * g, s * g
+    # V M V^T + Q0 (kernels.encoder_predict)
+    q00 = cg * cg * sum_var + q00
+    q01 = cg * sg * sum_var + q01
+    q02 = cg * h * (var_r - var_l) + q02
+    q11 = sg * sg * sum_var + q11
+    q12 = sg * h * (var_r - var_l) + q12
+    q22 = h * h * sum_var + q22
+    # Eq. (2) and F P F^T + Q (kernels.unicycle_predict)
+    x_new = (px + v * c * dt, py + v * s * dt, wrap_angle(th + omega * dt))
+    vdt = v * dt
+    a = -vdt * s
+    bb = vdt * c
+    n02 = p02 + a * p22
+    n12 = p12 + bb * p22
+    n00 = p00 + a * p02 + a * n02 + q00
+    n01 = p01 + a * p12 + bb * n02 + q01
+    n11 = p11 + bb * p12 + bb * n12 + q11
+    n02 = n02 + q02
+    n12 = n12 + q12
+    n22 = p22 + q22
+    F = (1.0, 0.0, a, 0.0, 1.0, bb, 0.0, 0.0, 1.0)
+    return x_new, (n00, n01, n02, n01, n11, n12, n02, n12, n22), v, omega, F
+
+
+# --------------------------------------------------------------------- updates
+def _finish(x, P, x_new, n, nis, ok, K) -> RowUpdate:
+    """Keep the prior wherever the kernel would have (gated, singular, not finite)."""
+    n00, n01, n02, n11, n12, n22 = n
+    finite = np.isfinite(x_new[0] + x_new[1] + x_new[2] + n00 + n01 + n02 + n11 + n12 + n22)
+    acc = ok & finite
+    P_new = (n00, n01, n02, n01, n11, n12, n02, n12, n22)
+    return RowUpdate(where(acc, x_new, x), where(acc, P_new, P), nis, acc, K)
+
+
+def _joseph(x, P, y0, y1, h, r, k):
+    """Eqs. (12)-(13) of :func:`lfteach.kernels.update2`: the mean, and the Joseph form's upper triangle."""
+    px, py, th = x
+    p00, p01, p02, _, p11, p12, _, _, p22 = P
+    h00, h01, h02, h10, h11, h12 = h
+    r00, r01, r11 = r
+    k00, k01, k10, k11, k20, k21 = k
+    x_new = (px + k00 * y0 + k01 * y1, py + k10 * y0 + k11 * y1, wrap_angle(th + k20 * y0 + k21 * y1))
+    A00, A01, A02 = 1.0 - (k00 * h00 + k01 * h10), -(k00 * h01 + k01 * h11), -(k00 * h02 + k01 * h12)
+    A10, A11, A12 = -(k10 * h00 + k11 * h10), 1.0 - (k10 * h01 + k11 * h11), -(k10 * h02 + k11 * h12)
+    A20, A21, A22 = -(k20 * h00 + k21 * h10), -(k20 * h01 + k21 * h11), 1.0 - (k20 * h02 + k21 * h12)
+    m00 = A00 * p00 + A01 * p01 + A02 * p02
+    m01 = A00 * p01 + A01 * p11 + A02 * p12
+    m02 = A00 * p02 + A01 * p12 + A02 * p22
+    m10 = A10 * p00 + A11 * p01 + A12 * p02
+    m11 = A10 * p01 + A11 * p11 + A12 * p12
+    m12 = A10 * p02 + A11 * p12 + A12 * p22
+    m20 = A20 * p00 + A21 * p01 + A22 * p02
+    m21 = A20 * p01 + A21 * p11 + A22 * p12
+    m22 = A20 * p02 + A21 * p12 + A22 * p22
+    g00, g01 = k00 * r00 + k01 * r01, k00 * r01 + k01 * r11
+    g10, g11 = k10 * r00 + k11 * r01, k10 * r01 + k11 * r11
+    g20, g21 = k20 * r00 + k21 * r01, k20 * r01 + k21 * r11
+    n00 = m00 * A00 + m01 * A01 + m02 * A02 + g00 * k00 + g01 * k01
+    n01 = m00 * A10 + m01 * A11 + m02 * A12 + g00 * k10 + g01 * k11
+    n02 = m00 * A20 + m01 * A21 + m02 * A22 + g00 * k20 + g01 * k21
+    n11 = m10 * A10 + m11 * A11 + m12 * A12 + g10 * k10 + g11 * k11
+    n12 = m10 * A20 + m11 * A21 + m12 * A22 + g10 * k20 + g11 * k21
+    n22 = m20 * A20 + m21 * A21 + m22 * A22 + g20 * k20 + g21 * k21
+    return x_new, (n00, n01, n02, n11, n12, n22)
+
+
+def update2(x, P, y, H, R, gate: float = np.inf, fuse=None) -> RowUpdate:
+    """:func:`lfteach.kernels.update2` for every run: Eqs. (9)-(13), Joseph form (erratum 5).
+
+    ``fuse`` (B,) bool, optional: the runs that have a reading; the others keep their prior
+    with a NaN NIS, as do runs whose ``y`` is not finite.
+    """
+    p00, p01, p02, _, p11, p12, _, _, p22 = P
+    y0, y1 = y
+    h00, h01, h02, h10, h11, h12 = H
+    r00, r01, r11 = R
+    with np.errstate(all="ignore"):
+        a0 = p00 * h00 + p01 * h01 + p02 * h02
+        a1 = p01 * h00 + p11 * h01 + p12 * h02
+        a2 = p02 * h00 + p12 * h01 + p22 * h02
+        b0 = p00 * h10 + p01 * h11 + p02 * h12
+        b1 = p01 * h10 + p11 * h11 + p12 * h12
+        b2 = p02 * h10 + p12 * h11 + p22 * h12
+        S00 = h00 * a0 + h01 * a1 + h02 * a2 + r00
+        S01 = h00 * b0 + h01 * b1 + h02 * b2 + r01
+        S11 = h10 * b0 + h11 * b1 + h12 * b2 + r11
+        det = S00 * S11 - S01 * S01
+        i00, i01, i11 = S11 / det, -S01 / det, S00 / det
+        nis = y0 * (i00 * y0 + i01 * y1) + y1 * (i01 * y0 + i11 * y1)
+        k = (a0 * i00 + b0 * i01, a0 * i01 + b0 * i11,
+             a1 * i00 + b1 * i01, a1 * i01 + b1 * i11,
+             a2 * i00 + b2 * i01, a2 * i01 + b2 * i11)
+        x_new, n = _joseph(x, P, y0, y1, H, R, k)
+        good = det > 0.0
+        if fuse is not None:
+            good = good & fuse
+        nis = np.where(good & np.isfinite(y0) & np.isfinite(y1), nis, np.nan)
+        ok = good & (nis <= gate) & (nis != np.inf)
+        return _finish(x, P, x_new, n, nis, ok, k)
+
+
+def gps_update(x, P, z, R, gate: float = np.inf, fuse=None) -> RowUpdate:
+    """:func:`lfteach.kernels.gps_update` for every run, for whole fixes (``fuse``: the runs with one).
+
+    ``H = [[1, 0, 0], [0, 1, 0]]`` multiplied out, Joseph form; a run without a fix
+    keeps its prior with a NaN NIS. (The batch never fuses a fix with one axis
+    missing: the GPS validity check rejects it whole.)
+    """
+    px, py, th = x
+    p00, p01, p02, _, p11, p12, _, _, p22 = P
+    z0, z1 = z
+    r00, r01, r11 = R
+    with np.errstate(all="ignore"):
+        y0, y1 = z0 - px, z1 - py
+        S00, S01, S11 = p00 + r00, p01 + r01, p11 + r11
+        det = S00 * S11 - S01 * S01
+        i00, i01, i11 = S11 / det, -S01 / det, S00 / det
+        nis = y0 * (i00 * y0 + i01 * y1) + y1 * (i01 * y0 + i11 * y1)
+        k00, k01 = p00 * i00 + p01 * i01, p00 * i01 + p01 * i11
+        k10, k11 = p01 * i00 + p11 * i01, p01 * i01 + p11 * i11
+        k20, k21 = p02 * i00 + p12 * i01, p02 * i01 + p12 * i11
+        x_new = (px + k00 * y0 + k01 * y1, py + k10 * y0 + k11 * y1, wrap_angle(th + k20 * y0 + k21 * y1))
+        A00, A11 = 1.0 - k00, 1.0 - k11
+        m00, m01, m02 = A00 * p00 - k01 * p01, A00 * p01 - k01 * p11, A00 * p02 - k01 * p12
+        m10, m11, m12 = A11 * p01 - k10 * p00, A11 * p11 - k10 * p01, A11 * p12 - k10 * p02
+        m20, m21, m22 = p02 - k20 * p00 - k21 * p01, p12 - k20 * p01 - k21 * p11, p22 - k20 * p02 - k21 * p12
+        g00, g01 = k00 * r00 + k01 * r01, k00 * r01 + k01 * r11
+        g10, g11 = k10 * r00 + k11 * r01, k10 * r01 + k11 * r11
+        g20, g21 = k20 * r00 + k21 * r01, k20 * r01 + k21 * r11
+        n00 = m00 * A00 - m01 * k01 + g00 * k00 + g01 * k01
+        n01 = m01 * A11 - m00 * k10 + g00 * k10 + g01 * k11
+        n02 = m02 - m00 * k20 - m01 * k21 + g00 * k20 + g01 * k21
+        n11 = m11 * A11 - m10 * k10 + g10 * k10 + g11 * k11
+        n12 = m12 - m10 * k20 - m11 * k21 + g10 * k20 + g11 * k21
+        n22 = m22 - m20 * k20 - m21 * k21 + g20 * k20 + g21 * k21
+        good = det > 0.0
+        if fuse is not None:
+            good = good & fuse
+        nis = np.where(good, nis, np.nan)
+        ok = good & (nis <= gate) & (nis != np.inf)
+        return _finish(x, P, x_new, (n00, n01, n02, n11, n12, n22), nis, ok,
+                       (k00, k01, k10, k11, k20, k21))
+
+
+def _inv_sym3(p00, p01, p02, p11, p12, p22):
+    """:func:`lfteach.kernels._inv_sym3` for every run, and where ``P`` is positive definite."""
+    a00, a01, a02 = p11 * p22 - p12 * p12, p02 * p12 - p01 * p22, p01 * p12 - p02 * p11
+    a11, a12, a22 = p00 * p22 - p02 * p02, p01 * p02 - p00 * p12, p00 * p11 - p01 * p01
+    det = p00 * a00 + p01 * a01 + p02 * a02
+    return (a00 / det, a01 / det, a02 / det, a11 / det, a12 / det, a22 / det), det > 0.0
+
+
+def camera_consider_update(x, P, z, leader_xy, R, leader_P, C, gate: float = np.inf, fuse=None):
+    """:func:`lfteach.kernels.camera_consider_update` for every run.
+
+    Parameters
+    ----------
+    x, P : tuples of 3 and 9 arrays (B,)
+        The followers' priors.
+    z : pair of arrays (B,)
+        The readings ``(d, alpha)``.
+    leader_xy : pair of arrays (B,)
+        The predecessors' broadcast positions.
+    R : pair of floats
+        ``(sigma_d^2, sigma_alpha^2)``.
+    leader_P, C : tuples of 9 arrays (B,)
+        The predecessors' covariances and the cross-covariances ``E[e_f e_l^T]``.
+    gate : float
+        Chi-square threshold for 2 degrees of freedom.
+    fuse : ndarray of bool (B,), optional
+        The runs that fuse a reading (a fresh broadcast, a valid reading).
+
+    Returns
+    -------
+    update : RowUpdate
+    C, A, KJ : tuples of 9 arrays (B,)
+        ``C'``, ``I - K H`` and ``K J`` where accepted; ``C``, the identity and zero elsewhere.
+    """
+    px, py, th = x
+    z0, z1 = z
+    lx, ly = leader_xy
+    sd2, sa2 = R
+    p00, p01, p02, _, p11, p12, _, _, p22 = P
+    l00, l01, _, _, l11, _, _, _, _ = leader_P
+    c00, c01, _, c10, c11, _, c20, c21, _ = C
+    with np.errstate(all="ignore"):
+        # kernels._camera_geometry: Eqs. (14)-(21), errata 1 and 4
+        dx, dy = lx - px, ly - py
+        q = dx * dx + dy * dy
+        d = np.sqrt(q)
+        geometry = (d >= MIN_CAMERA_RANGE) & (d < np.inf) & np.isfinite(z0) & np.isfinite(z1)
+        alpha = wrap_angle(np.arctan2(dy, dx) - th)
+        y = (z0 - d, wrap_angle(z1 - alpha))
+        H = (-dx / d, -dy / d, 0.0, dy / q, -dx / q, -1.0)
+        # kernels.camera_consider_update
+        (a00, a01, a02, a11, a12, a22), pd = _inv_sym3(p00, p01, p02, p11, p12, p22)
+        g00 = c00 * a00 + c10 * a01 + c20 * a02
+        g01 = c00 * a01 + c10 * a11 + c20 * a12
+        g02 = c00 * a02 + c10 * a12 + c20 * a22
+        g10 = c01 * a00 + c11 * a01 + c21 * a02
+        g11 = c01 * a01 + c11 * a11 + c21 * a12
+        g12 = c01 * a02 + c11 * a12 + c21 * a22
+        j00, j01, j10, j11 = -H[0], -H[1], -H[3], -H[4]
+        He = (H[0] + j00 * g00 + j01 * g10, H[1] + j00 * g01 + j01 * g11, H[2] + j00 * g02 + j01 * g12,
+              H[3] + j10 * g00 + j11 * g10, H[4] + j10 * g01 + j11 * g11, H[5] + j10 * g02 + j11 * g12)
+        x00 = l00 - (g00 * c00 + g01 * c10 + g02 * c20)
+        x01 = l01 - (g00 * c01 + g01 * c11 + g02 * c21)
+        x11 = l11 - (g10 * c01 + g11 * c11 + g12 * c21)
+        u0, u1 = j00 * x00 + j01 * x01, j00 * x01 + j01 * x11
+        w0, w1 = j10 * x00 + j11 * x01, j10 * x01 + j11 * x11
+        R_eff = (sd2 + u0 * j00 + u1 * j01, u0 * j10 + u1 * j11, sa2 + w0 * j10 + w1 * j11)
+    ok = geometry & pd
+    if fuse is not None:
+        ok = ok & fuse
+    u = update2(x, P, y, He, R_eff, gate, fuse=ok)
+    acc = u.accepted
+    with np.errstate(all="ignore"):
+        A = error_transition(u.K, H)
+        k00, k01, k10, k11, k20, k21 = u.K
+        KJ = (k00 * j00 + k01 * j10, k00 * j01 + k01 * j11, 0.0,
+              k10 * j00 + k11 * j10, k10 * j01 + k11 * j11, 0.0,
+              k20 * j00 + k21 * j10, k20 * j01 + k21 * j11, 0.0)
+        C_new = cross_update(A, KJ, (C,), (), leader_P)[0]
+    zero = (0.0,) * 9
+    return u, where(acc, C_new, C), where(acc, A, _I9), where(acc, KJ, zero)
+
+
+def cross_limit(C, P, leader_P) -> tuple:
+    """:func:`lfteach.kernels.cross_limit` for every run: ``C`` scaled down where it claims too much."""
+    p00, p01, p02, _, p11, p12, _, _, p22 = P
+    c00, c01, _, c10, c11, _, c20, c21, _ = C
+    l00, l01, l11 = leader_P[0], leader_P[1], leader_P[4]
+    with np.errstate(all="ignore"):
+        (a00, a01, a02, a11, a12, a22), pd = _inv_sym3(p00, p01, p02, p11, p12, p22)
+        u0 = a00 * c00 + a01 * c10 + a02 * c20
+        u1 = a01 * c00 + a11 * c10 + a12 * c20
+        u2 = a02 * c00 + a12 * c10 + a22 * c20
+        v0 = a00 * c01 + a01 * c11 + a02 * c21
+        v1 = a01 * c01 + a11 * c11 + a12 * c21
+        v2 = a02 * c01 + a12 * c11 + a22 * c21
+        y00 = c00 * u0 + c10 * u1 + c20 * u2
+        y01 = c00 * v0 + c10 * v1 + c20 * v2
+        y11 = c01 * v0 + c11 * v1 + c21 * v2
+        a = l00 * l11 - l01 * l01
+        b = y00 * l11 + y11 * l00 - 2.0 * y01 * l01
+        c = y00 * y11 - y01 * y01
+        lam = (b + np.sqrt(np.maximum(b * b - 4.0 * a * c, 0.0))) / (2.0 * a)
+        scale = pd & (a > 0.0) & (lam > CROSS_LIMIT)
+        if not scale.any():
+            return tuple(C)
+        g = np.where(scale, np.sqrt(CROSS_LIMIT / np.where(scale, lam, 1.0)), 1.0)
+    return tuple(g * v for v in C)
