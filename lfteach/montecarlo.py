@@ -730,7 +730,8 @@ class _Batch:
         var = np.where(self.enc_fault, self.enc_var * ENCODER_FAULT_INFLATION, self.enc_var)
         w = held.value.transpose(2, 1, 0).reshape(2, R * B)
         x, P, v, omega, F = encoder_predict(
-            rows(self.x.transpose(1, 0, 2).reshape(R * B, 3)), rows(self.P.transpose(1, 0, 2, 3).reshape(R * B, 9)),
+            rows(self.x.transpose(1, 0, 2).reshape(R * B, 3)),
+            rows(self.P.transpose(1, 0, 2, 3).reshape(R * B, 9)),
             w[0], w[1], dt,
             rob.wheel_radius, rob.wheel_base, var.T.reshape(-1), self.Q0_rows,
         )

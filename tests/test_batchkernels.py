@@ -48,7 +48,8 @@ def test_encoder_predict_is_the_kernel_in_every_run(rng):
     w = rng.uniform(-12, 12, (B, 2))
     var = np.where(rng.random(B) < 0.2, 2.5e-3 * 1000, 2.5e-3)
     Q0 = tuple(np.diag([1e-6, 1e-6, 2.5e-7]).ravel().tolist())
-    xb, Pb, v, omega, F = bk.encoder_predict(bk.rows(x), bk.rows(P), w[:, 0], w[:, 1], 0.1, 0.05, 0.3, var, Q0)
+    xb, Pb, v, omega, F = bk.encoder_predict(bk.rows(x), bk.rows(P), w[:, 0], w[:, 1], 0.1, 0.05, 0.3,
+                                             var, Q0)
     for i in range(B):
         xs, Ps = kernels.encoder_predict(tuple(x[i]), tuple(P[i].ravel()), w[i, 0], w[i, 1], 0.1, 0.05, 0.3,
                                          float(var[i]), Q0)
@@ -140,4 +141,5 @@ def test_rows_round_trip_and_where_shortcuts(rng):
     assert bk.where(np.ones(7, bool), r, other) == r
     assert bk.where(np.zeros(7, bool), r, other) == other
     m = np.arange(7) % 2 == 0
-    np.testing.assert_array_equal(bk.from_rows(bk.where(m, r, other), (3, 3)), np.where(m[:, None, None], P, P * 2))
+    np.testing.assert_array_equal(bk.from_rows(bk.where(m, r, other), (3, 3)),
+                                  np.where(m[:, None, None], P, P * 2))
