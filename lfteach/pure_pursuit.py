@@ -232,10 +232,13 @@ def _path_arrays(path: Path):
 
 @functools.lru_cache(maxsize=32)
 def _path_segment_rows(path: Path) -> np.ndarray:
-    """The six segment columns of :func:`_path_arrays` as rows of one (6, 2 n) array, each padded with
+    """The six segment columns of :func:`_path_arrays`, then the midpoints' x, y and the half
+    lengths, as rows of one (9, 2 n) array, each padded with
     as many copies of the last segment as there are segments: ``rows[:, i : i + w]`` is then the
     window of ``w`` segments from ``i``, clamped at the end, for any ``i`` and ``w`` up to ``n``."""
     seg = _path_arrays(path)[3]
+    ax, ay, dx, dy, n = seg[:5]
+    seg = np.concatenate([seg, [ax + dx / 2.0, ay + dy / 2.0, n / 2.0]])  # + midpoints, half lengths
     rows = np.concatenate([seg, np.repeat(seg[:, -1:], seg.shape[1], axis=1)], axis=1)
     rows.flags.writeable = False  # cached: shared by every call
     return rows
@@ -246,24 +249,23 @@ def _first_true(mask: np.ndarray) -> np.ndarray:
     return np.where(mask.any(axis=-1), mask.argmax(axis=-1), mask.shape[-1])
 
 
-def _lookahead_batch(path: Path, px, py, L: float, s0, window: float):
-    """:func:`_lookahead` for B robots at once: the same search and formulas, as arrays (B,)."""
-    xs, ys, cum, (sax, say, sdx, sdy, sn, sc) = _path_arrays(path)
-    length = path.length
-    n_seg, n_pts = sn.size, xs.size
-    B = px.shape[0]
-    rows = np.arange(B)
-    # the projection on the window [lo, hi]: every overlapping segment at once (_project)
-    lo = np.minimum(np.maximum(s0, 0.0), length)
-    hi = np.minimum(np.maximum(s0 + window, 0.0), length)
-    i0 = np.minimum(np.searchsorted(cum[1:], lo, side="left"), n_seg - 1)
-    i1 = np.maximum(np.searchsorted(cum[:n_seg], hi, side="right") - 1, i0)
-    width = int((i1 - i0).max()) + 1 if B else 1
-    inside = np.arange(width) <= (i1 - i0)[:, None]
+@functools.lru_cache(maxsize=256)
+def _windows(path: Path, first: int, stop: int, width: int) -> np.ndarray:
+    """Rows ``first:stop`` of :func:`_path_segment_rows` as windows of ``width`` columns: a read-only
+    view ``(stop - first, columns - width + 1, width)``, cached (``sliding_window_view`` checks its
+    arguments at a cost larger than the arithmetic it serves here)."""
+    return np.lib.stride_tricks.sliding_window_view(_path_segment_rows(path)[first:stop], width, axis=1)
+
+
+def _project_batch(path, i0, width, inside, px, py, lo, hi):
+    """The window search of :func:`_project` for B robots over segments ``i0 .. i0 + width - 1``.
+
+    Returns the squared distance to the closest point of each robot's window and that point's
+    arc length (the first of equally close points, as the loop).
+    """
     # segments i0 .. i0 + width - 1 of each row (the last one repeated past the end): whole
     # windows of the padded columns, all six gathered by one index, (6, B, width)
-    windows = np.lib.stride_tricks.sliding_window_view(_path_segment_rows(path), width, axis=1)
-    ax, ay, dx, dy, n, c = windows[:, i0]
+    ax, ay, dx, dy, n, c = np.take(_windows(path, 0, 6, width), i0, axis=1)  # contiguous, unlike [:, i0]
     pxc, pyc = px[:, None], py[:, None]
     # the same operations as _project, in place (no temporaries of shape (B, width) per step)
     ex, ey = pxc - ax, pyc - ay
@@ -288,7 +290,49 @@ def _lookahead_batch(path: Path, px, py, L: float, s0, window: float):
     np.multiply(ey, ey, out=ey)
     d2 += ey
     d2[~inside] = np.inf
-    s_p = s[rows, d2.argmin(axis=1)]  # the first of equally close points, as the loop
+    j = d2.argmin(axis=1)
+    rows = np.arange(px.shape[0])
+    return d2[rows, j], s[rows, j]
+
+
+#: Segments the batch projection searches first (a robot is near the start of its window).
+_BAND = 6
+
+
+def _lookahead_batch(path: Path, px, py, L: float, s0, window: float):
+    """:func:`_lookahead` for B robots at once: the same search and formulas, as arrays (B,)."""
+    xs, ys, cum, (sax, say, sdx, sdy, sn, sc) = _path_arrays(path)
+    length = path.length
+    n_seg, n_pts = sn.size, xs.size
+    B = px.shape[0]
+    # the projection on the window [lo, hi]: every overlapping segment at once (_project)
+    lo = np.minimum(np.maximum(s0, 0.0), length)
+    hi = np.minimum(np.maximum(s0 + window, 0.0), length)
+    i0 = np.minimum(np.searchsorted(cum[1:], lo, side="left"), n_seg - 1)
+    i1 = np.maximum(np.searchsorted(cum[:n_seg], hi, side="right") - 1, i0)
+    width = int((i1 - i0).max()) + 1 if B else 1
+    inside = np.arange(width) <= (i1 - i0)[:, None]
+    if width <= _BAND:
+        _, s_p = _project_batch(path, i0, width, inside, px, py, lo, hi)
+    else:
+        # The first few segments of a window hold its projection almost always (the window starts
+        # at the last one). A segment further on is left out only where it cannot be as close: no
+        # point of it is nearer than its midpoint's distance less half its length, and that bound
+        # must beat the best distance by far more than round-off. The other rows search their whole
+        # window, so every row gets the whole search's answer.
+        d2, s_p = _project_batch(path, i0, _BAND, inside[:, :_BAND], px, py, lo, hi)
+        mx, my, half = np.take(_windows(path, 6, 9, width - _BAND), i0 + _BAND, axis=1)
+        reach = np.sqrt(d2) * (1.0 + 1e-9) + 1e-9
+        ex, ey = mx - px[:, None], my - py[:, None]
+        np.multiply(ex, ex, out=ex)
+        np.multiply(ey, ey, out=ey)
+        ex += ey
+        half += reach[:, None]
+        np.multiply(half, half, out=half)
+        maybe = ((ex <= half) & inside[:, _BAND:]).any(axis=1)
+        if maybe.any():
+            r = np.flatnonzero(maybe)
+            _, s_p[r] = _project_batch(path, i0[r], width, inside[r], px[r], py[r], lo[r], hi[r])
     # the projection's point (Path.point_at)
     i = np.minimum(np.maximum(np.searchsorted(cum, s_p, side="right") - 1, 0), n_seg - 1)
     t = (s_p - sc[i]) / sn[i]
@@ -797,7 +841,7 @@ def _pure_pursuit_batch(path, pose, progress, lookahead, speed, wheel_radius, wh
     tol = check_positive("goal_tolerance", goal_tolerance)
     window = 3.0 * L if search_window is None else check_positive("search_window", search_window)
     s0 = np.minimum(np.broadcast_to(prog, (B,)), path.length)
-    px, py, th = x[:, 0], x[:, 1], x[:, 2]
+    px, py, th = (np.ascontiguousarray(x[:, i]) for i in range(3))  # rows of a (B, 3): strided views
     tx, ty, s_p, _, at_end = _lookahead_batch(path, px, py, L, s0, window)
     c, s = np.cos(th), np.sin(th)
     dx, dy = tx - px, ty - py

@@ -517,9 +517,21 @@ def test_pure_pursuit_step_equals_the_array_composition(name):
 
 
 @pytest.mark.parametrize("make", [figure_eight, lane_change, straight])
-def test_batch_step_equals_one_step_per_robot(make):
+def test_batch_step_equals_one_step_per_robot(make, monkeypatch):
     # poses near the path, far off it, facing backwards, near the end; progress anywhere
     path = make()
+    # the batch searches the first segments of each window, then the whole window only for the
+    # robots whose answer might lie further on: count both, so both are held to the loop
+    import lfteach.pure_pursuit as pp
+
+    searched = {"band": 0, "whole": 0}
+    project = pp._project_batch
+
+    def counting(path_, i0, width, *args):
+        searched["band" if width == pp._BAND else "whole"] += len(i0)
+        return project(path_, i0, width, *args)
+
+    monkeypatch.setattr(pp, "_project_batch", counting)
     rng = np.random.default_rng(21)
     B = 300
     s = rng.uniform(0.0, path.length, B)
@@ -547,6 +559,10 @@ def test_batch_step_equals_one_step_per_robot(make):
         seen.add(("saturated", abs(one.v) < 1.4 and not one.at_end))
     # every branch met at least once
     assert {("at_end", True), ("done", True), ("behind", True), ("saturated", True)} <= seen
+    if make is straight:   # a handful of segments: every window fits in the first search
+        assert searched == {"band": 0, "whole": B}
+    else:
+        assert searched["band"] == B and 0 < searched["whole"] < B, searched
 
 
 def test_batch_step_refuses_bad_input_by_name():
