@@ -40,6 +40,7 @@ from lfteach.kernels import CROSS_LIMIT, MIN_CAMERA_RANGE, cross_update, error_t
 __all__ = [
     "RowUpdate",
     "camera_consider_update",
+    "choice",
     "cross_limit",
     "encoder_predict",
     "from_rows",
@@ -96,12 +97,28 @@ def from_rows(entries, shape: tuple) -> np.ndarray:
     return out.T.reshape(B, *shape)
 
 
-def where(mask: np.ndarray, new: tuple, old: tuple) -> tuple:
-    """Entry by entry, ``new`` where ``mask`` and ``old`` elsewhere (a shortcut when all or none)."""
+def choice(mask: np.ndarray):
+    """``mask`` as :func:`where` takes it fastest: True if all of it is, False if none is, else itself.
+
+    For a mask that selects several tuples: the two reductions are then done once.
+    """
     if mask.all():
-        return tuple(new)
+        return True
     if not mask.any():
-        return tuple(old)
+        return False
+    return mask
+
+
+def where(mask, new: tuple, old: tuple) -> tuple:
+    """Entry by entry, ``new`` where ``mask`` and ``old`` elsewhere.
+
+    ``mask`` is a boolean array (B,), or what :func:`choice` made of one.
+    """
+    if mask is True or mask is False:
+        return tuple(new if mask else old)
+    mask = choice(mask)
+    if mask is True or mask is False:
+        return tuple(new if mask else old)
     return tuple(np.where(mask, a, b) for a, b in zip(new, old, strict=True))
 
 
@@ -175,7 +192,8 @@ def _finish(x, P, x_new, n, nis, ok, K) -> RowUpdate:
     finite = np.isfinite(x_new[0] + x_new[1] + x_new[2] + n00 + n01 + n02 + n11 + n12 + n22)
     acc = ok & finite
     P_new = (n00, n01, n02, n01, n11, n12, n02, n12, n22)
-    return RowUpdate(where(acc, x_new, x), where(acc, P_new, P), nis, acc, K)
+    keep = choice(acc)
+    return RowUpdate(where(keep, x_new, x), where(keep, P_new, P), nis, acc, K)
 
 
 def _joseph(x, P, y0, y1, h, r, k):
@@ -296,7 +314,8 @@ def _inv_sym3(p00, p01, p02, p11, p12, p22):
     return (a00 / det, a01 / det, a02 / det, a11 / det, a12 / det, a22 / det), det > 0.0
 
 
-def camera_consider_update(x, P, z, leader_xy, R, leader_P, C, gate: float = np.inf, fuse=None):
+def camera_consider_update(x, P, z, leader_xy, R, leader_P, C, gate: float = np.inf, fuse=None, *,
+                           masked: bool = True):
     """:func:`lfteach.kernels.camera_consider_update` for every run.
 
     Parameters
@@ -315,6 +334,9 @@ def camera_consider_update(x, P, z, leader_xy, R, leader_P, C, gate: float = np.
         Chi-square threshold for 2 degrees of freedom.
     fuse : ndarray of bool (B,), optional
         The runs that fuse a reading (a fresh broadcast, a valid reading).
+    masked : bool, optional
+        False: return ``C'``, ``A`` and ``K J`` as computed in every run, meaningful only where
+        accepted (for a caller that selects the accepted runs itself).
 
     Returns
     -------
@@ -367,8 +389,10 @@ def camera_consider_update(x, P, z, leader_xy, R, leader_P, C, gate: float = np.
               k10 * j00 + k11 * j10, k10 * j01 + k11 * j11, 0.0,
               k20 * j00 + k21 * j10, k20 * j01 + k21 * j11, 0.0)
         C_new = cross_update(A, KJ, (C,), (), leader_P)[0]
-    zero = (0.0,) * 9
-    return u, where(acc, C_new, C), where(acc, A, _I9), where(acc, KJ, zero)
+    if not masked:
+        return u, C_new, A, KJ
+    acc = choice(acc)
+    return u, where(acc, C_new, C), where(acc, A, _I9), where(acc, KJ, (0.0,) * 9)
 
 
 def cross_limit(C, P, leader_P) -> tuple:

@@ -54,11 +54,10 @@ from lfteach._validate import check_count
 from lfteach.angles import wrap_angle
 from lfteach.batchkernels import (
     camera_consider_update,
+    choice,
     cross_limit,
     encoder_predict,
-    from_rows,
     gps_update,
-    rows,
     where,
 )
 from lfteach.ekf import update as ekf_update
@@ -649,8 +648,11 @@ class _Batch:
         self.truth = np.broadcast_to(np.array(_initial_poses(sc)), (B, R, 3)).copy()
         x0 = self.truth + p_std * init
         x0[..., 2] = wrap_angle(x0[..., 2])
-        self.x = x0
-        self.P = np.broadcast_to(np.diag(p_std**2), (B, R, 3, 3)).copy()
+        # the estimates, stored entry by entry (the rows of lfteach.batchkernels): X[i, r] is entry i of
+        # robot r's pose in every run, PP[3 i + j, r] entry (i, j) of its covariance; x and P are
+        # (B, R, 3) and (B, R, 3, 3) views of them
+        self.X = np.ascontiguousarray(x0.transpose(2, 1, 0))
+        self.PP = np.ascontiguousarray(np.broadcast_to(np.diag(p_std**2).reshape(9, 1, 1), (9, R, B)))
         self.Q0 = np.diag([est.process_position_std**2] * 2 + [est.process_heading_std**2])
         self.Q0_rows = tuple(self.Q0.ravel().tolist())
         self.gate2 = _gate(est.gate_probability, 2)
@@ -698,6 +700,16 @@ class _Batch:
             self.log[name] = _zeros((N, B, R), dtype=np.int8)
         self.events: list[tuple] = []
 
+    @property
+    def x(self) -> np.ndarray:
+        """The estimates, (B, R, 3): a view of :attr:`X`."""
+        return self.X.transpose(2, 1, 0)
+
+    @property
+    def P(self) -> np.ndarray:
+        """The covariances, (B, R, 3, 3): a view of :attr:`PP`."""
+        return self.PP.reshape(3, 3, self.R, self.B).transpose(3, 2, 0, 1)
+
     # ------------------------------------------------------------------ helpers
     def _event(self, k: int, code: int, mask: np.ndarray, robots, values=None):
         """Record an event for every True of ``mask`` (B, len(robots)) or (B,) for one robot."""
@@ -729,14 +741,11 @@ class _Batch:
         # (kernels.encoder_predict, every robot of every run at once: rows robot-major, b + B i)
         var = np.where(self.enc_fault, self.enc_var * ENCODER_FAULT_INFLATION, self.enc_var)
         w = held.value.transpose(2, 1, 0).reshape(2, R * B)
-        x, P, v, omega, F = encoder_predict(
-            rows(self.x.transpose(1, 0, 2).reshape(R * B, 3)),
-            rows(self.P.transpose(1, 0, 2, 3).reshape(R * B, 9)),
-            w[0], w[1], dt,
-            rob.wheel_radius, rob.wheel_base, var.T.reshape(-1), self.Q0_rows,
-        )
-        self.x = from_rows(x, (3,)).reshape(R, B, 3).transpose(1, 0, 2)
-        self.P = from_rows(P, (3, 3)).reshape(R, B, 3, 3).transpose(1, 0, 2, 3)
+        x, P, v, omega, F = encoder_predict(tuple(self.X.reshape(3, R * B)), tuple(self.PP.reshape(9, R * B)),
+                                            w[0], w[1], dt, rob.wheel_radius, rob.wheel_base,
+                                            var.T.reshape(-1), self.Q0_rows)
+        self.X = np.stack(x).reshape(3, R, B)
+        self.PP = np.stack(P).reshape(9, R, B)
         self.velocity = np.stack([v, omega], axis=-1).reshape(R, B, 2).transpose(1, 0, 2)
         if self.tracked:
             zero, one = np.zeros(B), np.ones(B)
@@ -756,12 +765,11 @@ class _Batch:
             self._event(k, _GPS_INVALID, ~out & ~fix_ok, G)
             if fix_ok.any():
                 # kernels.gps_update, robot by robot (a fix is fused whole or not at all)
-                x, P = self.x[:, G].copy(), self.P[:, G].copy()
                 nis, accepted = np.full(fix_ok.shape, np.nan), np.zeros(fix_ok.shape, dtype=bool)
                 for gi, i in enumerate(G):
-                    u = gps_update(rows(x[:, gi]), rows(P[:, gi]), (zg[:, gi, 0], zg[:, gi, 1]),
+                    u = gps_update(tuple(self.X[:, i]), tuple(self.PP[:, i]), (zg[:, gi, 0], zg[:, gi, 1]),
                                    self.R_gps_rows, self.gate2, fuse=fix_ok[:, gi])
-                    x[:, gi], P[:, gi] = from_rows(u.x, (3,)), from_rows(u.P, (3, 3))
+                    self.X[:, i], self.PP[:, i] = u.x, u.P
                     nis[:, gi], accepted[:, gi] = u.nis, u.accepted
                     if self.tracked:
                         M = self.err_M[i]
@@ -771,11 +779,10 @@ class _Batch:
                 self._event(k, _GPS_GATED, gated, G, nis)
                 reseed = gated & (self.rejections >= est.reseed_after_rejections)
             else:  # no run has a fix (a scripted outage): an update would fuse nothing anywhere
-                x, P = self.x[:, G], self.P[:, G]
                 nis = np.full(fix_ok.shape, np.nan)
                 reseed = fix_ok
             if reseed.any():
-                x = x.copy()
+                x, P = self.x[:, G], self.P[:, G]  # copies
                 x[..., :2] = np.where(reseed[..., None], zg, x[..., :2])
                 Pr = P.copy()
                 Pr[..., :2, :] = 0.0
@@ -788,7 +795,7 @@ class _Batch:
                         self.err_M[i] = where(reseed[:, gi], (0.0,) * 6 + M[6:], M)
                 self.rejections = np.where(reseed, 0, self.rejections)
                 self._event(k, _GPS_RESEEDED, reseed, G)
-            self.x[:, G], self.P[:, G] = x, P
+                self.x[:, G], self.P[:, G] = x, P
             self.gps_mon, status = gps_monitor_step(self.gps_mon, t, fix_ok, sen.gps_outage_timeout,
                                                     log=False)
             gps_mode[:, G] = np.where(fix_ok, GPS_OK, np.where(status.status == "persistent", GPS_PERSISTENT,
@@ -815,7 +822,7 @@ class _Batch:
             for f in followers:
                 if self.tracked:
                     # the relay of lfteach.sim: what the predecessor broadcast, or the last one received
-                    got = link.accepted[:, f - 1]
+                    got = choice(link.accepted[:, f - 1])
                     sent = [*self.relay[f - 1], (self.err_M[f - 1], self.err_N[f - 1])]
                     self.relay[f] = [(where(got, Ms, Mo), where(got, Ns, No))
                                      for (Ms, Ns), (Mo, No) in zip(sent, self.relay[f], strict=True)]
@@ -839,25 +846,25 @@ class _Batch:
                 zf = np.where(fuse[:, None], zc, np.nan)
                 if self.tracked:
                     # kernels.cross_limit and kernels.camera_consider_update, every run at once
-                    Pf, Pl = rows(self.P[:, f]), rows(self.P[:, f - 1])
+                    Pf, Pl = tuple(self.PP[:, f]), tuple(self.PP[:, f - 1])
                     C = cross_limit(T[-1], Pf, Pl)
                     u, C_new, A, KJ = camera_consider_update(
-                        rows(self.x[:, f]), Pf, (zc[:, 0], zc[:, 1]), (lxy[:, 0], lxy[:, 1]), self.R_cam_rows,
-                        Pl, C, self.gate2, fuse=fuse)
-                    acc = u.accepted
-                    u = u._replace(x=from_rows(u.x, (3,)), P=from_rows(u.P, (3, 3)))
+                        tuple(self.X[:, f]), Pf, (zc[:, 0], zc[:, 1]), (self.X[0, f - 1], self.X[1, f - 1]),
+                        self.R_cam_rows, Pl, C, self.gate2, fuse=fuse, masked=False)
+                    self.X[:, f], self.PP[:, f] = u.x, u.P
+                    acc = choice(u.accepted)
                     # with the predecessor: from the update itself; with the robots ahead of it: crosscov
                     ahead = self.cross[f - 1]
                     new = [*(cross_update(A, KJ, T[:-1], ahead[:-1], ahead[-1]) if f > 1 else ()), C_new]
                     self.cross[f] = [where(acc, n, o) for n, o in zip(new, self.cross[f], strict=True)]
                     Mf = self.err_M[f]
                     self.err_M[f] = where(acc, mm3(A, Mf), Mf)
-                    self.err_N[f] = tuple(-v for v in KJ)  # zero where not accepted
+                    self.err_N[f] = where(acc, tuple(-v for v in KJ), (0.0,) * 9)
                 else:
                     Rm = camera_effective_noise(self.x[:, f], lxy, self.R_cam, self.P[:, f - 1, :2, :2])
                     u = ekf_update(self.x[:, f], self.P[:, f], zf, camera_model, camera_jacobian, Rm,
                                    args=(lxy,), residual=camera_residual, gate_probability=self.gate)
-                self.x[:, f], self.P[:, f] = u.x, u.P
+                    self.x[:, f], self.P[:, f] = u.x, u.P
                 nis = np.where(fuse, u.nis, np.nan)
                 cam_nis[:, f] = nis
                 self._event(k, _CAM_GATED, fuse & ~u.accepted, f, nis)
