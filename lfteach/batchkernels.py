@@ -119,7 +119,7 @@ def where(mask, new: tuple, old: tuple) -> tuple:
     mask = choice(mask)
     if mask is True or mask is False:
         return tuple(new if mask else old)
-    return tuple(np.where(mask, a, b) for a, b in zip(new, old, strict=True))
+    return tuple(a if a is b else np.where(mask, a, b) for a, b in zip(new, old, strict=True))
 
 
 # --------------------------------------------------------------------- prediction
@@ -191,9 +191,9 @@ def _finish(x, P, x_new, n, nis, ok, K) -> RowUpdate:
     n00, n01, n02, n11, n12, n22 = n
     finite = np.isfinite(x_new[0] + x_new[1] + x_new[2] + n00 + n01 + n02 + n11 + n12 + n22)
     acc = ok & finite
-    P_new = (n00, n01, n02, n01, n11, n12, n02, n12, n22)
     keep = choice(acc)
-    return RowUpdate(where(keep, x_new, x), where(keep, P_new, P), nis, acc, K)
+    q00, q01, q02, q11, q12, q22 = where(keep, n, (P[0], P[1], P[2], P[4], P[5], P[8]))
+    return RowUpdate(where(keep, x_new, x), (q00, q01, q02, q01, q11, q12, q02, q12, q22), nis, acc, K)
 
 
 def _joseph(x, P, y0, y1, h, r, k):

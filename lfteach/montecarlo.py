@@ -687,7 +687,7 @@ class _Batch:
         # the robots ahead and the (M, N) it last received for them (zero: never received)
         # (row-major 3x3 matrices as 9-tuples of (B,) rows, the layout of lfteach.batchkernels)
         self.tracked = est.cross_covariance == "tracked"
-        zero, one = np.zeros(B), np.ones(B)
+        self._zero, self._one = zero, one = np.zeros(B), np.ones(B)  # never written to
         eye = (one, zero, zero, zero, one, zero, zero, zero, one)
         self.err_M = [eye] * R
         self.err_N = [(zero,) * 9] * R
@@ -748,7 +748,7 @@ class _Batch:
         self.PP = np.stack(P).reshape(9, R, B)
         self.velocity = np.stack([v, omega], axis=-1).reshape(R, B, 2).transpose(1, 0, 2)
         if self.tracked:
-            zero, one = np.zeros(B), np.ones(B)
+            zero, one = self._zero, self._one  # the same objects every step: batchkernels.where skips them
             self.err_M = [(one, zero, F[2][i * B:(i + 1) * B], zero, one, F[5][i * B:(i + 1) * B],
                            zero, zero, one) for i in range(R)]
             self.err_N = [(zero,) * 9] * R
@@ -859,7 +859,7 @@ class _Batch:
                     self.cross[f] = [where(acc, n, o) for n, o in zip(new, self.cross[f], strict=True)]
                     Mf = self.err_M[f]
                     self.err_M[f] = where(acc, mm3(A, Mf), Mf)
-                    self.err_N[f] = where(acc, tuple(-v for v in KJ), (0.0,) * 9)
+                    self.err_N[f] = where(acc, tuple(-v for v in KJ), (self._zero,) * 9)
                 else:
                     Rm = camera_effective_noise(self.x[:, f], lxy, self.R_cam, self.P[:, f - 1, :2, :2])
                     u = ekf_update(self.x[:, f], self.P[:, f], zf, camera_model, camera_jacobian, Rm,

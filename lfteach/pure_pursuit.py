@@ -334,13 +334,13 @@ def _lookahead_batch(path: Path, px, py, L: float, s0, window: float):
             r = np.flatnonzero(maybe)
             _, s_p[r] = _project_batch(path, i0[r], width, inside[r], px[r], py[r], lo[r], hi[r])
     # the projection's point (Path.point_at)
-    i = np.minimum(np.maximum(np.searchsorted(cum, s_p, side="right") - 1, 0), n_seg - 1)
+    k0 = np.searchsorted(cum, s_p, side="right")  # the first vertex strictly after the projection
+    i = np.minimum(np.maximum(k0 - 1, 0), n_seg - 1)
     t = (s_p - sc[i]) / sn[i]
     qx, qy = sax[i] + t * sdx[i], say[i] + t * sdy[i]
     reach = np.hypot(qx - px, qy - py)
     off_path = reach >= L
     # the first vertex after the projection at or beyond L, a few vertices at a time
-    k0 = np.searchsorted(cum, s_p, side="right")
     k = np.full(B, n_pts)
     todo = ~off_path
     # A vertex whose arc length past the projection plus the robot's distance to the path is

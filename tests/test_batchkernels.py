@@ -17,7 +17,8 @@ def random_covs(rng, n, pos=(0.02, 1.0), heading=(0.005, 0.3)):
     A = rng.standard_normal((n, 3, 3))
     C = (A @ A.transpose(0, 2, 1) + 0.3 * np.eye(3)) / 3.0
     s = np.stack([rng.uniform(*pos, n), rng.uniform(*pos, n), rng.uniform(*heading, n)], axis=1)
-    return C * s[:, :, None] * s[:, None, :]
+    C = C * s[:, :, None] * s[:, None, :]
+    return (C + C.transpose(0, 2, 1)) / 2.0   # exactly symmetric, as every covariance of the batch is
 
 
 def random_cross(rng, P, Pl, share):
