@@ -10,8 +10,8 @@ It times, warm (imports and scipy's chi-square quantiles loaded first):
 * ``lfteach.simulate`` on ``--serial`` seeds, scaled to ``n_runs`` (1000
   serial runs would take minutes; each run costs the same, so the scaling is
   linear; the script says so in its output);
-* one ``lfteach.ekf.update`` call on a batch of ``n_runs`` rows (GPS and
-  camera), the part of the loop this module cannot make faster.
+* one GPS update and one camera consider update of :mod:`lfteach.batchkernels`
+  on ``n_runs`` rows, the filter's share of a step.
 
 It prints the times, the ratio (goal >= 30x), the cost per robot-step inside
 the batch (goal <= 2 us) and the memory held. Record the results, with the
@@ -32,24 +32,30 @@ import numpy as np
 from ekf_step import cpu_name
 
 import lfteach
-from lfteach import montecarlo
-from lfteach.ekf import update
-from lfteach.sensors import camera_jacobian, camera_model, camera_residual, gps_jacobian, gps_model
+from lfteach import batchkernels, montecarlo
+from lfteach.ekf import chi2_gate_threshold
 
 
-def _ekf_update_cost(B: int) -> tuple[float, float]:
+def _update_cost(B: int) -> tuple[float, float]:
+    """One GPS update and one camera consider update (with its cross-covariance limit) on B rows."""
     rng = np.random.default_rng(0)
-    x = rng.normal(size=(B, 3))
-    P = np.broadcast_to(np.eye(3) * 0.1, (B, 3, 3)).copy()
-    z = x[:, :2] + rng.normal(size=(B, 2)) * 0.1
-    gps = min(timeit.repeat(lambda: update(x, P, z, gps_model, gps_jacobian, np.eye(2) * 0.25,
-                                           gate_probability=0.9999), number=20, repeat=5)) / 20
-    lxy = x[:, :2] + 3.0
-    zc = camera_model(x, lxy) + 0.01
-    Rm = np.broadcast_to(np.eye(2) * 0.01, (B, 2, 2))
-    cam = min(timeit.repeat(lambda: update(x, P, zc, camera_model, camera_jacobian, Rm, args=(lxy,),
-                                           residual=camera_residual, gate_probability=0.9999),
-                            number=20, repeat=5)) / 20
+    x = (rng.normal(size=B), rng.normal(size=B), rng.uniform(-3.0, 3.0, B))
+    P = tuple(np.full(B, v) for v in (0.1, 0.01, 0.0, 0.01, 0.1, 0.0, 0.0, 0.0, 0.05))
+    C = tuple(0.3 * v for v in P)
+    fuse = np.ones(B, dtype=bool)
+    zg = (x[0] + rng.normal(0.0, 0.5, B), x[1] + rng.normal(0.0, 0.5, B))
+    lead = (x[0] + 3.0, x[1] + 1.0)
+    zc = (np.hypot(3.0, 1.0) + rng.normal(0.0, 0.05, B), np.arctan2(1.0, 3.0) - x[2])
+    gate = chi2_gate_threshold(0.9999, 2)
+
+    def camera():
+        Cl = batchkernels.cross_limit(C, P, P)
+        return batchkernels.camera_consider_update(x, P, zc, lead, (0.0025, 3e-4), P, Cl, gate, fuse=fuse,
+                                                   masked=False)
+
+    gps = min(timeit.repeat(lambda: batchkernels.gps_update(x, P, zg, (0.25, 0.0, 0.25), gate, fuse=fuse),
+                            number=50, repeat=5)) / 50
+    cam = min(timeit.repeat(camera, number=50, repeat=5)) / 50
     return gps, cam
 
 
@@ -97,7 +103,7 @@ def main() -> None:
     serial_one, serial_one_cpu = best["serial_one"]
     serial, serial_cpu = serial_one * args.runs, serial_one_cpu * args.runs
 
-    gps, cam = _ekf_update_cost(args.runs)
+    gps, cam = _update_cost(args.runs)
     robot_steps = args.runs * n_steps * n_robots
     print(
         f"machine: {cpu_name()}, {platform.python_implementation()} {platform.python_version()},"
@@ -117,7 +123,7 @@ def main() -> None:
           f"{loop_cpu / robot_steps * 1e6:.2f} us per robot-step; serial {serial_one_cpu * 1e3:.1f} ms/run)")
     print(f"  best of {args.rounds} alternating rounds; load average before/after: {load0} / "
           f"{os.getloadavg()[0]:.2f}")
-    print(f"  ekf.update, {args.runs} rows       gps {gps * 1e3:.2f} ms, camera {cam * 1e3:.2f} ms per call;"
+    print(f"  batchkernels, {args.runs} rows     gps {gps * 1e3:.2f} ms, camera {cam * 1e3:.2f} ms per call;"
           f" 3 calls per step = {(gps + 2 * cam) / (args.runs * n_robots) * 1e6:.2f} us per robot-step")
     print(f"  memory: pre-drawn noise and masks {noise_bytes / 2**20:.0f} MiB,"
           f" logged series {log_bytes / 2**30:.2f} GiB")

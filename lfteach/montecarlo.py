@@ -8,13 +8,16 @@ runs. :func:`run` makes them as one batch, every array carrying a leading
 runs axis:
 
 * **The same code.** The batch loop calls the library's own functions with
-  that leading axis: :func:`lfteach.ekf.predict` and :func:`lfteach.ekf.update`
-  (a run that must not fuse a measurement at a step passes NaN, which the
-  update drops), the sensor models, readers and validity checks of
-  :mod:`lfteach.sensors`, :func:`lfteach.sensors.encoder_process_noise`
-  (erratum 2, design a), :func:`lfteach.lowpass.lowpass_pose_step`, the hold,
+  that leading axis: the sensor models, readers and validity checks of
+  :mod:`lfteach.sensors`, :func:`lfteach.lowpass.lowpass_pose_step`, the hold,
   GPS and link monitors of :mod:`lfteach.outages`, :func:`lfteach.pid.distance_keeping_step`
-  and :func:`lfteach.pure_pursuit.pure_pursuit_step`. Only the loop is here;
+  and :func:`lfteach.pure_pursuit.pure_pursuit_step`. The filter is the one a
+  single run uses, :mod:`lfteach.kernels` (erratum 2 design a, the Joseph form,
+  the consider update and the cross-covariance bookkeeping of
+  :mod:`lfteach.crosscov`), with one row of numbers per run instead of one
+  float (:mod:`lfteach.batchkernels`: the same lines, tested equal run by run);
+  with ``estimator.cross_covariance = "ignored"`` the followers' camera goes
+  through :func:`lfteach.ekf.update` with the batch axis. Only the loop is here;
   :mod:`lfteach.sim` is its specification, step by step.
 * **The same random streams.** Run ``i`` of a batch seeded with ``seed`` is
   seeded with ``numpy.random.SeedSequence(seed).spawn(n_runs)[i]``. Each run's
@@ -97,7 +100,6 @@ from lfteach.scenario import Scenario, load_scenario
 from lfteach.sensors import (
     camera_effective_noise,
     camera_jacobian,
-    camera_jacobian_leader,
     camera_model,
     camera_reading_valid,
     camera_residual,
@@ -842,8 +844,6 @@ class _Batch:
                 if not fuse.any():
                     continue
                 # the predecessor's estimate, after its own update of this step, with its covariance
-                lxy = self.x[:, f - 1, :2]
-                zf = np.where(fuse[:, None], zc, np.nan)
                 if self.tracked:
                     # kernels.cross_limit and kernels.camera_consider_update, every run at once
                     Pf, Pl = tuple(self.PP[:, f]), tuple(self.PP[:, f - 1])
@@ -860,7 +860,9 @@ class _Batch:
                     Mf = self.err_M[f]
                     self.err_M[f] = where(acc, mm3(A, Mf), Mf)
                     self.err_N[f] = where(acc, tuple(-v for v in KJ), (self._zero,) * 9)
-                else:
+                else:  # erratum 6 alone: the predecessor's covariance folded into R, the generic update
+                    lxy = self.x[:, f - 1, :2]
+                    zf = np.where(fuse[:, None], zc, np.nan)
                     Rm = camera_effective_noise(self.x[:, f], lxy, self.R_cam, self.P[:, f - 1, :2, :2])
                     u = ekf_update(self.x[:, f], self.P[:, f], zf, camera_model, camera_jacobian, Rm,
                                    args=(lxy,), residual=camera_residual, gate_probability=self.gate)
@@ -990,12 +992,6 @@ class _Batch:
             event_value=value[order].astype(float),
             **{name: np.moveaxis(a, 0, 1) for name, a in self.log.items()},
         )
-
-
-def _camera_jacobian_pose(x, leader_xy) -> np.ndarray:
-    """The camera reading's Jacobian with respect to the predecessor's pose (heading column zero)."""
-    J = camera_jacobian_leader(x, leader_xy)
-    return np.concatenate([J, np.zeros((*J.shape[:-1], 1))], axis=-1)
 
 
 def _zeros(shape: tuple, dtype=float) -> np.ndarray:

@@ -83,6 +83,15 @@ def test_followers_with_gps_and_raw_controller_input_also_match(faulty):
     assert np.isfinite(res.gps_nis[:, 1:, 1:]).any()
 
 
+def test_followers_that_ignore_the_cross_covariances_also_match(faulty):
+    # erratum 6 alone: the followers' camera through the generic ekf.update with the batch axis
+    sc = faulty.with_values({"estimator": {"cross_covariance": "ignored"}})
+    res = mc.run(sc, n_runs=4, seed=8)
+    for i in (1, 3):
+        _assert_same_run(res.run(i), simulate(sc, seed=_spawned(8, 4, i)))
+    assert np.isfinite(res.camera_nis[:, 1:, 1:]).any()
+
+
 def test_a_lone_leader_runs_too():
     sc = load_scenario().with_values({"simulation": {"duration": 3.0}, "followers": {"count": 0},
                                       "faults": []})
