@@ -821,6 +821,13 @@ class _Batch:
             self._event(k, _COMM_LOST, link.event == "comm_lost", followers, link.time_since_message)
             self._event(k, _COMM_RESTORED, link.event == "comm_restored", followers, link.time_since_message)
             link_mode[:, 1:] = np.where(link.mode == "dead_reckoning", LINK_DEAD_RECKONING, LINK_OK)
+            # every follower's camera at once (the readings depend on the truth only)
+            seen = ~self.cam_off[k, 1:]
+            Z = read_camera(self.truth[:, 1:], self.truth[:, :-1, :2], noise=self.cam_noise[k][:, 1:],
+                            range_std=sen.camera_range_std, bearing_std=sen.camera_bearing_std, available=seen)
+            cam_log[:, 1:] = Z
+            Z_ok = camera_reading_valid(Z, min_range=sen.camera_min_range, max_range=sen.camera_max_range,
+                                        field_of_view=sen.camera_field_of_view)
             for f in followers:
                 if self.tracked:
                     # the relay of lfteach.sim: what the predecessor broadcast, or the last one received
@@ -830,15 +837,9 @@ class _Batch:
                                      for (Ms, Ns), (Mo, No) in zip(sent, self.relay[f], strict=True)]
                     T = cross_predict(self.err_M[f], self.cross[f], self.relay[f])
                     self.cross[f] = list(T)
-                cam_off = bool(self.cam_off[k, f])
-                zc = read_camera(self.truth[:, f], self.truth[:, f - 1, :2], noise=self.cam_noise[k][:, f],
-                                 range_std=sen.camera_range_std, bearing_std=sen.camera_bearing_std,
-                                 available=not cam_off)
-                cam_log[:, f] = zc
-                if cam_off:
+                if not seen[f - 1]:
                     continue
-                ok = camera_reading_valid(zc, min_range=sen.camera_min_range, max_range=sen.camera_max_range,
-                                          field_of_view=sen.camera_field_of_view)
+                zc, ok = Z[:, f - 1], Z_ok[:, f - 1]
                 self._event(k, _CAM_INVALID, ~ok, f)
                 fuse = ok & link.accepted[:, f - 1]  # a fresh broadcast only (erratum 6)
                 if not fuse.any():
