@@ -40,6 +40,7 @@ from lfteach.kernels import CROSS_LIMIT, MIN_CAMERA_RANGE, cross_update, error_t
 __all__ = [
     "RowUpdate",
     "camera_consider_update",
+    "camera_update",
     "choice",
     "cross_limit",
     "encoder_predict",
@@ -314,6 +315,49 @@ def _inv_sym3(p00, p01, p02, p11, p12, p22):
     return (a00 / det, a01 / det, a02 / det, a11 / det, a12 / det, a22 / det), det > 0.0
 
 
+def _camera_geometry(x, z, leader_xy):
+    """:func:`lfteach.kernels._camera_geometry` for every run: Eqs. (14)-(21), errata 1 and 4.
+
+    Returns the wrapped residual, ``H``, ``dx``, ``dy``, ``d``, ``q`` and where there is a
+    geometry to linearise at and a finite reading (elsewhere the kernel skips the reading).
+    """
+    px, py, th = x
+    z0, z1 = z
+    lx, ly = leader_xy
+    dx, dy = lx - px, ly - py
+    q = dx * dx + dy * dy
+    d = np.sqrt(q)
+    ok = (d >= MIN_CAMERA_RANGE) & (d < np.inf) & np.isfinite(z0) & np.isfinite(z1)
+    alpha = wrap_angle(np.arctan2(dy, dx) - th)
+    y = (z0 - d, wrap_angle(z1 - alpha))
+    H = (-dx / d, -dy / d, 0.0, dy / q, -dx / q, -1.0)
+    return y, H, dx, dy, d, q, ok
+
+
+def camera_update(x, P, z, leader_xy, R, leader_P=None, gate: float = np.inf, fuse=None) -> RowUpdate:
+    """:func:`lfteach.kernels.camera_update` for every run: the predecessor's covariance folded into
+    ``R`` (erratum 6), no cross-covariance (``estimator.cross_covariance = "ignored"``).
+
+    ``leader_P``: the pair's position covariances ``(pxx, pxy, pyy)`` as rows, or None;
+    ``fuse``: the runs that fuse a reading. The rest as :func:`camera_consider_update`.
+    """
+    sd2, sa2 = R
+    with np.errstate(all="ignore"):
+        y, H, dx, dy, d, q, ok = _camera_geometry(x, z, leader_xy)
+        r00, r01, r11 = sd2, 0.0, sa2
+        if leader_P is not None:
+            lxx, lxy, lyy = leader_P
+            j00, j01, j10, j11 = dx / d, dy / d, -dy / q, dx / q
+            u0, u1 = j00 * lxx + j01 * lxy, j00 * lxy + j01 * lyy
+            w0, w1 = j10 * lxx + j11 * lxy, j10 * lxy + j11 * lyy
+            r00 = r00 + (u0 * j00 + u1 * j01)
+            r01 = r01 + (u0 * j10 + u1 * j11)
+            r11 = r11 + (w0 * j10 + w1 * j11)
+    if fuse is not None:
+        ok = ok & fuse
+    return update2(x, P, y, H, (r00, r01, r11), gate, fuse=ok)
+
+
 def camera_consider_update(x, P, z, leader_xy, R, leader_P, C, gate: float = np.inf, fuse=None, *,
                            masked: bool = True):
     """:func:`lfteach.kernels.camera_consider_update` for every run.
@@ -344,23 +388,12 @@ def camera_consider_update(x, P, z, leader_xy, R, leader_P, C, gate: float = np.
     C, A, KJ : tuples of 9 arrays (B,)
         ``C'``, ``I - K H`` and ``K J`` where accepted; ``C``, the identity and zero elsewhere.
     """
-    px, py, th = x
-    z0, z1 = z
-    lx, ly = leader_xy
     sd2, sa2 = R
     p00, p01, p02, _, p11, p12, _, _, p22 = P
     l00, l01, _, _, l11, _, _, _, _ = leader_P
     c00, c01, _, c10, c11, _, c20, c21, _ = C
     with np.errstate(all="ignore"):
-        # kernels._camera_geometry: Eqs. (14)-(21), errata 1 and 4
-        dx, dy = lx - px, ly - py
-        q = dx * dx + dy * dy
-        d = np.sqrt(q)
-        geometry = (d >= MIN_CAMERA_RANGE) & (d < np.inf) & np.isfinite(z0) & np.isfinite(z1)
-        alpha = wrap_angle(np.arctan2(dy, dx) - th)
-        y = (z0 - d, wrap_angle(z1 - alpha))
-        H = (-dx / d, -dy / d, 0.0, dy / q, -dx / q, -1.0)
-        # kernels.camera_consider_update
+        y, H, *_, geometry = _camera_geometry(x, z, leader_xy)
         (a00, a01, a02, a11, a12, a22), pd = _inv_sym3(p00, p01, p02, p11, p12, p22)
         g00 = c00 * a00 + c10 * a01 + c20 * a02
         g01 = c00 * a01 + c10 * a11 + c20 * a12

@@ -15,10 +15,9 @@ runs axis:
   single run uses, :mod:`lfteach.kernels` (erratum 2 design a, the Joseph form,
   the consider update and the cross-covariance bookkeeping of
   :mod:`lfteach.crosscov`), with one row of numbers per run instead of one
-  float (:mod:`lfteach.batchkernels`: the same lines, tested equal run by run);
-  with ``estimator.cross_covariance = "ignored"`` the followers' camera goes
-  through :func:`lfteach.ekf.update` with the batch axis. Only the loop is here;
-  :mod:`lfteach.sim` is its specification, step by step.
+  float (:mod:`lfteach.batchkernels`: the same lines, tested equal run by run,
+  and the whole batch against :func:`lfteach.simulate` on fuzzed scenarios).
+  Only the loop is here; :mod:`lfteach.sim` is its specification, step by step.
 * **The same random streams.** Run ``i`` of a batch seeded with ``seed`` is
   seeded with ``numpy.random.SeedSequence(seed).spawn(n_runs)[i]``. Each run's
   noise is drawn up front from that run's own generators, in the order and
@@ -57,13 +56,13 @@ from lfteach._validate import check_count
 from lfteach.angles import wrap_angle
 from lfteach.batchkernels import (
     camera_consider_update,
+    camera_update,
     choice,
     cross_limit,
     encoder_predict,
     gps_update,
     where,
 )
-from lfteach.ekf import update as ekf_update
 from lfteach.kernels import cross_predict, cross_update, error_transition, mm3
 from lfteach.kinematics import body_to_wheel, unicycle_step
 from lfteach.lowpass import lowpass_pose_step
@@ -98,11 +97,7 @@ from lfteach.result import (
 )
 from lfteach.scenario import Scenario, load_scenario
 from lfteach.sensors import (
-    camera_effective_noise,
-    camera_jacobian,
-    camera_model,
     camera_reading_valid,
-    camera_residual,
     encoder_reading_valid,
     gps_fix_valid,
     read_camera,
@@ -599,9 +594,6 @@ class _Batch:
         B, N, R = n_runs, self.N, len(self.names)
         self.R = R
         self.t = np.arange(N) * self.dt
-        self.gate = est.gate_probability if est.gate_probability < 1 else None
-        self.R_gps = np.eye(2) * sen.gps_noise_std**2
-        self.R_cam = np.diag([sen.camera_range_std**2, sen.camera_bearing_std**2])
         self.pid_cfg = replace(distance_keeping_config(fol.max_speed), kp=fol.kp, ki=fol.ki, kd=fol.kd)
         p_std = np.array([est.initial_position_std, est.initial_position_std, est.initial_heading_std])
         # scripted faults as per-step masks, and their events (the same in every run)
@@ -655,8 +647,8 @@ class _Batch:
         # (B, R, 3) and (B, R, 3, 3) views of them
         self.X = np.ascontiguousarray(x0.transpose(2, 1, 0))
         self.PP = np.ascontiguousarray(np.broadcast_to(np.diag(p_std**2).reshape(9, 1, 1), (9, R, B)))
-        self.Q0 = np.diag([est.process_position_std**2] * 2 + [est.process_heading_std**2])
-        self.Q0_rows = tuple(self.Q0.ravel().tolist())
+        self.Q0_rows = tuple(np.diag([est.process_position_std**2] * 2
+                                     + [est.process_heading_std**2]).ravel().tolist())
         self.gate2 = _gate(est.gate_probability, 2)
         self.R_gps_rows = (sen.gps_noise_std**2, 0.0, sen.gps_noise_std**2)
         self.R_cam_rows = (sen.camera_range_std**2, sen.camera_bearing_std**2)
@@ -824,7 +816,8 @@ class _Batch:
             # every follower's camera at once (the readings depend on the truth only)
             seen = ~self.cam_off[k, 1:]
             Z = read_camera(self.truth[:, 1:], self.truth[:, :-1, :2], noise=self.cam_noise[k][:, 1:],
-                            range_std=sen.camera_range_std, bearing_std=sen.camera_bearing_std, available=seen)
+                            range_std=sen.camera_range_std, bearing_std=sen.camera_bearing_std,
+                            available=seen)
             cam_log[:, 1:] = Z
             Z_ok = camera_reading_valid(Z, min_range=sen.camera_min_range, max_range=sen.camera_max_range,
                                         field_of_view=sen.camera_field_of_view)
@@ -861,13 +854,12 @@ class _Batch:
                     Mf = self.err_M[f]
                     self.err_M[f] = where(acc, mm3(A, Mf), Mf)
                     self.err_N[f] = where(acc, tuple(-v for v in KJ), (self._zero,) * 9)
-                else:  # erratum 6 alone: the predecessor's covariance folded into R, the generic update
-                    lxy = self.x[:, f - 1, :2]
-                    zf = np.where(fuse[:, None], zc, np.nan)
-                    Rm = camera_effective_noise(self.x[:, f], lxy, self.R_cam, self.P[:, f - 1, :2, :2])
-                    u = ekf_update(self.x[:, f], self.P[:, f], zf, camera_model, camera_jacobian, Rm,
-                                   args=(lxy,), residual=camera_residual, gate_probability=self.gate)
-                    self.x[:, f], self.P[:, f] = u.x, u.P
+                else:  # erratum 6 alone: kernels.camera_update, the predecessor's covariance folded into R
+                    Pl = self.PP[:, f - 1]
+                    u = camera_update(tuple(self.X[:, f]), tuple(self.PP[:, f]), (zc[:, 0], zc[:, 1]),
+                                      (self.X[0, f - 1], self.X[1, f - 1]), self.R_cam_rows,
+                                      (Pl[0], Pl[1], Pl[4]), self.gate2, fuse=fuse)
+                    self.X[:, f], self.PP[:, f] = u.x, u.P
                 nis = np.where(fuse, u.nis, np.nan)
                 cam_nis[:, f] = nis
                 self._event(k, _CAM_GATED, fuse & ~u.accepted, f, nis)

@@ -124,6 +124,34 @@ def test_camera_consider_update_is_the_kernel_in_every_run(rng):
     assert limited > 10, "the case must hold cross-covariances that the limit scales down"
 
 
+def test_camera_update_is_the_kernel_in_every_run(rng):
+    # erratum 6 alone (estimator.cross_covariance = "ignored"): the predecessor's covariance in R
+    x, P, Pl = poses(rng, B), random_covs(rng, B), random_covs(rng, B)
+    lead = x[:, :2] + rng.uniform(1.0, 6.0, (B, 1)) * np.stack([np.cos(x[:, 2]), np.sin(x[:, 2])], axis=1)
+    lead[:5] = x[:5, :2]
+    d = np.hypot(*(lead - x[:, :2]).T)
+    alpha = np.arctan2(lead[:, 1] - x[:, 1], lead[:, 0] - x[:, 0]) - x[:, 2]
+    z = np.stack([d + rng.normal(0, 0.05, B) + (rng.random(B) < 0.1) * 3.0, alpha + rng.normal(0, 0.02, B)],
+                 axis=1)
+    z[5:10] = np.nan
+    fuse = rng.random(B) > 0.05
+    R, gate = (0.01, 0.001), chi2_gate_threshold(0.999, 2)
+    lP = (Pl[:, 0, 0], Pl[:, 0, 1], Pl[:, 1, 1])
+    u = bk.camera_update(bk.rows(x), bk.rows(P), (z[:, 0], z[:, 1]), (lead[:, 0], lead[:, 1]), R, lP, gate,
+                         fuse=fuse)
+    assert 0 < (fuse & ~u.accepted & np.isfinite(u.nis)).sum() < B // 4, "the case must hold gated readings"
+    for i in range(B):
+        if not fuse[i]:
+            assert not u.accepted[i] and math.isnan(u.nis[i]) and row(u.x, i) == tuple(x[i])
+            continue
+        s = kernels.camera_update(tuple(x[i]), tuple(P[i].ravel()), tuple(z[i]), tuple(lead[i]), R,
+                                  leader_P=tuple(float(v[i]) for v in lP), gate=gate)
+        assert bool(u.accepted[i]) == s.accepted, i
+        assert (math.isnan(u.nis[i]) and math.isnan(s.nis)) or math.isclose(u.nis[i], s.nis, rel_tol=1e-11)
+        assert_rows(u.x, s.x, i, "x")
+        assert_rows(u.P, s.P, i, "P")
+
+
 def test_the_arithmetic_kernels_take_rows_as_they_are(rng):
     a, b = rng.standard_normal((B, 3, 3)), rng.standard_normal((B, 3, 3))
     np.testing.assert_allclose(bk.from_rows(kernels.mm3(bk.rows(a), bk.rows(b)), (3, 3)), a @ b, atol=1e-14)

@@ -14,7 +14,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 from strategies import DEFAULTS, PATH_DIR, check_run, examples, in_domain, valid_scenario_dicts
 
-from lfteach import simulate
+from lfteach import montecarlo, simulate
 from lfteach.scenario import KEY_DOMAINS, ScenarioError, default_scenario_text, scenario_from_dict
 
 
@@ -75,6 +75,27 @@ def test_the_same_seed_gives_the_same_run(data, seed):
                  "commands", "gps_nis", "camera_nis"):
         assert np.array_equal(getattr(a, name), getattr(b, name), equal_nan=True), name
     assert a.events == b.events
+
+
+@examples(30)
+@given(valid_scenario_dicts(max_followers=3, max_steps=40), st.integers(0, 2**32))
+def test_a_monte_carlo_batch_of_any_scenario_is_its_single_runs(data, seed):
+    """The batch (lfteach.batchkernels: the float kernels' formulas on rows of runs) against simulate."""
+    data["estimator"]["encoder_design"] = "input"   # the only design a batch runs
+    sc = _build(data)
+    batch = montecarlo.run(sc, n_runs=3, seed=seed % 2**31)
+    for i in (0, 2):
+        one = batch.run(i)
+        alone = simulate(sc, seed=np.random.SeedSequence(seed % 2**31).spawn(3)[i])
+        for name in ("truth", "estimate", "covariance", "commands", "gps", "encoders", "camera"):
+            a, b = getattr(one, name), getattr(alone, name)
+            np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9, err_msg=name)
+        for name in ("gps_nis", "camera_nis"):
+            np.testing.assert_allclose(getattr(one, name), getattr(alone, name), rtol=1e-7, atol=1e-9,
+                                       err_msg=name)
+        for name in ("gps_mode", "link_mode"):
+            assert np.array_equal(getattr(one, name), getattr(alone, name)), name
+        assert one.events == alone.events
 
 
 def test_the_checks_catch_a_broken_run():
