@@ -358,6 +358,16 @@ def camera_update(x, P, z, leader_xy, R, leader_P=None, gate: float = np.inf, fu
     return update2(x, P, y, H, (r00, r01, r11), gate, fuse=ok)
 
 
+def _inverse_times_columns(inv, c00, c01, c10, c11, c20, c21):
+    """Columns 0 and 1 of ``P^-1 C`` (= rows 0 and 1 of ``C^T P^-1``), ``inv`` the upper triangle of
+    ``P^-1``: the products the kernels' consider update and cross-covariance limit both form."""
+    a00, a01, a02, a11, a12, a22 = inv
+    return ((c00 * a00 + c10 * a01 + c20 * a02, c00 * a01 + c10 * a11 + c20 * a12,
+             c00 * a02 + c10 * a12 + c20 * a22),
+            (c01 * a00 + c11 * a01 + c21 * a02, c01 * a01 + c11 * a11 + c21 * a12,
+             c01 * a02 + c11 * a12 + c21 * a22))
+
+
 def camera_consider_update(x, P, z, leader_xy, R, leader_P, C, gate: float = np.inf, fuse=None, *,
                            masked: bool = True):
     """:func:`lfteach.kernels.camera_consider_update` for every run.
@@ -394,13 +404,9 @@ def camera_consider_update(x, P, z, leader_xy, R, leader_P, C, gate: float = np.
     c00, c01, _, c10, c11, _, c20, c21, _ = C
     with np.errstate(all="ignore"):
         y, H, *_, geometry = _camera_geometry(x, z, leader_xy)
-        (a00, a01, a02, a11, a12, a22), pd = _inv_sym3(p00, p01, p02, p11, p12, p22)
-        g00 = c00 * a00 + c10 * a01 + c20 * a02
-        g01 = c00 * a01 + c10 * a11 + c20 * a12
-        g02 = c00 * a02 + c10 * a12 + c20 * a22
-        g10 = c01 * a00 + c11 * a01 + c21 * a02
-        g11 = c01 * a01 + c11 * a11 + c21 * a12
-        g12 = c01 * a02 + c11 * a12 + c21 * a22
+        inv, pd = _inv_sym3(p00, p01, p02, p11, p12, p22)
+        # G = C^T P^-1, rows 0 and 1 (J has no heading column)
+        (g00, g01, g02), (g10, g11, g12) = _inverse_times_columns(inv, c00, c01, c10, c11, c20, c21)
         j00, j01, j10, j11 = -H[0], -H[1], -H[3], -H[4]
         He = (H[0] + j00 * g00 + j01 * g10, H[1] + j00 * g01 + j01 * g11, H[2] + j00 * g02 + j01 * g12,
               H[3] + j10 * g00 + j11 * g10, H[4] + j10 * g01 + j11 * g11, H[5] + j10 * g02 + j11 * g12)
@@ -434,13 +440,9 @@ def cross_limit(C, P, leader_P) -> tuple:
     c00, c01, _, c10, c11, _, c20, c21, _ = C
     l00, l01, l11 = leader_P[0], leader_P[1], leader_P[4]
     with np.errstate(all="ignore"):
-        (a00, a01, a02, a11, a12, a22), pd = _inv_sym3(p00, p01, p02, p11, p12, p22)
-        u0 = a00 * c00 + a01 * c10 + a02 * c20
-        u1 = a01 * c00 + a11 * c10 + a12 * c20
-        u2 = a02 * c00 + a12 * c10 + a22 * c20
-        v0 = a00 * c01 + a01 * c11 + a02 * c21
-        v1 = a01 * c01 + a11 * c11 + a12 * c21
-        v2 = a02 * c01 + a12 * c11 + a22 * c21
+        inv, pd = _inv_sym3(p00, p01, p02, p11, p12, p22)
+        # columns 0, 1 of P^-1 C, then Y = (C^T P^-1 C)[:2, :2]
+        (u0, u1, u2), (v0, v1, v2) = _inverse_times_columns(inv, c00, c01, c10, c11, c20, c21)
         y00 = c00 * u0 + c10 * u1 + c20 * u2
         y01 = c00 * v0 + c10 * v1 + c20 * v2
         y11 = c01 * v0 + c11 * v1 + c21 * v2

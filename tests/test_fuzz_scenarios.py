@@ -8,9 +8,11 @@ per property (``tools/fuzz_long.py``).
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import assume, given
 from hypothesis import strategies as st
 from strategies import DEFAULTS, PATH_DIR, check_run, examples, in_domain, valid_scenario_dicts
 
@@ -77,25 +79,48 @@ def test_the_same_seed_gives_the_same_run(data, seed):
     assert a.events == b.events
 
 
+_NUMBER = re.compile(r"-?\d+(?:\.\d+)?(?:e[-+]?\d+)?")
+
+
+def _same_events(a, b, rtol):
+    """Event for event: the same time, robot, kind and words; the numbers in the words to ``rtol``."""
+    assert len(a) == len(b), (a, b)
+    for ea, eb in zip(a, b, strict=True):
+        assert (ea.t, ea.robot, ea.kind) == (eb.t, eb.robot, eb.kind), (ea, eb)
+        assert _NUMBER.sub("#", ea.detail) == _NUMBER.sub("#", eb.detail), (ea, eb)
+        na, nb = (np.array(_NUMBER.findall(e.detail), dtype=float) for e in (ea, eb))
+        np.testing.assert_allclose(na, nb, rtol=rtol, atol=0.051, err_msg=f"{ea} / {eb}")  # printed to 0.1
+
+
 @examples(30)
 @given(valid_scenario_dicts(max_followers=3, max_steps=40), st.integers(0, 2**32))
 def test_a_monte_carlo_batch_of_any_scenario_is_its_single_runs(data, seed):
-    """The batch (lfteach.batchkernels: the float kernels' formulas on rows of runs) against simulate."""
+    """The batch (lfteach.batchkernels: the float kernels' formulas on rows of runs) against simulate.
+
+    numpy's and Python's arctangent and hypot differ in the last bit now and then, so the two agree
+    to round-off only where the closed loops do not amplify round-off: a follower's heading loop with
+    a gain per step (heading_gain dt) above 2, or the leader's pure pursuit with a lookahead shorter
+    than a step's travel, rings and grows any difference until the runs part. Those scenarios are
+    valid (and fuzzed above); here the loops are damped. A wrong mask, gate or re-seed in the batch
+    shows as a difference of order one, or as another event.
+    """
+    dt = data["simulation"]["dt"]
+    fol, lead = data["followers"], data["leader"]
+    assume(fol["heading_gain"] * dt <= 1.0 and fol["kp"] * dt <= 1.0
+           and lead["lookahead"] >= 2.0 * lead["speed"] * dt)
     data["estimator"]["encoder_design"] = "input"   # the only design a batch runs
     sc = _build(data)
     batch = montecarlo.run(sc, n_runs=3, seed=seed % 2**31)
     for i in (0, 2):
         one = batch.run(i)
         alone = simulate(sc, seed=np.random.SeedSequence(seed % 2**31).spawn(3)[i])
-        for name in ("truth", "estimate", "covariance", "commands", "gps", "encoders", "camera"):
+        for name in ("truth", "estimate", "covariance", "commands", "gps", "encoders", "camera",
+                     "gps_nis", "camera_nis"):
             a, b = getattr(one, name), getattr(alone, name)
-            np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9, err_msg=name)
-        for name in ("gps_nis", "camera_nis"):
-            np.testing.assert_allclose(getattr(one, name), getattr(alone, name), rtol=1e-7, atol=1e-9,
-                                       err_msg=name)
+            np.testing.assert_allclose(a, b, rtol=1e-6, atol=1e-8, err_msg=name)
         for name in ("gps_mode", "link_mode"):
             assert np.array_equal(getattr(one, name), getattr(alone, name)), name
-        assert one.events == alone.events
+        _same_events(one.events, alone.events, rtol=1e-6)
 
 
 def test_the_checks_catch_a_broken_run():
