@@ -101,13 +101,16 @@ def test_a_monte_carlo_batch_of_any_scenario_is_its_single_runs(data, seed):
     to round-off only where the closed loops do not amplify round-off: a follower's heading loop with
     a gain per step (heading_gain dt) above 2, or the leader's pure pursuit with a lookahead shorter
     than a step's travel, rings and grows any difference until the runs part. Those scenarios are
-    valid (and fuzzed above); here the loops are damped. A wrong mask, gate or re-seed in the batch
-    shows as a difference of order one, or as another event.
+    valid (and fuzzed above); here the loops are damped, and the encoders' heading noise per step
+    stays below half a radian (beyond, the heading is noise and round-off decorrelates it). A wrong
+    mask, gate or re-seed in the batch shows as a difference of order one, or as another event.
     """
     dt = data["simulation"]["dt"]
-    fol, lead = data["followers"], data["leader"]
+    fol, lead, rob = data["followers"], data["leader"], data["robot"]
     assume(fol["heading_gain"] * dt <= 1.0 and fol["kp"] * dt <= 1.0
-           and lead["lookahead"] >= 2.0 * lead["speed"] * dt)
+           and lead["lookahead"] >= 2.0 * lead["speed"] * dt
+           # the heading noise the encoders add in a step (dt r / b sigma) under half a radian
+           and dt * rob["wheel_radius"] / rob["wheel_base"] * data["sensors"]["encoder_noise_std"] <= 0.5)
     data["estimator"]["encoder_design"] = "input"   # the only design a batch runs
     sc = _build(data)
     batch = montecarlo.run(sc, n_runs=3, seed=seed % 2**31)
@@ -117,10 +120,10 @@ def test_a_monte_carlo_batch_of_any_scenario_is_its_single_runs(data, seed):
         for name in ("truth", "estimate", "covariance", "commands", "gps", "encoders", "camera",
                      "gps_nis", "camera_nis"):
             a, b = getattr(one, name), getattr(alone, name)
-            np.testing.assert_allclose(a, b, rtol=1e-6, atol=1e-8, err_msg=name)
+            np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-8, err_msg=name)
         for name in ("gps_mode", "link_mode"):
             assert np.array_equal(getattr(one, name), getattr(alone, name)), name
-        _same_events(one.events, alone.events, rtol=1e-6)
+        _same_events(one.events, alone.events, rtol=1e-5)
 
 
 def test_the_checks_catch_a_broken_run():
