@@ -370,6 +370,16 @@ def lowpass_pose_step(previous_pose, pose, alpha) -> np.ndarray:
             b = 1.0 - alpha
             theta = wrap_angle(th0 + alpha * wrap_angle(th1 - th0))
             return np.array([alpha * x1 + b * x0, alpha * y1 + b * y0, theta])
+        if (type(previous_pose) is np.ndarray and type(pose) is np.ndarray and pose.ndim >= 2
+                and previous_pose.shape == pose.shape and pose.shape[-1] == 3
+                and pose.dtype == previous_pose.dtype == np.float64):
+            # A batch of poses of one shape (a Monte Carlo batch, every step): the arithmetic
+            # below, without checking alpha three times
+            out = np.empty(pose.shape)
+            with np.errstate(invalid="ignore"):
+                out[..., :2] = alpha * pose[..., :2] + (1.0 - alpha) * previous_pose[..., :2]
+            out[..., 2] = _angle_step(previous_pose[..., 2], pose[..., 2], alpha)
+            return out
     alpha = _check_alpha(alpha)
     prev = check_vector("previous_pose", previous_pose, 3, finite=False)
     pose = check_vector("pose", pose, 3, finite=False)

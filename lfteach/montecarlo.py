@@ -1011,10 +1011,11 @@ def _position_at(pose: np.ndarray, velocity: np.ndarray, age: np.ndarray):
     w_safe = np.where(straight, 1.0, w)
     r = v / w_safe
     th1 = th + w * age
-    arc_x = x + r * (np.sin(th1) - np.sin(th))
-    arc_y = y - r * (np.cos(th1) - np.cos(th))
-    line_x = x + v * age * np.cos(th)
-    line_y = y + v * age * np.sin(th)
+    c, s = np.cos(th), np.sin(th)
+    arc_x = x + r * (np.sin(th1) - s)
+    arc_y = y - r * (np.cos(th1) - c)
+    line_x = x + v * age * c
+    line_y = y + v * age * s
     fresh = age <= 0.0
     return (np.where(fresh, x, np.where(straight, line_x, arc_x)),
             np.where(fresh, y, np.where(straight, line_y, arc_y)))

@@ -278,3 +278,20 @@ def test_single_pose_fast_path_equals_the_array_path(rng, poses):
         np.testing.assert_array_equal(lowpass_pose_step(prev.tolist(), tuple(new), alpha), ref)
         assert fast.shape == (3,) and fast.dtype == np.float64
         assert not np.isfinite(fast[2]) or -np.pi <= fast[2] < np.pi
+
+
+def test_batch_fast_path_equals_the_general_array_path(rng, poses):
+    """Poses of one shape and a float alpha skip the checks of alpha; an array alpha takes the general
+    path: the same numbers, bit for bit, NaN and inf included."""
+    prev = np.stack([poses, poses[::-1]], axis=1)                    # (n, 2, 3): runs x robots
+    new = prev + rng.normal(0.0, [0.3, 0.3, 0.5], prev.shape)
+    new[::7, 0, 2] += 4 * np.pi
+    new[3, 1, 0], new[5, 0, 2], new[9, 1, 1] = np.nan, np.inf, -np.inf
+    for alpha in (0.05, 0.5, 1.0):
+        fast = lowpass_pose_step(prev, new, alpha)
+        general = lowpass_pose_step(prev, new, np.full(prev.shape[:-1], alpha))
+        np.testing.assert_array_equal(fast, general)
+        np.testing.assert_array_equal(fast[4, 1], lowpass_pose_step(prev[4, 1], new[4, 1], alpha))
+        # a transposed view (how the Monte Carlo batch holds its estimates) too
+        view = np.ascontiguousarray(new.transpose(2, 1, 0)).transpose(2, 1, 0)
+        np.testing.assert_array_equal(lowpass_pose_step(prev, view, alpha), fast)
