@@ -35,7 +35,7 @@ from typing import NamedTuple
 import numpy as np
 
 from lfteach.angles import wrap_angle
-from lfteach.kernels import CROSS_LIMIT, MIN_CAMERA_RANGE, cross_update, error_transition
+from lfteach.kernels import CROSS_LIMIT, MIN_CAMERA_RANGE, _mm3t, cross_update, error_transition
 
 __all__ = [
     "RowUpdate",
@@ -46,6 +46,7 @@ __all__ = [
     "encoder_predict",
     "from_rows",
     "gps_update",
+    "motion_cross_predict",
     "rows",
     "where",
 ]
@@ -369,7 +370,7 @@ def _inverse_times_columns(inv, c00, c01, c10, c11, c20, c21):
 
 
 def camera_consider_update(x, P, z, leader_xy, R, leader_P, C, gate: float = np.inf, fuse=None, *,
-                           masked: bool = True):
+                           masked: bool = True, shared=None):
     """:func:`lfteach.kernels.camera_consider_update` for every run.
 
     Parameters
@@ -391,6 +392,9 @@ def camera_consider_update(x, P, z, leader_xy, R, leader_P, C, gate: float = np.
     masked : bool, optional
         False: return ``C'``, ``A`` and ``K J`` as computed in every run, meaningful only where
         accepted (for a caller that selects the accepted runs itself).
+    shared : tuple, optional
+        What ``cross_limit(C, P, leader_P, products=True)`` returned beside this ``C``: ``P^-1``
+        and ``P^-1 C`` are then not computed again.
 
     Returns
     -------
@@ -404,9 +408,11 @@ def camera_consider_update(x, P, z, leader_xy, R, leader_P, C, gate: float = np.
     c00, c01, _, c10, c11, _, c20, c21, _ = C
     with np.errstate(all="ignore"):
         y, H, *_, geometry = _camera_geometry(x, z, leader_xy)
-        inv, pd = _inv_sym3(p00, p01, p02, p11, p12, p22)
+        inv, pd, cols = shared if shared is not None else (*_inv_sym3(p00, p01, p02, p11, p12, p22), None)
         # G = C^T P^-1, rows 0 and 1 (J has no heading column)
-        (g00, g01, g02), (g10, g11, g12) = _inverse_times_columns(inv, c00, c01, c10, c11, c20, c21)
+        if cols is None:
+            cols = _inverse_times_columns(inv, c00, c01, c10, c11, c20, c21)
+        (g00, g01, g02), (g10, g11, g12) = cols
         j00, j01, j10, j11 = -H[0], -H[1], -H[3], -H[4]
         He = (H[0] + j00 * g00 + j01 * g10, H[1] + j00 * g01 + j01 * g11, H[2] + j00 * g02 + j01 * g12,
               H[3] + j10 * g00 + j11 * g10, H[4] + j10 * g01 + j11 * g11, H[5] + j10 * g02 + j11 * g12)
@@ -434,8 +440,34 @@ def camera_consider_update(x, P, z, leader_xy, R, leader_P, C, gate: float = np.
     return u, where(acc, C_new, C), where(acc, A, _I9), where(acc, KJ, (0.0,) * 9)
 
 
-def cross_limit(C, P, leader_P) -> tuple:
-    """:func:`lfteach.kernels.cross_limit` for every run: ``C`` scaled down where it claims too much."""
+def motion_cross_predict(a, b, cross, transitions) -> tuple:
+    """:func:`lfteach.kernels.cross_predict` for a follower whose error transition this step is still its
+    motion Jacobian ``F = (1, 0, a, 0, 1, b, 0, 0, 1)`` (no GPS update before its camera).
+
+    ``F S`` is ``S`` with ``a`` and ``b`` times its last row added to its first two rows: the
+    products with ``F``'s zeros and ones are left out, which changes no finite number.
+    ``transitions`` holds an ``(M, N)`` pair for every robot ahead (rows of zeros for a pair
+    never received).
+    """
+    out, prev = [], None
+    for S, (M, N) in zip(cross, transitions, strict=True):
+        s0, s1, s2, s3, s4, s5, s6, s7, s8 = S
+        FS = (s0 + a * s6, s1 + a * s7, s2 + a * s8, s3 + b * s6, s4 + b * s7, s5 + b * s8, s6, s7, s8)
+        T = _mm3t(FS, M)
+        if prev is not None:
+            T = tuple(t + u for t, u in zip(T, _mm3t(prev, N), strict=True))
+        out.append(T)
+        prev = T
+    return tuple(out)
+
+
+def cross_limit(C, P, leader_P, *, products: bool = False):
+    """:func:`lfteach.kernels.cross_limit` for every run: ``C`` scaled down where it claims too much.
+
+    ``products=True`` returns ``(C, shared)`` instead, ``shared`` being what the limit computed
+    that :func:`camera_consider_update` would compute again: ``P^-1`` (and where ``P`` is positive
+    definite) and, if no run's ``C`` was scaled, columns 0 and 1 of ``P^-1 C`` (else None).
+    """
     p00, p01, p02, _, p11, p12, _, _, p22 = P
     c00, c01, _, c10, c11, _, c20, c21, _ = C
     l00, l01, l11 = leader_P[0], leader_P[1], leader_P[4]
@@ -452,6 +484,7 @@ def cross_limit(C, P, leader_P) -> tuple:
         lam = (b + np.sqrt(np.maximum(b * b - 4.0 * a * c, 0.0))) / (2.0 * a)
         scale = pd & (a > 0.0) & (lam > CROSS_LIMIT)
         if not scale.any():
-            return tuple(C)
+            return (tuple(C), (inv, pd, ((u0, u1, u2), (v0, v1, v2)))) if products else tuple(C)
         g = np.where(scale, np.sqrt(CROSS_LIMIT / np.where(scale, lam, 1.0)), 1.0)
-    return tuple(g * v for v in C)
+    C = tuple(g * v for v in C)
+    return (C, (inv, pd, None)) if products else C

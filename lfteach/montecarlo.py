@@ -61,6 +61,7 @@ from lfteach.batchkernels import (
     cross_limit,
     encoder_predict,
     gps_update,
+    motion_cross_predict,
     where,
 )
 from lfteach.kernels import cross_predict, cross_update, error_transition, mm3
@@ -828,7 +829,9 @@ class _Batch:
                     sent = [*self.relay[f - 1], (self.err_M[f - 1], self.err_N[f - 1])]
                     self.relay[f] = [(where(got, Ms, Mo), where(got, Ns, No))
                                      for (Ms, Ns), (Mo, No) in zip(sent, self.relay[f], strict=True)]
-                    T = cross_predict(self.err_M[f], self.cross[f], self.relay[f])
+                    M = self.err_M[f]
+                    T = (cross_predict(M, self.cross[f], self.relay[f]) if self.has_gps[f] else
+                         motion_cross_predict(M[2], M[5], self.cross[f], self.relay[f]))  # M is still F
                     self.cross[f] = list(T)
                 if not seen[f - 1]:
                     continue
@@ -841,10 +844,10 @@ class _Batch:
                 if self.tracked:
                     # kernels.cross_limit and kernels.camera_consider_update, every run at once
                     Pf, Pl = tuple(self.PP[:, f]), tuple(self.PP[:, f - 1])
-                    C = cross_limit(T[-1], Pf, Pl)
+                    C, shared = cross_limit(T[-1], Pf, Pl, products=True)
                     u, C_new, A, KJ = camera_consider_update(
                         tuple(self.X[:, f]), Pf, (zc[:, 0], zc[:, 1]), (self.X[0, f - 1], self.X[1, f - 1]),
-                        self.R_cam_rows, Pl, C, self.gate2, fuse=fuse, masked=False)
+                        self.R_cam_rows, Pl, C, self.gate2, fuse=fuse, masked=False, shared=shared)
                     self.X[:, f], self.PP[:, f] = u.x, u.P
                     acc = choice(u.accepted)
                     # with the predecessor: from the update itself; with the robots ahead of it: crosscov

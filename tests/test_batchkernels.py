@@ -102,6 +102,21 @@ def test_camera_consider_update_is_the_kernel_in_every_run(rng):
     u, C_new, A, KJ = bk.camera_consider_update(bk.rows(x), bk.rows(P), (z[:, 0], z[:, 1]),
                                                 (lead[:, 0], lead[:, 1]), R, bk.rows(Pl), Cl, gate, fuse=fuse)
     assert 0 < (fuse & ~u.accepted & np.isfinite(u.nis)).sum() < B // 4, "the case must hold gated readings"
+    # what the limit computed, passed on (the batch loop does): the same numbers, bit for bit, whether
+    # some run's C was scaled (P^-1 C then computed again) or none was (P^-1 C passed on too)
+    scaled = np.any([np.asarray(c) != r for c, r in zip(Cl, bk.rows(C), strict=True)], axis=0)
+    for sel, none_scaled in ((np.arange(B), False), (np.flatnonzero(~scaled), True)):
+        def pick(t, sel=sel):
+            return tuple(np.asarray(np.broadcast_to(v, (B,)))[sel] for v in t)
+        Cs, shared = bk.cross_limit(pick(bk.rows(C)), pick(bk.rows(P)), pick(bk.rows(Pl)), products=True)
+        assert (shared[2] is not None) == none_scaled
+        args = (pick(bk.rows(x)), pick(bk.rows(P)), pick((z[:, 0], z[:, 1])), pick((lead[:, 0], lead[:, 1])),
+                R, pick(bk.rows(Pl)), Cs, gate)
+        got = bk.camera_consider_update(*args, fuse=fuse[sel], shared=shared)
+        ref = bk.camera_consider_update(*args, fuse=fuse[sel])
+        for g, r in zip((*got[0].x, *got[0].P, got[0].nis, *got[1], *got[2], *got[3]),
+                        (*ref[0].x, *ref[0].P, ref[0].nis, *ref[1], *ref[2], *ref[3]), strict=True):
+            np.testing.assert_array_equal(g, r)
     limited = 0
     for i in range(B):
         Ci = kernels.cross_limit(tuple(C[i].ravel()), tuple(P[i].ravel()), tuple(Pl[i].ravel()))
@@ -159,6 +174,20 @@ def test_the_arithmetic_kernels_take_rows_as_they_are(rng):
                                                                      (bk.rows(a), bk.rows(b))])
     T1 = a @ a @ a.transpose(0, 2, 1) + (a @ b @ b.transpose(0, 2, 1)) @ b.transpose(0, 2, 1)
     np.testing.assert_allclose(bk.from_rows(T[1], (3, 3)), T1, atol=1e-12)
+
+
+def test_motion_cross_predict_is_cross_predict_with_the_motion_jacobian(rng):
+    a, b = rng.normal(0, 0.2, B), rng.normal(0, 0.2, B)
+    one, zero = np.ones(B), np.zeros(B)
+    F = (one, zero, a, zero, one, b, zero, zero, one)
+    cross = [bk.rows(rng.normal(size=(B, 3, 3))) for _ in range(2)]
+    transitions = [(bk.rows(rng.normal(size=(B, 3, 3))), bk.rows(rng.normal(size=(B, 3, 3))))
+                   for _ in range(2)]
+    fast = bk.motion_cross_predict(a, b, cross, transitions)
+    full = kernels.cross_predict(F, cross, transitions)
+    for T1, T2 in zip(fast, full, strict=True):
+        for e1, e2 in zip(T1, T2, strict=True):
+            np.testing.assert_array_equal(e1, e2)   # the same bits: only products with 0 and 1 left out
 
 
 def test_rows_round_trip_and_where_shortcuts(rng):
