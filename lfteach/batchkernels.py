@@ -19,7 +19,11 @@ row by row, and ``tests/test_montecarlo.py`` a whole run to ``simulate``).
 The kernels that are arithmetic only (:func:`lfteach.kernels.mm3`,
 :func:`lfteach.kernels.error_transition`, :func:`lfteach.kernels.cross_predict`,
 :func:`lfteach.kernels.cross_update`) take such tuples as they are and are not
-repeated here.
+repeated here, and neither are the kernels' arithmetic blocks: ``P H^T`` and
+``S``, the two Joseph forms, the consider update's effective ``H`` and ``R``
+and ``K J`` are the same functions of :mod:`lfteach.kernels` for floats and for
+rows. What is written here is what must differ: the sines, square roots and
+arctangents (numpy's), and the rejections.
 
 What differs is how a run is rejected: where a kernel returns early (a
 singular ``S``, a gated NIS, a non-finite result), these compute every row
@@ -35,7 +39,18 @@ from typing import NamedTuple
 import numpy as np
 
 from lfteach.angles import wrap_angle
-from lfteach.kernels import CROSS_LIMIT, MIN_CAMERA_RANGE, _mm3t, cross_update, error_transition
+from lfteach.kernels import (
+    CROSS_LIMIT,
+    MIN_CAMERA_RANGE,
+    _considered,
+    _gain_times_j,
+    _gps_joseph,
+    _joseph2,
+    _mm3t,
+    _pht_and_s,
+    cross_update,
+    error_transition,
+)
 
 __all__ = [
     "RowUpdate",
@@ -202,32 +217,9 @@ def _joseph(x, P, y0, y1, h, r, k):
     """Eqs. (12)-(13) of :func:`lfteach.kernels.update2`: the mean, and the Joseph form's upper triangle."""
     px, py, th = x
     p00, p01, p02, _, p11, p12, _, _, p22 = P
-    h00, h01, h02, h10, h11, h12 = h
-    r00, r01, r11 = r
     k00, k01, k10, k11, k20, k21 = k
     x_new = (px + k00 * y0 + k01 * y1, py + k10 * y0 + k11 * y1, wrap_angle(th + k20 * y0 + k21 * y1))
-    A00, A01, A02 = 1.0 - (k00 * h00 + k01 * h10), -(k00 * h01 + k01 * h11), -(k00 * h02 + k01 * h12)
-    A10, A11, A12 = -(k10 * h00 + k11 * h10), 1.0 - (k10 * h01 + k11 * h11), -(k10 * h02 + k11 * h12)
-    A20, A21, A22 = -(k20 * h00 + k21 * h10), -(k20 * h01 + k21 * h11), 1.0 - (k20 * h02 + k21 * h12)
-    m00 = A00 * p00 + A01 * p01 + A02 * p02
-    m01 = A00 * p01 + A01 * p11 + A02 * p12
-    m02 = A00 * p02 + A01 * p12 + A02 * p22
-    m10 = A10 * p00 + A11 * p01 + A12 * p02
-    m11 = A10 * p01 + A11 * p11 + A12 * p12
-    m12 = A10 * p02 + A11 * p12 + A12 * p22
-    m20 = A20 * p00 + A21 * p01 + A22 * p02
-    m21 = A20 * p01 + A21 * p11 + A22 * p12
-    m22 = A20 * p02 + A21 * p12 + A22 * p22
-    g00, g01 = k00 * r00 + k01 * r01, k00 * r01 + k01 * r11
-    g10, g11 = k10 * r00 + k11 * r01, k10 * r01 + k11 * r11
-    g20, g21 = k20 * r00 + k21 * r01, k20 * r01 + k21 * r11
-    n00 = m00 * A00 + m01 * A01 + m02 * A02 + g00 * k00 + g01 * k01
-    n01 = m00 * A10 + m01 * A11 + m02 * A12 + g00 * k10 + g01 * k11
-    n02 = m00 * A20 + m01 * A21 + m02 * A22 + g00 * k20 + g01 * k21
-    n11 = m10 * A10 + m11 * A11 + m12 * A12 + g10 * k10 + g11 * k11
-    n12 = m10 * A20 + m11 * A21 + m12 * A22 + g10 * k20 + g11 * k21
-    n22 = m20 * A20 + m21 * A21 + m22 * A22 + g20 * k20 + g21 * k21
-    return x_new, (n00, n01, n02, n11, n12, n22)
+    return x_new, _joseph2(p00, p01, p02, p11, p12, p22, *h, *r, *k)
 
 
 def update2(x, P, y, H, R, gate: float = np.inf, fuse=None) -> RowUpdate:
@@ -238,18 +230,9 @@ def update2(x, P, y, H, R, gate: float = np.inf, fuse=None) -> RowUpdate:
     """
     p00, p01, p02, _, p11, p12, _, _, p22 = P
     y0, y1 = y
-    h00, h01, h02, h10, h11, h12 = H
     r00, r01, r11 = R
     with np.errstate(all="ignore"):
-        a0 = p00 * h00 + p01 * h01 + p02 * h02
-        a1 = p01 * h00 + p11 * h01 + p12 * h02
-        a2 = p02 * h00 + p12 * h01 + p22 * h02
-        b0 = p00 * h10 + p01 * h11 + p02 * h12
-        b1 = p01 * h10 + p11 * h11 + p12 * h12
-        b2 = p02 * h10 + p12 * h11 + p22 * h12
-        S00 = h00 * a0 + h01 * a1 + h02 * a2 + r00
-        S01 = h00 * b0 + h01 * b1 + h02 * b2 + r01
-        S11 = h10 * b0 + h11 * b1 + h12 * b2 + r11
+        a0, a1, a2, b0, b1, b2, S00, S01, S11 = _pht_and_s(p00, p01, p02, p11, p12, p22, *H, r00, r01, r11)
         det = S00 * S11 - S01 * S01
         i00, i01, i11 = S11 / det, -S01 / det, S00 / det
         nis = y0 * (i00 * y0 + i01 * y1) + y1 * (i01 * y0 + i11 * y1)
@@ -286,26 +269,13 @@ def gps_update(x, P, z, R, gate: float = np.inf, fuse=None) -> RowUpdate:
         k10, k11 = p01 * i00 + p11 * i01, p01 * i01 + p11 * i11
         k20, k21 = p02 * i00 + p12 * i01, p02 * i01 + p12 * i11
         x_new = (px + k00 * y0 + k01 * y1, py + k10 * y0 + k11 * y1, wrap_angle(th + k20 * y0 + k21 * y1))
-        A00, A11 = 1.0 - k00, 1.0 - k11
-        m00, m01, m02 = A00 * p00 - k01 * p01, A00 * p01 - k01 * p11, A00 * p02 - k01 * p12
-        m10, m11, m12 = A11 * p01 - k10 * p00, A11 * p11 - k10 * p01, A11 * p12 - k10 * p02
-        m20, m21, m22 = p02 - k20 * p00 - k21 * p01, p12 - k20 * p01 - k21 * p11, p22 - k20 * p02 - k21 * p12
-        g00, g01 = k00 * r00 + k01 * r01, k00 * r01 + k01 * r11
-        g10, g11 = k10 * r00 + k11 * r01, k10 * r01 + k11 * r11
-        g20, g21 = k20 * r00 + k21 * r01, k20 * r01 + k21 * r11
-        n00 = m00 * A00 - m01 * k01 + g00 * k00 + g01 * k01
-        n01 = m01 * A11 - m00 * k10 + g00 * k10 + g01 * k11
-        n02 = m02 - m00 * k20 - m01 * k21 + g00 * k20 + g01 * k21
-        n11 = m11 * A11 - m10 * k10 + g10 * k10 + g11 * k11
-        n12 = m12 - m10 * k20 - m11 * k21 + g10 * k20 + g11 * k21
-        n22 = m22 - m20 * k20 - m21 * k21 + g20 * k20 + g21 * k21
+        n = _gps_joseph(p00, p01, p02, p11, p12, p22, r00, r01, r11, k00, k01, k10, k11, k20, k21)
         good = det > 0.0
         if fuse is not None:
             good = good & fuse
         nis = np.where(good, nis, np.nan)
         ok = good & (nis <= gate) & (nis != np.inf)
-        return _finish(x, P, x_new, (n00, n01, n02, n11, n12, n22), nis, ok,
-                       (k00, k01, k10, k11, k20, k21))
+        return _finish(x, P, x_new, n, nis, ok, (k00, k01, k10, k11, k20, k21))
 
 
 def _inv_sym3(p00, p01, p02, p11, p12, p22):
@@ -412,16 +382,8 @@ def camera_consider_update(x, P, z, leader_xy, R, leader_P, C, gate: float = np.
         # G = C^T P^-1, rows 0 and 1 (J has no heading column)
         if cols is None:
             cols = _inverse_times_columns(inv, c00, c01, c10, c11, c20, c21)
-        (g00, g01, g02), (g10, g11, g12) = cols
-        j00, j01, j10, j11 = -H[0], -H[1], -H[3], -H[4]
-        He = (H[0] + j00 * g00 + j01 * g10, H[1] + j00 * g01 + j01 * g11, H[2] + j00 * g02 + j01 * g12,
-              H[3] + j10 * g00 + j11 * g10, H[4] + j10 * g01 + j11 * g11, H[5] + j10 * g02 + j11 * g12)
-        x00 = l00 - (g00 * c00 + g01 * c10 + g02 * c20)
-        x01 = l01 - (g00 * c01 + g01 * c11 + g02 * c21)
-        x11 = l11 - (g10 * c01 + g11 * c11 + g12 * c21)
-        u0, u1 = j00 * x00 + j01 * x01, j00 * x01 + j01 * x11
-        w0, w1 = j10 * x00 + j11 * x01, j10 * x01 + j11 * x11
-        R_eff = (sd2 + u0 * j00 + u1 * j01, u0 * j10 + u1 * j11, sa2 + w0 * j10 + w1 * j11)
+        He, R_eff = _considered(H, (*cols[0], *cols[1]), (c00, c01, c10, c11, c20, c21), l00, l01, l11,
+                                sd2, sa2)
     ok = geometry & pd
     if fuse is not None:
         ok = ok & fuse
@@ -429,10 +391,7 @@ def camera_consider_update(x, P, z, leader_xy, R, leader_P, C, gate: float = np.
     acc = u.accepted
     with np.errstate(all="ignore"):
         A = error_transition(u.K, H)
-        k00, k01, k10, k11, k20, k21 = u.K
-        KJ = (k00 * j00 + k01 * j10, k00 * j01 + k01 * j11, 0.0,
-              k10 * j00 + k11 * j10, k10 * j01 + k11 * j11, 0.0,
-              k20 * j00 + k21 * j10, k20 * j01 + k21 * j11, 0.0)
+        KJ = _gain_times_j(u.K, H)
         C_new = cross_update(A, KJ, (C,), (), leader_P)[0]
     if not masked:
         return u, C_new, A, KJ

@@ -455,6 +455,54 @@ def encoder_predict(x, P, omega_l: float, omega_r: float, dt: float, wheel_radiu
 # --------------------------------------------------------------------- update
 
 
+def _pht_and_s(p00, p01, p02, p11, p12, p22, h00, h01, h02, h10, h11, h12, r00, r01, r11):
+    """``P H^T`` column by column (``a = P H[0]^T``, ``b = P H[1]^T``) and Eq. (10), ``S = H P H^T + R``
+    (its entries 00, 01, 11), multiplied out. Pure arithmetic: floats, or the rows of
+    :mod:`lfteach.batchkernels`."""
+    a0 = p00 * h00 + p01 * h01 + p02 * h02
+    a1 = p01 * h00 + p11 * h01 + p12 * h02
+    a2 = p02 * h00 + p12 * h01 + p22 * h02
+    b0 = p00 * h10 + p01 * h11 + p02 * h12
+    b1 = p01 * h10 + p11 * h11 + p12 * h12
+    b2 = p02 * h10 + p12 * h11 + p22 * h12
+    S00 = h00 * a0 + h01 * a1 + h02 * a2 + r00
+    S01 = h00 * b0 + h01 * b1 + h02 * b2 + r01
+    S11 = h10 * b0 + h11 * b1 + h12 * b2 + r11
+    return a0, a1, a2, b0, b1, b2, S00, S01, S11
+
+
+def _joseph2(p00, p01, p02, p11, p12, p22, h00, h01, h02, h10, h11, h12, r00, r01, r11,
+             k00, k01, k10, k11, k20, k21):
+    """Eq. (13) in Joseph form for a two-component update, multiplied out: the upper triangle of
+    ``(I - K H) P (I - K H)^T + K R K^T`` (erratum 5). Pure arithmetic, so it serves the floats of
+    :func:`update2` and the rows of :func:`lfteach.batchkernels.update2` alike."""
+    # A = I - K H ...
+    A00, A01, A02 = 1.0 - (k00 * h00 + k01 * h10), -(k00 * h01 + k01 * h11), -(k00 * h02 + k01 * h12)
+    A10, A11, A12 = -(k10 * h00 + k11 * h10), 1.0 - (k10 * h01 + k11 * h11), -(k10 * h02 + k11 * h12)
+    A20, A21, A22 = -(k20 * h00 + k21 * h10), -(k20 * h01 + k21 * h11), 1.0 - (k20 * h02 + k21 * h12)
+    # ... M = A P ...
+    m00 = A00 * p00 + A01 * p01 + A02 * p02
+    m01 = A00 * p01 + A01 * p11 + A02 * p12
+    m02 = A00 * p02 + A01 * p12 + A02 * p22
+    m10 = A10 * p00 + A11 * p01 + A12 * p02
+    m11 = A10 * p01 + A11 * p11 + A12 * p12
+    m12 = A10 * p02 + A11 * p12 + A12 * p22
+    m20 = A20 * p00 + A21 * p01 + A22 * p02
+    m21 = A20 * p01 + A21 * p11 + A22 * p12
+    m22 = A20 * p02 + A21 * p12 + A22 * p22
+    # ... G = K R, then P' = M A^T + G K^T (upper triangle, mirrored)
+    g00, g01 = k00 * r00 + k01 * r01, k00 * r01 + k01 * r11
+    g10, g11 = k10 * r00 + k11 * r01, k10 * r01 + k11 * r11
+    g20, g21 = k20 * r00 + k21 * r01, k20 * r01 + k21 * r11
+    n00 = m00 * A00 + m01 * A01 + m02 * A02 + g00 * k00 + g01 * k01
+    n01 = m00 * A10 + m01 * A11 + m02 * A12 + g00 * k10 + g01 * k11
+    n02 = m00 * A20 + m01 * A21 + m02 * A22 + g00 * k20 + g01 * k21
+    n11 = m10 * A10 + m11 * A11 + m12 * A12 + g10 * k10 + g11 * k11
+    n12 = m10 * A20 + m11 * A21 + m12 * A22 + g10 * k20 + g11 * k21
+    n22 = m20 * A20 + m21 * A21 + m22 * A22 + g20 * k20 + g21 * k21
+    return n00, n01, n02, n11, n12, n22
+
+
 def update2(x, P, y, H, R, gate: float = _INF) -> KernelUpdate:
     """EKF update with a two-component measurement, multiplied out, Joseph form.
 
@@ -529,17 +577,9 @@ def update2(x, P, y, H, R, gate: float = _INF) -> KernelUpdate:
     try:
         _check_R(R, r00, r01, r11)
         _check_gate("gate", gate)
-        # P H^T, column by column: a = P H[0]^T, b = P H[1]^T
-        a0 = p00 * h00 + p01 * h01 + p02 * h02
-        a1 = p01 * h00 + p11 * h01 + p12 * h02
-        a2 = p02 * h00 + p12 * h01 + p22 * h02
-        b0 = p00 * h10 + p01 * h11 + p02 * h12
-        b1 = p01 * h10 + p11 * h11 + p12 * h12
-        b2 = p02 * h10 + p12 * h11 + p22 * h12
-        # (10) S = H P H^T + R
-        S00 = h00 * a0 + h01 * a1 + h02 * a2 + r00
-        S01 = h00 * b0 + h01 * b1 + h02 * b2 + r01
-        S11 = h10 * b0 + h11 * b1 + h12 * b2 + r11
+        # P H^T and (10) S = H P H^T + R
+        a0, a1, a2, b0, b1, b2, S00, S01, S11 = _pht_and_s(p00, p01, p02, p11, p12, p22,
+                                                           h00, h01, h02, h10, h11, h12, r00, r01, r11)
         det = S00 * S11 - S01 * S01
         if not det > 0.0:
             return _reject(x, P, _NAN, 2)
@@ -558,30 +598,9 @@ def update2(x, P, y, H, R, gate: float = _INF) -> KernelUpdate:
         k20, k21 = a2 * i00 + b2 * i01, a2 * i01 + b2 * i11
         # (12)
         x_new = (px + k00 * y0 + k01 * y1, py + k10 * y0 + k11 * y1, wrap_angle(th + k20 * y0 + k21 * y1))
-        # (13) Joseph form. A = I - K H ...
-        A00, A01, A02 = 1.0 - (k00 * h00 + k01 * h10), -(k00 * h01 + k01 * h11), -(k00 * h02 + k01 * h12)
-        A10, A11, A12 = -(k10 * h00 + k11 * h10), 1.0 - (k10 * h01 + k11 * h11), -(k10 * h02 + k11 * h12)
-        A20, A21, A22 = -(k20 * h00 + k21 * h10), -(k20 * h01 + k21 * h11), 1.0 - (k20 * h02 + k21 * h12)
-        # ... M = A P ...
-        m00 = A00 * p00 + A01 * p01 + A02 * p02
-        m01 = A00 * p01 + A01 * p11 + A02 * p12
-        m02 = A00 * p02 + A01 * p12 + A02 * p22
-        m10 = A10 * p00 + A11 * p01 + A12 * p02
-        m11 = A10 * p01 + A11 * p11 + A12 * p12
-        m12 = A10 * p02 + A11 * p12 + A12 * p22
-        m20 = A20 * p00 + A21 * p01 + A22 * p02
-        m21 = A20 * p01 + A21 * p11 + A22 * p12
-        m22 = A20 * p02 + A21 * p12 + A22 * p22
-        # ... G = K R, then P' = M A^T + G K^T (upper triangle, mirrored)
-        g00, g01 = k00 * r00 + k01 * r01, k00 * r01 + k01 * r11
-        g10, g11 = k10 * r00 + k11 * r01, k10 * r01 + k11 * r11
-        g20, g21 = k20 * r00 + k21 * r01, k20 * r01 + k21 * r11
-        n00 = m00 * A00 + m01 * A01 + m02 * A02 + g00 * k00 + g01 * k01
-        n01 = m00 * A10 + m01 * A11 + m02 * A12 + g00 * k10 + g01 * k11
-        n02 = m00 * A20 + m01 * A21 + m02 * A22 + g00 * k20 + g01 * k21
-        n11 = m10 * A10 + m11 * A11 + m12 * A12 + g10 * k10 + g11 * k11
-        n12 = m10 * A20 + m11 * A21 + m12 * A22 + g10 * k20 + g11 * k21
-        n22 = m20 * A20 + m21 * A21 + m22 * A22 + g20 * k20 + g21 * k21
+        # (13) Joseph form
+        n00, n01, n02, n11, n12, n22 = _joseph2(p00, p01, p02, p11, p12, p22, h00, h01, h02, h10, h11, h12,
+                                                r00, r01, r11, k00, k01, k10, k11, k20, k21)
         if not _isfinite(x_new[0] + x_new[1] + x_new[2] + n00 + n01 + n02 + n11 + n12 + n22):
             if not all(map(_isfinite, (*x_new, n00, n01, n02, n11, n12, n22))):
                 return _reject(x, P, nis, 2)
@@ -620,6 +639,30 @@ def _update_axis(x, P, px, py, th, p00, p01, p02, p11, p12, p22, i: int, z_i: fl
         return _reject(x, P, nis, 1)
     K = (k0, 0.0, k1, 0.0, k2, 0.0) if i == 0 else (0.0, k0, 0.0, k1, 0.0, k2)
     return KernelUpdate(x_new, (n00, n01, n02, n01, n11, n12, n02, n12, n22), nis, True, 1, K)
+
+
+def _gps_joseph(p00, p01, p02, p11, p12, p22, r00, r01, r11, k00, k01, k10, k11, k20, k21):
+    """Eq. (13) in Joseph form for a GPS fix, ``H = [[1, 0, 0], [0, 1, 0]]``: the upper triangle of
+    ``(I - K H) P (I - K H)^T + K R K^T`` with ``H``'s zeros and ones multiplied out. Pure
+    arithmetic: floats, or the rows of :mod:`lfteach.batchkernels`."""
+    # A = I - K H = [[1-k00, -k01, 0], [-k10, 1-k11, 0], [-k20, -k21, 1]]
+    A00, A11 = 1.0 - k00, 1.0 - k11
+    # M = A P
+    m00, m01, m02 = A00 * p00 - k01 * p01, A00 * p01 - k01 * p11, A00 * p02 - k01 * p12
+    m10, m11, m12 = A11 * p01 - k10 * p00, A11 * p11 - k10 * p01, A11 * p12 - k10 * p02
+    m20, m21, m22 = p02 - k20 * p00 - k21 * p01, p12 - k20 * p01 - k21 * p11, p22 - k20 * p02 - k21 * p12
+    # G = K R
+    g00, g01 = k00 * r00 + k01 * r01, k00 * r01 + k01 * r11
+    g10, g11 = k10 * r00 + k11 * r01, k10 * r01 + k11 * r11
+    g20, g21 = k20 * r00 + k21 * r01, k20 * r01 + k21 * r11
+    # P' = M A^T + G K^T, upper triangle
+    n00 = m00 * A00 - m01 * k01 + g00 * k00 + g01 * k01
+    n01 = m01 * A11 - m00 * k10 + g00 * k10 + g01 * k11
+    n02 = m02 - m00 * k20 - m01 * k21 + g00 * k20 + g01 * k21
+    n11 = m11 * A11 - m10 * k10 + g10 * k10 + g11 * k11
+    n12 = m12 - m10 * k20 - m11 * k21 + g10 * k20 + g11 * k21
+    n22 = m22 - m20 * k20 - m21 * k21 + g20 * k20 + g21 * k21
+    return n00, n01, n02, n11, n12, n22
 
 
 def gps_update(x, P, z, R, gate: float = _INF, gate1: float = _INF) -> KernelUpdate:
@@ -708,23 +751,9 @@ def gps_update(x, P, z, R, gate: float = _INF, gate1: float = _INF) -> KernelUpd
         k20, k21 = p02 * i00 + p12 * i01, p02 * i01 + p12 * i11
         # (12)
         x_new = (px + k00 * y0 + k01 * y1, py + k10 * y0 + k11 * y1, wrap_angle(th + k20 * y0 + k21 * y1))
-        # (13) Joseph form; A = I - K H = [[1-k00, -k01, 0], [-k10, 1-k11, 0], [-k20, -k21, 1]]
-        A00, A11 = 1.0 - k00, 1.0 - k11
-        # M = A P
-        m00, m01, m02 = A00 * p00 - k01 * p01, A00 * p01 - k01 * p11, A00 * p02 - k01 * p12
-        m10, m11, m12 = A11 * p01 - k10 * p00, A11 * p11 - k10 * p01, A11 * p12 - k10 * p02
-        m20, m21, m22 = p02 - k20 * p00 - k21 * p01, p12 - k20 * p01 - k21 * p11, p22 - k20 * p02 - k21 * p12
-        # G = K R
-        g00, g01 = k00 * r00 + k01 * r01, k00 * r01 + k01 * r11
-        g10, g11 = k10 * r00 + k11 * r01, k10 * r01 + k11 * r11
-        g20, g21 = k20 * r00 + k21 * r01, k20 * r01 + k21 * r11
-        # P' = M A^T + G K^T, upper triangle
-        n00 = m00 * A00 - m01 * k01 + g00 * k00 + g01 * k01
-        n01 = m01 * A11 - m00 * k10 + g00 * k10 + g01 * k11
-        n02 = m02 - m00 * k20 - m01 * k21 + g00 * k20 + g01 * k21
-        n11 = m11 * A11 - m10 * k10 + g10 * k10 + g11 * k11
-        n12 = m12 - m10 * k20 - m11 * k21 + g10 * k20 + g11 * k21
-        n22 = m22 - m20 * k20 - m21 * k21 + g20 * k20 + g21 * k21
+        # (13) Joseph form
+        n00, n01, n02, n11, n12, n22 = _gps_joseph(p00, p01, p02, p11, p12, p22, r00, r01, r11,
+                                                   k00, k01, k10, k11, k20, k21)
         if not _isfinite(x_new[0] + x_new[1] + x_new[2] + n00 + n01 + n02 + n11 + n12 + n22):
             if not all(map(_isfinite, (*x_new, n00, n01, n02, n11, n12, n22))):
                 return _reject(x, P, nis, 2)
@@ -953,6 +982,25 @@ def camera_consider_update(x, P, z, leader_xy, R, leader_P, C, gate: float = _IN
     g10 = c01 * a00 + c11 * a01 + c21 * a02
     g11 = c01 * a01 + c11 * a11 + c21 * a12
     g12 = c01 * a02 + c11 * a12 + c21 * a22
+    He, R_eff = _considered(H, (g00, g01, g02, g10, g11, g12), (c00, c01, c10, c11, c20, c21), l00, l01, l11,
+                            sd2, sa2)
+    u = update2(x, P, y, He, R_eff, gate)
+    if not u.accepted:
+        return ConsiderUpdate(u, C, _I9)
+    A = error_transition(u.K, H)
+    KJ = _gain_times_j(u.K, H)
+    return ConsiderUpdate(u, cross_update(A, KJ, (C,), (), leader_P)[0], A, KJ)
+
+
+def _considered(H, G, C, l00, l01, l11, sd2, sa2):
+    """The consider update's effective ``H`` and ``R`` (:func:`camera_consider_update`), multiplied out.
+
+    ``G`` holds rows 0 and 1 of ``C^T P^-1`` and ``C`` columns 0 and 1 of the cross-covariance (the
+    camera's ``J`` has no heading column). Pure arithmetic: floats, or the rows of
+    :mod:`lfteach.batchkernels`.
+    """
+    g00, g01, g02, g10, g11, g12 = G
+    c00, c01, c10, c11, c20, c21 = C
     # J's position block, = -H[:, :2]
     j00, j01, j10, j11 = -H[0], -H[1], -H[3], -H[4]
     # H_eff = H + J G (2x3)
@@ -965,17 +1013,16 @@ def camera_consider_update(x, P, z, leader_xy, R, leader_P, C, gate: float = _IN
     # R_eff = R + J X J^T
     u0, u1 = j00 * x00 + j01 * x01, j00 * x01 + j01 * x11
     w0, w1 = j10 * x00 + j11 * x01, j10 * x01 + j11 * x11
-    R_eff = (sd2 + u0 * j00 + u1 * j01, u0 * j10 + u1 * j11, sa2 + w0 * j10 + w1 * j11)
-    u = update2(x, P, y, He, R_eff, gate)
-    if not u.accepted:
-        return ConsiderUpdate(u, C, _I9)
-    A = error_transition(u.K, H)
-    k00, k01, k10, k11, k20, k21 = u.K
-    # K J (3x3, last column zero), then C' = A C - (K J) P_l
-    KJ = (k00 * j00 + k01 * j10, k00 * j01 + k01 * j11, 0.0,
-          k10 * j00 + k11 * j10, k10 * j01 + k11 * j11, 0.0,
-          k20 * j00 + k21 * j10, k20 * j01 + k21 * j11, 0.0)
-    return ConsiderUpdate(u, cross_update(A, KJ, (C,), (), leader_P)[0], A, KJ)
+    return He, (sd2 + u0 * j00 + u1 * j01, u0 * j10 + u1 * j11, sa2 + w0 * j10 + w1 * j11)
+
+
+def _gain_times_j(K, H):
+    """``K J`` for the camera (3x3, row-major, last column zero), ``J = [-H[:, :2], 0]``."""
+    k00, k01, k10, k11, k20, k21 = K
+    j00, j01, j10, j11 = -H[0], -H[1], -H[3], -H[4]
+    return (k00 * j00 + k01 * j10, k00 * j01 + k01 * j11, 0.0,
+            k10 * j00 + k11 * j10, k10 * j01 + k11 * j11, 0.0,
+            k20 * j00 + k21 * j10, k20 * j01 + k21 * j11, 0.0)
 
 
 def mm3(a, b) -> tuple:
