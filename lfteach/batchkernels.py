@@ -22,14 +22,16 @@ The kernels that are arithmetic only (:func:`lfteach.kernels.mm3`,
 repeated here, and neither are the kernels' arithmetic blocks: ``P H^T`` and
 ``S``, the two Joseph forms, the consider update's effective ``H`` and ``R``
 and ``K J`` are the same functions of :mod:`lfteach.kernels` for floats and for
-rows. What is written here is what must differ: the sines, square roots and
-arctangents (numpy's), and the rejections.
+rows. What is written here is what must differ:
 
-What differs is how a run is rejected: where a kernel returns early (a
-singular ``S``, a gated NIS, a non-finite result), these compute every row
-and keep the prior wherever the kernel would have returned it, with an
-``accepted`` mask. The inputs are not checked: :mod:`lfteach.montecarlo`
-checks the scenario once, and these run a thousand times per batch.
+* the sines, cosines, square roots and arctangents are numpy's (``np.arctan2``
+  and Python's ``math.atan2`` may differ in the last bit);
+* a rejection: where a kernel returns early (a singular ``S``, a gated NIS, a
+  non-finite result, no geometry), these compute every row and keep the prior
+  wherever the kernel would have returned it, with an ``accepted`` mask.
+
+The inputs are not checked: :mod:`lfteach.montecarlo` checks the scenario once,
+and these run a thousand times per batch.
 """
 
 from __future__ import annotations
