@@ -8,6 +8,7 @@ import sys
 
 import numpy as np
 import pytest
+from cli_checks import one_line_error
 
 from lfteach import load_result, load_scenario, simulate
 from lfteach.cli import build_parser, main
@@ -23,16 +24,6 @@ def short_file(tmp_path):
     p = tmp_path / "short.toml"
     p.write_text(SHORT)
     return p
-
-
-def _one_line_error(capsys, *needles):
-    err = capsys.readouterr().err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    assert "Traceback" not in err
-    for n in needles:
-        assert n in lines[0], (n, lines[0])
-    return lines[0]
 
 
 def test_run_writes_metrics_result_and_prints_a_summary(tmp_path, short_file, capsys):
@@ -89,13 +80,13 @@ def test_bad_scenario_file_is_one_line_and_exit_2(tmp_path, capsys, text, needle
     bad = tmp_path / "bad.toml"
     bad.write_text(text)
     assert main(["run", str(bad), "--out", str(tmp_path / "o"), "--no-plots"]) == 2
-    _one_line_error(capsys, *needles)
+    one_line_error(capsys, *needles)
     assert not (tmp_path / "o" / "metrics.json").exists()
 
 
 def test_missing_scenario_file(tmp_path, capsys):
     assert main(["run", str(tmp_path / "nope.toml")]) == 2
-    _one_line_error(capsys, "nope.toml")
+    one_line_error(capsys, "nope.toml")
 
 
 @pytest.mark.parametrize(
@@ -103,14 +94,14 @@ def test_missing_scenario_file(tmp_path, capsys):
 )
 def test_bad_arguments_are_one_line_and_exit_2(capsys, argv):
     assert main(argv) == 2
-    _one_line_error(capsys, "lfteach")
+    one_line_error(capsys, "lfteach")
 
 
 def test_out_that_is_a_file(tmp_path, short_file, capsys):
     f = tmp_path / "taken"
     f.write_text("x")
     assert main(["run", str(short_file), "--out", str(f), "--no-plots"]) == 2
-    _one_line_error(capsys, "--out", "taken")
+    one_line_error(capsys, "--out", "taken")
 
 
 def test_help_explains_every_option(capsys):
@@ -185,7 +176,7 @@ def test_lab_opens_jupyterlab_on_the_course(capsys, tmp_path):
     assert main(["lab", "--dir", str(tmp_path), "--dry-run", "--", "--no-browser"]) == 0
     assert capsys.readouterr().out.strip().endswith(f"--notebook-dir={tmp_path} --no-browser")
     assert main(["lab", "--dir", str(tmp_path / "missing")]) == 2
-    _one_line_error(capsys, "--dir", "missing")
+    one_line_error(capsys, "--dir", "missing")
 
 
 # ----------------------------------------------------------------- nothing lost (atomic outputs)
@@ -202,9 +193,9 @@ def test_unwritable_out_folder_is_refused_before_any_work(tmp_path, short_file, 
     monkeypatch.setattr(lfteach.montecarlo, "run", _no_work)
     # /proc/self is a folder nobody, not even root, can create a file in
     assert main([command, str(short_file), "--out", "/proc/self", "--no-plots"]) == 2
-    _one_line_error(capsys, "--out /proc/self", "cannot write")
+    one_line_error(capsys, "--out /proc/self", "cannot write")
     assert main([command, str(short_file), "--out", "/proc/self/new/folder", "--no-plots"]) == 2
-    _one_line_error(capsys, "--out /proc/self/new/folder")
+    one_line_error(capsys, "--out /proc/self/new/folder")
 
 
 def _run_twice_with_a_failing_second_save(tmp_path, short_file, monkeypatch, fail):
@@ -231,7 +222,7 @@ def test_a_full_disk_leaves_the_previous_files_whole(tmp_path, short_file, capsy
     out, before = _run_twice_with_a_failing_second_save(tmp_path, short_file, monkeypatch, fail)
     capsys.readouterr()
     assert main(["run", str(short_file), "--out", str(out), "--no-plots", "--seed", "2"]) == 2
-    _one_line_error(capsys, "No space left on device")
+    one_line_error(capsys, "No space left on device")
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before   # untouched, no temporary files
 
 
@@ -281,5 +272,5 @@ def test_montecarlo_on_a_full_disk_leaves_nothing_behind(tmp_path, short_file, c
     monkeypatch.setattr(lfteach._io.os, "fsync", full)
     out = tmp_path / "mc"
     assert main(["montecarlo", str(short_file), "--runs", "2", "--out", str(out), "--no-progress"]) == 2
-    _one_line_error(capsys, "No space left on device")
+    one_line_error(capsys, "No space left on device")
     assert list(out.iterdir()) == []

@@ -7,6 +7,7 @@ import logging
 
 import numpy as np
 import pytest
+from cli_checks import one_line_error
 
 from lfteach import load_scenario, simulate
 from lfteach import montecarlo as mc
@@ -269,14 +270,6 @@ def short_file(tmp_path):
     return p
 
 
-def _one_line_error(capsys, *needles):
-    err = capsys.readouterr().err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1 and "Traceback" not in err, err
-    for n in needles:
-        assert n in lines[0], (n, lines[0])
-
-
 def test_cli_montecarlo_writes_the_verdicts_and_the_figure(tmp_path, short_file, capsys):
     from lfteach.cli import main
 
@@ -313,7 +306,7 @@ def test_cli_montecarlo_refuses_bad_arguments_in_one_line(argv, needles, capsys)
     from lfteach.cli import main
 
     assert main(["montecarlo", *argv]) == 2
-    _one_line_error(capsys, *needles)
+    one_line_error(capsys, *needles)
 
 
 def test_cli_montecarlo_refuses_design_b_and_an_unwritable_folder(tmp_path, capsys):
@@ -322,8 +315,8 @@ def test_cli_montecarlo_refuses_design_b_and_an_unwritable_folder(tmp_path, caps
     b = tmp_path / "b.toml"
     b.write_text('[estimator]\nencoder_design = "measurement"\n[simulation]\nduration = 1.0\n')
     assert main(["montecarlo", str(b), "--runs", "2", "--out", str(tmp_path / "o")]) == 2
-    _one_line_error(capsys, "encoder_design")
+    one_line_error(capsys, "encoder_design")
     blocker = tmp_path / "file"
     blocker.write_text("")
     assert main(["montecarlo", "--runs", "2", "--out", str(blocker)]) == 2
-    _one_line_error(capsys, "--out")
+    one_line_error(capsys, "--out")

@@ -15,6 +15,7 @@ from urllib.parse import urlsplit
 
 import pytest
 from browser_util import chromium, loopback_only, require_browser, screenshot_folder
+from cli_checks import one_line_error
 
 from lfteach import site
 from lfteach.cli import main
@@ -192,15 +193,6 @@ def test_a_failing_notebook_is_named_with_its_error(tmp_path):
         site.build_site(tmp_path / "out", notebooks=["00"], source=tmp_path)
 
 
-def _one_line_error(capsys, *needles):
-    """The CLI's error format (as tests/test_cli.py checks it): one line on stderr, no traceback."""
-    err = capsys.readouterr().err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1 and "Traceback" not in err, err
-    for needle in needles:
-        assert needle in lines[0], (needle, lines[0])
-
-
 def test_cli_site_builds_and_reports(tmp_path, capsys):
     _notebook(tmp_path / "00-start-here.ipynb", "print('hello from the course')")
     out = tmp_path / "site"
@@ -215,17 +207,17 @@ def test_cli_site_errors_are_one_line(tmp_path, capsys, monkeypatch):
     a_file = tmp_path / "file"
     a_file.write_text("")
     assert main(["site", "--out", str(a_file / "sub")]) == 2
-    _one_line_error(capsys, "--out", "cannot write into the folder")
+    one_line_error(capsys, "--out", "cannot write into the folder")
     assert main(["site", "--out", str(a_file)]) == 2
-    _one_line_error(capsys, "--out", str(a_file))
+    one_line_error(capsys, "--out", str(a_file))
     assert main(["site", "--out", str(tmp_path / "s"), "--notebooks", "99"]) == 2
-    _one_line_error(capsys, "--notebooks", "'99'")
+    one_line_error(capsys, "--notebooks", "'99'")
     assert not (tmp_path / "s").exists()
     assert main(["site", "--out", str(tmp_path / "s"), "--source", str(tmp_path / "missing")]) == 2
-    _one_line_error(capsys, "missing", "no such folder")
+    one_line_error(capsys, "missing", "no such folder")
     monkeypatch.setattr(site, "SOURCE", tmp_path / "no-course")  # an installation without the repository
     assert main(["site", "--out", str(tmp_path / "s")]) == 2
-    _one_line_error(capsys, "no-course", "clone of the repository")
+    one_line_error(capsys, "no-course", "clone of the repository")
     _notebook(tmp_path / "00-start-here.ipynb", "raise RuntimeError('broken on purpose')")
     assert main(["site", "--out", str(tmp_path / "s"), "--notebooks", "00", "--source", str(tmp_path)]) == 2
-    _one_line_error(capsys, "00-start-here.ipynb", "RuntimeError", "broken on purpose")
+    one_line_error(capsys, "00-start-here.ipynb", "RuntimeError", "broken on purpose")
