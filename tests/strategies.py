@@ -110,29 +110,29 @@ def valid_scenario_dicts(draw, max_followers: int = 4, max_steps: int = 80):
     for section, keys in KEY_DOMAINS.items():
         if section == "faults":
             continue
-        data[section] = {key: draw(in_domain(dom, DEFAULTS[section][key]), label=f"{section}.{key}")
+        data[section] = {key: draw(in_domain(dom, DEFAULTS[section][key]))
                          for key, dom in keys.items() if (section, key) not in _RELATED}
     sim, rob, lead, fol, sen = (data[s] for s in ("simulation", "robot", "leader", "followers", "sensors"))
-    dt = draw(st.floats(0.01, 0.5), label="dt")
-    n_steps = draw(st.integers(1, max_steps), label="n_steps")
+    dt = draw(st.floats(0.01, 0.5))
+    n_steps = draw(st.integers(1, max_steps))
     sim.update(dt=dt, duration=n_steps * dt)
-    path = draw(st.sampled_from(paths.PATH_NAMES + CSV_PATHS), label="path")
+    path = draw(st.sampled_from(paths.PATH_NAMES + CSV_PATHS))
     smallest = 50.0 if path in CSV_PATHS else 1.0        # the CSV paths span 5..45 m
-    sim["map_size"] = draw(st.one_of(st.just(smallest), st.floats(smallest, 2000.0)), label="map_size")
+    sim["map_size"] = draw(st.one_of(st.just(smallest), st.floats(smallest, 2000.0)))
     lead["path"] = path
-    rob["wheel_radius"] = draw(_log_around(0.05, -1.0, 1.0), label="wheel_radius")
-    rob["max_wheel_speed"] = draw(_log_around(30.0, -1.0, 1.0), label="max_wheel_speed")
+    rob["wheel_radius"] = draw(_log_around(0.05, -1.0, 1.0))
+    rob["max_wheel_speed"] = draw(_log_around(30.0, -1.0, 1.0))
     top = rob["wheel_radius"] * rob["max_wheel_speed"]
-    lead["speed"] = top * draw(_fraction(), label="speed share")
-    fol["max_speed"] = top * draw(_fraction(), label="max_speed share")
-    fol["count"] = draw(st.integers(0, max_followers), label="count")
+    lead["speed"] = top * draw(_fraction())
+    fol["max_speed"] = top * draw(_fraction())
+    fol["count"] = draw(st.integers(0, max_followers))
     # two nearly equal ranges would leave no float strictly between them for the desired distance
-    lo = draw(_log_around(3.0, -2.0, 1.0), label="camera_min_range")
-    hi = lo * 10.0 ** draw(st.floats(0.01, 3.0), label="max/min range, decades")
+    lo = draw(_log_around(3.0, -2.0, 1.0))
+    hi = lo * 10.0 ** draw(st.floats(0.01, 3.0))
     sen.update(camera_min_range=lo, camera_max_range=hi)
-    fol["desired_distance"] = lo + (hi - lo) * draw(st.floats(0.01, 0.99), label="distance share")
+    fol["desired_distance"] = lo + (hi - lo) * draw(st.floats(0.01, 0.99))
     duration = n_steps * dt
-    data["faults"] = draw(fault_lists(fol["count"], fol["gps"], duration, dt), label="faults")
+    data["faults"] = draw(fault_lists(fol["count"], fol["gps"], duration, dt))
     return data
 
 
