@@ -6,7 +6,7 @@
     lfteach run my.toml --seed 3 --out results/ --no-plots
     lfteach montecarlo --runs 200 --seed 1 --out mc/   # many runs at once: NEES/NIS verdicts
     lfteach scenario > my.toml           # start a scenario of your own from the default
-    lfteach lab                          # open the course notebooks in JupyterLab
+    lfteach lab                          # copy the course to ./lfteach-course, open it in JupyterLab
     lfteach site --out site/             # the course as a static HTML site (executes every notebook)
 
 Errors in what you give it (a bad scenario file, a bad seed, an output folder it
@@ -24,6 +24,7 @@ from pathlib import Path
 
 from lfteach import __version__
 from lfteach._io import atomic_file, check_writable_folder, write_text_atomic
+from lfteach.coursefolder import DEFAULT_FOLDER as DEFAULT_COURSE_FOLDER
 from lfteach.scenario import ScenarioError
 
 __all__ = ["consistency_table", "main"]
@@ -162,17 +163,27 @@ def build_parser() -> argparse.ArgumentParser:
     scen.add_argument("--out", metavar="FILE", help="write to FILE instead of standard output")
     lab = sub.add_parser(
         "lab",
-        help="open the course notebooks in JupyterLab",
-        description="Start JupyterLab on the course's notebooks/ folder: work in notebooks/exercises/, "
-        "compare with notebooks/solutions/. (Reset an exercise notebook with "
-        "`python tools/make_exercises.py` or git.) Extra arguments after -- go to JupyterLab.",
+        help="copy the course into a folder of yours and open it in JupyterLab",
+        description="Copy the course (exercises/, solutions/, data/) into DIR and start JupyterLab there: "
+        "work in exercises/, compare with solutions/. Run it again at any time: a notebook you changed is "
+        "never overwritten; if the installed lfteach has a newer version of it, lfteach says so and "
+        "--update takes the new one (keeping yours in DIR/backups/). Extra arguments after -- go to "
+        "JupyterLab.",
     )
     lab.add_argument(
         "--dir",
         metavar="DIR",
-        help="open this folder instead of the repository's notebooks/ (e.g. a copy of your own)",
+        default=DEFAULT_COURSE_FOLDER,
+        help="the course folder, created if missing (default: ./%(default)s)",
     )
-    lab.add_argument("--dry-run", action="store_true", help="print the command instead of running it")
+    lab.add_argument(
+        "--update", action="store_true",
+        help="take the installed version of notebooks you changed too (yours go to DIR/backups/<time>/)",
+    )  # fmt: skip
+    lab.add_argument(
+        "--dry-run", action="store_true",
+        help="copy or update the course folder, then print the JupyterLab command instead of running it",
+    )  # fmt: skip
     lab.add_argument("jupyter_args", nargs=argparse.REMAINDER, metavar="...", help="passed on to JupyterLab")
     site = sub.add_parser(
         "site",
@@ -390,30 +401,29 @@ def _scenario(args) -> int:
     return 0
 
 
-def course_folder() -> Path:
-    """The repository's ``notebooks/`` folder (the course comes with a clone of the repository)."""
-    folder = Path(__file__).resolve().parents[1] / "notebooks"
-    if not (folder / "exercises").is_dir():
-        raise _UsageError(
-            f"lab: the course notebooks are not next to this installation ({folder} has no exercises/): "
-            "clone the repository and install it with `pip install -e .` (see the README), or pass --dir"
-        )
-    return folder
-
-
 def _lab(args) -> int:
     import os
     import shlex
 
-    folder = Path(args.dir) if args.dir else course_folder()
-    if not folder.is_dir():
-        raise _UsageError(f"lab: --dir {folder}: not a folder")
+    from lfteach.coursefolder import lab_environment, prepare_course
+
+    folder = Path(args.dir)
+    try:
+        report = prepare_course(folder, update=args.update)
+    except (ValueError, FileNotFoundError) as exc:
+        raise _UsageError(f"lab: --dir {folder}: {exc}") from None
+    except OSError as exc:
+        why = exc.strerror or exc
+        raise _UsageError(f"lab: --dir {folder}: cannot write the course there ({why})") from None
+    for line in report.lines():
+        print(f"lfteach lab: {line}")
     extra = [a for a in args.jupyter_args if a != "--"]
     cmd = [sys.executable, "-m", "jupyterlab", f"--notebook-dir={folder}", *extra]
+    env = lab_environment()
     if args.dry_run:
-        print(shlex.join(cmd))
+        print(f"JUPYTER_CONFIG_PATH={shlex.quote(env['JUPYTER_CONFIG_PATH'])} {shlex.join(cmd)}")
         return 0
-    os.execv(sys.executable, cmd)  # pragma: no cover - replaces this process with JupyterLab
+    os.execve(sys.executable, cmd, env)  # pragma: no cover - replaces this process with JupyterLab
     return 0  # pragma: no cover
 
 

@@ -166,17 +166,7 @@ def test_run_messages_progress_and_quiet(tmp_path, capsys):
     assert not logging.getLogger("lfteach").handlers   # nothing left behind
 
 
-def test_lab_opens_jupyterlab_on_the_course(capsys, tmp_path):
-    assert main(["lab", "--dry-run"]) == 0
-    cmd = capsys.readouterr().out.strip()
-    assert "-m jupyterlab" in cmd and cmd.endswith("notebooks")
-    from lfteach.cli import course_folder
-
-    assert (course_folder() / "exercises" / "00-start-here.ipynb").exists()
-    assert main(["lab", "--dir", str(tmp_path), "--dry-run", "--", "--no-browser"]) == 0
-    assert capsys.readouterr().out.strip().endswith(f"--notebook-dir={tmp_path} --no-browser")
-    assert main(["lab", "--dir", str(tmp_path / "missing")]) == 2
-    one_line_error(capsys, "--dir", "missing")
+# `lfteach lab` (the course copied into a folder of the learner's): tests/test_coursefolder.py
 
 
 # ----------------------------------------------------------------- nothing lost (atomic outputs)
