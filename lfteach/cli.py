@@ -188,10 +188,10 @@ def build_parser() -> argparse.ArgumentParser:
     site = sub.add_parser(
         "site",
         help="execute the course and write it as a static HTML site",
-        description="Execute every worked notebook (notebooks/solutions/) in a fresh kernel and write a "
-        "static site into DIR: index.html with the course map, one page per notebook with its figures and "
-        "animations and previous/next links, and the notebooks to download. Readable offline; MathJax and "
-        "the live widgets load from a CDN when there is a network.",
+        description="Execute every worked notebook of the installed course (solutions/) in a fresh kernel "
+        "and write a static site into DIR: index.html with the course map, one page per notebook with "
+        "its figures and animations and previous/next links, and the notebooks to download. Readable "
+        "offline; MathJax and the live widgets load from a CDN when there is a network.",
     )
     site.add_argument(
         "--out", metavar="DIR", default="lfteach-site",
@@ -201,7 +201,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--notebooks", nargs="+", metavar="N",
         help="build only these notebooks (numbers such as 03 or file stems); the links skip the others",
     )  # fmt: skip
-    site.add_argument("--source", metavar="DIR", help="the notebooks' folder (default: notebooks/solutions/)")
+    site.add_argument(
+        "--source", metavar="DIR", help="the notebooks' folder (default: the installed course's solutions/)"
+    )
     return parser
 
 

@@ -36,11 +36,22 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 
 from lfteach.course import COURSE, Lesson, lesson
+from lfteach.coursefolder import course_source
 
 __all__ = ["SOURCE", "SiteError", "build_site", "page_name"]
 
-#: The worked notebooks, in the repository next to the package (the course comes with a clone).
-SOURCE = Path(__file__).resolve().parents[1] / "notebooks" / "solutions"
+
+
+def _installed_solutions() -> Path:
+    """The worked notebooks this installation carries: a clone's ``notebooks/solutions/``, or the wheel's."""
+    try:
+        return course_source().folder("solutions")
+    except FileNotFoundError:  # an installation without the course: build_site says so
+        return Path(__file__).resolve().parent / "_course" / "solutions"
+
+
+#: The worked notebooks: the clone's ``notebooks/solutions/``, or the copy inside an installed wheel.
+SOURCE = _installed_solutions()
 
 WIDGET_STATE = "application/vnd.jupyter.widget-state+json"
 WIDGET_VIEW = "application/vnd.jupyter.widget-view+json"
@@ -267,8 +278,8 @@ def build_site(
         :data:`lfteach.course.COURSE`. Pages are linked in course order; the index lists
         every lesson and links the built ones.
     source : path, optional
-        Folder holding ``NN-slug.ipynb`` (default :data:`SOURCE`, the repository's
-        ``notebooks/solutions/``).
+        Folder holding ``NN-slug.ipynb`` (default :data:`SOURCE`, the installed course's
+        worked notebooks).
     timeout : float, optional
         Longest a single cell may run, s.
     progress : callable, optional
@@ -292,8 +303,8 @@ def build_site(
     folder = Path(source) if source is not None else SOURCE
     if not folder.is_dir():
         raise SiteError(
-            f"source {folder}: no such folder (the course notebooks come with a clone of the repository, "
-            "installed with `pip install -e .`)"
+            f"source {folder}: no such folder (the course notebooks come with lfteach: reinstall it from "
+            "a wheel, `pip install lfteach`, or from a clone of the repository, `pip install -e .`)"
         )
     paths = [folder / f"{les.slug}.ipynb" for les in built]
     missing = [p for p in paths if not p.is_file()]

@@ -217,7 +217,7 @@ def test_cli_site_errors_are_one_line(tmp_path, capsys, monkeypatch):
     one_line_error(capsys, "missing", "no such folder")
     monkeypatch.setattr(site, "SOURCE", tmp_path / "no-course")  # an installation without the repository
     assert main(["site", "--out", str(tmp_path / "s")]) == 2
-    one_line_error(capsys, "no-course", "clone of the repository")
+    one_line_error(capsys, "no-course", "reinstall")
     _notebook(tmp_path / "00-start-here.ipynb", "raise RuntimeError('broken on purpose')")
     assert main(["site", "--out", str(tmp_path / "s"), "--notebooks", "00", "--source", str(tmp_path)]) == 2
     one_line_error(capsys, "00-start-here.ipynb", "RuntimeError", "broken on purpose")
