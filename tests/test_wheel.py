@@ -89,7 +89,7 @@ class Installed:
             JUPYTER_CONFIG_DIR=str(self.home / "config"), JUPYTER_DATA_DIR=str(self.home / "data"),
             JUPYTER_RUNTIME_DIR=str(self.home / "runtime"), IPYTHONDIR=str(self.home / "ipython"),
             # our kernel first; then the data files (nbconvert's templates...) of the borrowed dependencies
-            JUPYTER_PATH=os.pathsep.join([str(self.home / "kernels"), str(Path(sys.prefix) / "share" / "jupyter")]),
+            JUPYTER_PATH=os.pathsep.join([str(self.home / "kernels"), f"{sys.prefix}/share/jupyter"]),
             MPLBACKEND="Agg",
             PATH=f"{self.venv / 'bin'}{os.pathsep}{os.environ.get('PATH', '')}",
         )  # fmt: skip
