@@ -147,6 +147,11 @@ def test_a_learner_copies_the_course_runs_an_exercise_and_keeps_their_changes(in
     for nb in packaged.rglob("*.ipynb"):
         assert (course / nb.relative_to(packaged)).read_bytes() == nb.read_bytes()
     assert json.loads((course / ".lfteach-course.json").read_text())["source"] == "package"
+    # the copied scenario files find their CSV paths inside the copy
+    out = installed.lfteach("run", "my-course/data/scenarios/lane_change.toml", "--no-plots", "--quiet",
+                            "--out", "run-out").stdout  # fmt: skip
+    assert "follower_1" in out
+    assert json.loads((installed.learner / "run-out" / "metrics.json").read_text())["robots"]
 
     # one exercise notebook runs from the copy, in the new venv, its checks saying "not attempted"
     executed = installed.python_code(f"""
