@@ -238,20 +238,46 @@ def _wait_for_server(base: str, token: str, proc, timeout: float = 60.0) -> None
     raise RuntimeError(f"no answer from {base} within {timeout} s")
 
 
-def _first_screen(browser, base: str, token: str) -> tuple[bool, int, list[str]]:
-    """Open JupyterLab as a learner would; whether the news prompt shows, how many dialogs, blocked URLs."""
+def _kernel_idle(base: str, token: str, notebook: str) -> bool:
+    request = urllib.request.Request(f"{base}/api/sessions", headers={"Authorization": f"token {token}"})
+    with urllib.request.urlopen(request, timeout=5) as response:
+        sessions = json.loads(response.read())
+    return any(s.get("path") == notebook and (s.get("kernel") or {}).get("execution_state") == "idle"
+               for s in sessions)  # fmt: skip
+
+
+def _first_screen(browser, base: str, token: str, wait_s: float, notebook: str | None = None):
+    """Open JupyterLab as a learner would, watch ``wait_s`` seconds for the news prompt.
+
+    With ``notebook``, then open it too (a kernel choice or any other dialog would show then).
+    Returns the seconds until the prompt showed (None: it never did), the number of dialogs,
+    and the URLs that were blocked (anything not on 127.0.0.1).
+    """
     context = browser.new_context(viewport={"width": 1280, "height": 800})
     blocked = loopback_only(context)
     page = context.new_page()
     try:
         page.goto(f"{base}/lab?token={token}", wait_until="domcontentloaded", timeout=60_000)
         page.get_by_text("File", exact=True).first.wait_for(timeout=60_000)   # the menu bar: the app is up
-        deadline = time.monotonic() + 8.0          # the prompt comes once the workspace is restored
-        shown = False
-        while time.monotonic() < deadline and not shown:
-            shown = page.get_by_text(NEWS).count() > 0
-            page.wait_for_timeout(250)
-        return shown, page.get_by_role("dialog").count(), blocked
+        start = time.monotonic()                   # the prompt comes once the workspace is restored
+        shown = None
+        while time.monotonic() < start + wait_s and shown is None:
+            if page.get_by_text(NEWS).count() > 0:
+                shown = time.monotonic() - start
+            page.wait_for_timeout(100)
+        dialogs = page.get_by_role("dialog").count()
+        if notebook is not None:
+            page.goto(f"{base}/lab/tree/{notebook}?token={token}", wait_until="domcontentloaded")
+            page.locator(".jp-NotebookPanel").first.wait_for(timeout=60_000)
+            deadline = time.monotonic() + 60.0                         # its kernel starts, unasked
+            while time.monotonic() < deadline and not _kernel_idle(base, token, notebook):
+                page.wait_for_timeout(250)
+            assert _kernel_idle(base, token, notebook), "the notebook's kernel did not start"
+            page.wait_for_timeout(1000)
+            dialogs += page.get_by_role("dialog").count()
+            if shown is None and page.get_by_text(NEWS).count() > 0:
+                shown = time.monotonic() - start
+        return shown, dialogs, blocked
     finally:
         context.close()
 
@@ -261,7 +287,8 @@ def test_jupyterlab_from_lfteach_lab_opens_on_the_course_with_no_prompt(tmp_path
     """A learner's first JupyterLab asks about Jupyter news; the one ``lfteach lab`` starts does not.
 
     The control (plain ``jupyter lab``, the same fresh settings) shows the prompt, so the check
-    below it is not blind.
+    is not blind; ``lfteach lab`` is then watched for three times as long as the control took
+    to show it (at least 3 s).
     """
     exe = require_browser()
     home = tmp_path / "home"
@@ -274,9 +301,10 @@ def test_jupyterlab_from_lfteach_lab_opens_on_the_course_with_no_prompt(tmp_path
     course = tmp_path / "course"
     results = {}
     with chromium(exe) as browser:
-        for name, cmd in (
-            ("plain", [sys.executable, "-m", "jupyterlab", f"--notebook-dir={tmp_path}"]),
-            ("lfteach lab", [sys.executable, "-m", "lfteach", "lab", "--dir", str(course), "--"]),
+        for name, cmd, notebook in (
+            ("plain", [sys.executable, "-m", "jupyterlab", f"--notebook-dir={tmp_path}"], None),
+            ("lfteach lab", [sys.executable, "-m", "lfteach", "lab", "--dir", str(course), "--"],
+             "exercises/00-start-here.ipynb"),
         ):
             port = free_port()
             log = open(tmp_path / f"{name}.log", "wb")  # closed below
@@ -284,12 +312,14 @@ def test_jupyterlab_from_lfteach_lab_opens_on_the_course_with_no_prompt(tmp_path
             try:
                 base = f"http://127.0.0.1:{port}"
                 _wait_for_server(base, token, proc)
-                results[name] = _first_screen(browser, base, token)
+                control = results.get("plain", (None,))[0]
+                wait = 15.0 if control is None else max(3.0, 3 * control)
+                results[name] = _first_screen(browser, base, token, wait, notebook)
             finally:
                 stop_process(proc)
                 log.close()
-    assert results["plain"][0], "the control shows no news prompt: the check cannot see it"
+    assert results["plain"][0] is not None, "the control shows no news prompt: the check cannot see it"
     shown, dialogs, blocked = results["lfteach lab"]
-    assert not shown and dialogs == 0
+    assert shown is None and dialogs == 0
     assert blocked == [], blocked
     assert (course / "exercises" / "00-start-here.ipynb").is_file()
