@@ -204,6 +204,9 @@ def build_parser() -> argparse.ArgumentParser:
     site.add_argument(
         "--source", metavar="DIR", help="the notebooks' folder (default: the installed course's solutions/)"
     )
+    from lfteach._coursecmd import add_course_parser
+
+    add_course_parser(sub)  # lfteach course export --nbgrader DIR (lfteach/grading.py)
     return parser
 
 
@@ -468,7 +471,10 @@ def main(argv: list[str] | None = None) -> int:
     """
     try:
         args = build_parser().parse_args(argv)
-        commands = {"run": _run, "montecarlo": _montecarlo, "scenario": _scenario, "lab": _lab, "site": _site}
+        from lfteach._coursecmd import run_course
+
+        commands = {"run": _run, "montecarlo": _montecarlo, "scenario": _scenario, "lab": _lab, "site": _site,
+                    "course": run_course}
         return commands[args.command](args)
     except (_UsageError, ScenarioError) as exc:
         message = " ".join(str(exc).split())  # one line, whatever the message
