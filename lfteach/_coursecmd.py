@@ -46,7 +46,7 @@ def add_course_parser(sub) -> None:
         "notebooks, keep the rest (gradebook, release/, submitted/, autograded/, feedback/)",
     )  # fmt: skip
     export.add_argument("--source", metavar="DIR",
-                        help="the solution notebooks (default: the repository's notebooks/solutions/)")
+                        help="the solution notebooks (default: the installed course's solutions/)")
 
 
 def run_course(args) -> int:

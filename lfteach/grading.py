@@ -55,7 +55,6 @@ from nbconvert.preprocessors import Preprocessor
 
 from lfteach._exercisegen import (
     BANNER_ID,
-    SOLUTIONS,
     NotebookError,
     cell_lines,
     dumps,
@@ -317,7 +316,8 @@ def export_nbgrader(
         The course folder, created if missing. It gets ``nbgrader_config.py`` and
         ``source/<assignment>/<assignment>.ipynb`` per notebook with exercises.
     source : str or os.PathLike, optional
-        The solution notebooks (default: the repository's ``notebooks/solutions/``).
+        The solution notebooks (default: the installed course's, ``notebooks/solutions/``
+        in a clone, see :func:`lfteach.coursefolder.course_source`).
         A notebook without checks (``00-start-here``) is not an assignment: it has
         nothing to grade; hand it out as it is.
     force : bool
@@ -359,7 +359,16 @@ def export_nbgrader(
     ...
     ValueError: .../course: not empty (force=True, or --force, rewrites its config and source notebooks)
     """
-    out, src_dir = Path(out_dir), Path(SOLUTIONS if source is None else source)
+    out = Path(out_dir)
+    if source is None:
+        from lfteach.coursefolder import course_source
+
+        try:
+            src_dir = course_source().folder("solutions")
+        except FileNotFoundError as exc:
+            raise ValueError(f"source: {exc}") from None
+    else:
+        src_dir = Path(source)
     if out.exists() and not out.is_dir():
         raise ValueError(f"{out}: not a folder")
     if out.is_dir() and any(out.iterdir()) and not force:
