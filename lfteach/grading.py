@@ -213,6 +213,20 @@ class ExerciseVersion(Preprocessor):
     pointer, and the banner cell comes first, exactly as in ``notebooks/exercises/``. The
     hidden tests are left for nbgrader's ``ClearHiddenTests``; cells the generator adds
     (the banner) become read-only nbgrader cells.
+
+    Examples
+    --------
+    >>> code = lambda src: {"cell_type": "code", "metadata": {}, "outputs": [],
+    ...                     "execution_count": None, "source": src}
+    >>> src = nbgrader_source({"metadata": {}, "cells": [
+    ...     code("# BEGIN SOLUTION: x = None\\nx = 2\\n# END SOLUTION"),
+    ...     code("feedback = check(x)\\nassert feedback.ok, feedback  # solution-check\\nfeedback")]},
+    ...     "01-x.ipynb")
+    >>> nb, _ = ExerciseVersion().preprocess(nbformat.from_dict(src), {})
+    >>> [c.metadata.nbgrader.grade_id for c in nb.cells]
+    ['generated-banner', 'exercise-1-answer', 'exercise-1']
+    >>> nb.cells[1].source
+    'x = None  # your answer here'
     """
 
     def __init__(self, **kw):

@@ -123,9 +123,10 @@ def course(tmp_path_factory):
     graded, every = base / "course", base / "course-api"
     assert cli.main(["course", "export", "--nbgrader", str(graded)]) == 0
     export_nbgrader(every)
+    log = (base / "helper.log").open("w")  # a file, not a pipe: nbgrader logs a lot, a full pipe would block
     helper = subprocess.Popen(
         [sys.executable, "-c", HELPER, str(base / "exchange"), *ASSIGNMENTS],
-        cwd=every, env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        cwd=every, env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=log, text=True,
     )  # fmt: skip
     try:
         _nbgrader("generate_assignment", GRADED, cwd=graded, env=env)
@@ -154,11 +155,13 @@ def course(tmp_path_factory):
             "assignment": GRADED,
             "students": list(submissions),
         }
-        out, err = helper.communicate(json.dumps(ask) + "\n", timeout=600)
+        out, _ = helper.communicate(json.dumps(ask) + "\n", timeout=600)
     finally:
         if helper.poll() is None:
             helper.kill()
             helper.wait()
+        log.close()
+    err = (base / "helper.log").read_text()
     assert helper.returncode == 0 and first, f"NbGraderAPI helper failed:\n{err[-3000:]}"
     return {
         "graded": graded,
