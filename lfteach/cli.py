@@ -8,6 +8,7 @@
     lfteach scenario > my.toml           # start a scenario of your own from the default
     lfteach lab                          # copy the course to ./lfteach-course, open it in JupyterLab
     lfteach site --out site/             # the course as a static HTML site (executes every notebook)
+    lfteach course export --nbgrader DIR # the course as an nbgrader course (pip install lfteach[instructor])
 
 Errors in what you give it (a bad scenario file, a bad seed, an output folder it
 cannot write) are one line on stderr and exit code 2; there is no traceback.
