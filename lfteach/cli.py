@@ -191,8 +191,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="execute the course and write it as a static HTML site",
         description="Execute every worked notebook of the installed course (solutions/) in a fresh kernel "
         "and write a static site into DIR: index.html with the course map, one page per notebook with "
-        "its figures and animations and previous/next links, and the notebooks to download. Readable "
-        "offline; MathJax and the live widgets load from a CDN when there is a network.",
+        "its figures and animations and previous/next links, and the notebooks to download. The pages "
+        "load nothing from the network: formulas show as TeX, each widget as the figure it drew.",
     )
     site.add_argument(
         "--out", metavar="DIR", default="lfteach-site",

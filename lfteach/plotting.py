@@ -28,6 +28,7 @@ the command line does after a run.
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -43,8 +44,10 @@ from lfteach.result import SimResult
 
 __all__ = [
     "FIGURES",
+    "FONT_AWESOME_LINK",
     "GPS_OUTAGE_COLOR",
     "LINK_LOSS_COLOR",
+    "PLAYER_CSS",
     "ROBOT_COLORS",
     "animate_poses",
     "animate_result",
@@ -52,6 +55,7 @@ __all__ = [
     "covariance_ellipse",
     "draw_robot",
     "lowpass_zoom_window",
+    "offline_player",
     "plot_consistency",
     "plot_following_distance",
     "plot_lowpass_zoom",
@@ -735,9 +739,67 @@ def animate_result(result: SimResult, *, frames: int = 40, trail: float = 10.0, 
                          labels=result.robots, frames=frames, trail=trail, limits=limits, **kw)
 
 
+#: matplotlib's animation player (:meth:`~matplotlib.animation.Animation.to_jshtml`) links Font
+#: Awesome from a CDN for its button icons: a ``<link>`` element whose address names font-awesome.
+FONT_AWESOME_LINK = re.compile(r"""<link\b[^>]*\bhref\s*=\s*["']?[^"'>\s]*font-?awesome[^>]*>""", re.I)
+
+#: The player's button icons without Font Awesome: one or two characters each, drawn by CSS on the
+#: icon classes of the player's markup (``fa-play``...), so the buttons read the same offline.
+PLAYER_CSS = """
+.anim-buttons .fa { font-style: normal; font-family: sans-serif; }
+.anim-buttons .fa-minus::before { content: "\\2212"; }
+.anim-buttons .fa-plus::before { content: "+"; }
+.anim-buttons .fa-fast-backward::before { content: "|\\25C0\\25C0"; }
+.anim-buttons .fa-step-backward::before { content: "|\\25C0"; }
+.anim-buttons .fa-play::before { content: "\\25B6"; }
+.anim-buttons .fa-pause::before { content: "\\2016"; }
+.anim-buttons .fa-step-forward::before { content: "\\25B6|"; }
+.anim-buttons .fa-fast-forward::before { content: "\\25B6\\25B6|"; }
+.anim-buttons .fa-play.fa-flip-horizontal { display: inline-block; transform: scaleX(-1); }
+"""
+
+
+def offline_player(html: str) -> str:
+    """``html`` with matplotlib's Font Awesome link replaced by the player's icons drawn inline.
+
+    Every ``<link>`` that loads Font Awesome (:data:`FONT_AWESOME_LINK`) is
+    dropped and, if there was one, a ``<style>`` with :data:`PLAYER_CSS` is put
+    in front, so the play, pause and step buttons keep recognisable icons with
+    nothing loaded from the network. HTML without such a link comes back
+    unchanged, so this can be applied to any HTML output (the static site does).
+
+    Parameters
+    ----------
+    html : str
+        HTML, e.g. from :meth:`matplotlib.animation.Animation.to_jshtml`.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> page = '<link rel="stylesheet" href="https://cdn.example/font-awesome/4.4.0/x.css"><div>player</div>'
+    >>> out = offline_player(page)
+    >>> "font-awesome" in out, out.startswith("<style>"), out.endswith("<div>player</div>")
+    (False, True, True)
+    >>> offline_player("<p>no player</p>")
+    '<p>no player</p>'
+    """
+    if not isinstance(html, str):
+        raise ValueError(f"html must be a string, got {type(html).__name__}")
+    html, n_links = FONT_AWESOME_LINK.subn("", html)
+    return f"<style>{PLAYER_CSS}</style>\n{html}" if n_links else html
+
+
 def animation_html(anim) -> str:
-    """The animation as self-contained HTML/JavaScript (``to_jshtml``; needs no ffmpeg).
+    """The animation as self-contained HTML/JavaScript (``to_jshtml``; needs no ffmpeg or network).
+
+    Every frame is embedded in the page, and the player's button icons are drawn
+    by an inline style instead of Font Awesome from a CDN (:func:`offline_player`),
+    so the player works offline. The whole player sits in a
+    ``<div class="lf-animation">``.
 
     In a notebook: ``IPython.display.HTML(animation_html(anim))``.
     """
-    return anim.to_jshtml(default_mode="once")
+    return f'<div class="lf-animation">\n{offline_player(anim.to_jshtml(default_mode="once"))}\n</div>'

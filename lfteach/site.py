@@ -9,14 +9,15 @@
   with index / previous / next links above and below it, in course order;
 * ``notebooks/NN-slug.ipynb``: the notebook itself, to download and run.
 
-The pages work offline: the styles are inlined and every figure and animation
-frame is embedded in the page. Three things come from a CDN when there is a
-network, and only add to what is readable without it: MathJax typesets the
-formulas (offline they show as TeX source), and require.js with the ipywidgets
-HTML manager draws the widgets from their embedded state. Offline, each widget
-shows the figure it drew at its default values (taken from the widget state
-that nbclient saves). The widgets cannot redraw in a static page: moving a
-slider needs the kernel, so the page says to open the notebook in JupyterLab.
+The pages load nothing from the network: the styles are inlined, every figure
+and animation frame is embedded in the page, and the animation player draws its
+button icons itself (:func:`lfteach.plotting.offline_player`). The scripts that
+nbconvert's template would fetch from a CDN are left out: MathJax (the few
+display formulas show as their TeX source, ``$$...$$``), require.js with the
+ipywidgets HTML manager (each widget shows instead the figure it drew at its
+default values, taken from the widget state that nbclient saves; a static page
+cannot recompute, so moving a slider needs the kernel and the page says to open
+the notebook in JupyterLab), and mermaid (the course draws no diagrams).
 
 Examples
 --------
@@ -28,7 +29,6 @@ from __future__ import annotations
 
 import html
 import os
-import re
 import shutil
 import tempfile
 import time
@@ -56,10 +56,6 @@ SOURCE = _installed_solutions()
 WIDGET_STATE = "application/vnd.jupyter.widget-state+json"
 WIDGET_VIEW = "application/vnd.jupyter.widget-view+json"
 
-#: matplotlib's animation player links Font Awesome from a CDN for its button icons; the
-#: site drops the link and draws the icons itself (:data:`_CSS`), so the player works offline.
-_FONT_AWESOME_LINK = re.compile(r'<link rel="stylesheet"\s+href="https://maxcdn\.bootstrapcdn\.com/font-awesome/[^"]*">')
-
 _CSS = """
 .lf-nav { display: flex; gap: 1.5em; align-items: baseline; flex-wrap: wrap; max-width: 1100px;
   margin: 0.5em auto; padding: 0.6em 1em; border-bottom: 1px solid #ccc; font-family: sans-serif; }
@@ -70,20 +66,14 @@ _CSS = """
 .lf-widget-snapshot { border-left: 3px solid #9ab; padding-left: 0.8em; }
 .lf-widget-snapshot img { max-width: 100%; }
 .lf-widget-snapshot p { font-style: italic; color: #555; margin: 0.3em 0; }
-.jupyter-widgets:has(.widget-box) + .lf-widget-snapshot { display: none; }
-.anim-buttons .fa { font-style: normal; font-family: sans-serif; }
-.anim-buttons .fa-minus::before { content: "\\2212"; }
-.anim-buttons .fa-plus::before { content: "+"; }
-.anim-buttons .fa-fast-backward::before { content: "|\\25C0\\25C0"; }
-.anim-buttons .fa-step-backward::before { content: "|\\25C0"; }
-.anim-buttons .fa-play::before { content: "\\25B6"; }
-.anim-buttons .fa-pause::before { content: "\\2016"; }
-.anim-buttons .fa-step-forward::before { content: "\\25B6|"; }
-.anim-buttons .fa-fast-forward::before { content: "\\25B6\\25B6|"; }
-.anim-buttons .fa-play.fa-flip-horizontal { display: inline-block; transform: scaleX(-1); }
 """
 
+# the blocks of nbconvert's lab template that load scripts from a CDN, emptied: nothing from the network
 _TEMPLATE = """{%- extends 'lab/index.html.j2' -%}
+{%- block html_head_js_requirejs -%}{%- endblock html_head_js_requirejs -%}
+{% block jupyter_widgets %}{% endblock jupyter_widgets %}
+{%- block html_head_js_mathjax -%}{%- endblock html_head_js_mathjax -%}
+{%- block html_head_js_mermaidjs -%}{%- endblock html_head_js_mermaidjs -%}
 {% block extra_css %}<style type="text/css">{{ resources.lfteach.css }}</style>{% endblock extra_css %}
 {%- block body_header -%}{{ super() }}{{ resources.lfteach.nav_top }}{%- endblock body_header -%}
 {% block body_footer %}{{ resources.lfteach.nav_bottom }}{{ super() }}{% endblock body_footer %}
@@ -140,7 +130,9 @@ def _snapshot(state: dict, model_id: str) -> list[str]:
 
 
 def _prepare_outputs(nb) -> None:
-    """Attach each widget's figures to its output (offline fallback); drop the player's CDN link."""
+    """Attach each widget's figures to its output (the offline fallback); the player drawn offline."""
+    from lfteach.plotting import offline_player
+
     state = nb.metadata.get("widgets", {}).get(WIDGET_STATE, {}).get("state", {})
     for cell in nb.cells:
         for out in cell.get("outputs", []):
@@ -149,7 +141,7 @@ def _prepare_outputs(nb) -> None:
                 figures = _snapshot(state, data[WIDGET_VIEW]["model_id"])
                 out.setdefault("metadata", {})["lfteach_snapshot"] = figures
             if "text/html" in data:
-                data["text/html"] = _FONT_AWESOME_LINK.sub("", data["text/html"])
+                data["text/html"] = offline_player(data["text/html"])
 
 
 def _execute(path: Path, timeout: float):

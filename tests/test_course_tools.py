@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import math
 import os
+import re
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 import matplotlib.pyplot as plt
 import numpy as np
 import pytest
+from offline_checks import remote_loads
 
 from lfteach import exercises, kinematics, plotting, widgets
 from lfteach.course import ALWAYS_ALLOWED, COURSE, lesson, taught_before
@@ -184,6 +186,30 @@ def test_animation_frames_show_the_poses():
     for _ in range(10):
         x = kinematics.unicycle_step(x, [1.0, 0.0], 0.1)
     assert np.allclose(x[:2], poses[10, 0, :2])
+
+
+def test_the_animation_player_loads_nothing_from_the_network():
+    """matplotlib's player links Font Awesome from a CDN; animation_html drops it and draws the icons."""
+    ts = np.arange(10) * 0.1
+    anim = plotting.animate_poses(ts, np.zeros((10, 3)), frames=3)
+    raw = anim.to_jshtml(default_mode="once")
+    html = plotting.animation_html(anim)
+    assert not remote_loads(html), (
+        "animation_html loads from the network: has matplotlib's to_jshtml markup changed so that "
+        f"plotting.FONT_AWESOME_LINK no longer finds the Font Awesome link? {remote_loads(html)}"
+    )
+    assert plotting.FONT_AWESOME_LINK.search(raw) or not remote_loads(raw)
+    # every icon of the player's buttons has a character of ours (a renamed icon would be blank)
+    icons = set(re.findall(r'<i class="fa ([a-z-]+)', html))
+    assert icons >= {"fa-play", "fa-pause", "fa-step-forward", "fa-step-backward"}, icons
+    missing = {i for i in icons if f".{i}::before" not in plotting.PLAYER_CSS}
+    assert not missing and f"<style>{plotting.PLAYER_CSS}</style>" in html, missing
+    assert html.startswith('<div class="lf-animation">') and html.count("<img") == 1
+    plt.close("all")
+    # HTML without the player passes through untouched; a non-string is refused
+    assert plotting.offline_player("<p>table</p>") == "<p>table</p>"
+    with pytest.raises(ValueError, match=r"^html"):
+        plotting.offline_player(None)
 
 
 def test_log_slider_spans_the_range_and_rejects_a_bad_one():

@@ -90,7 +90,7 @@ def test_every_import_is_declared_in_pyproject():
     provided_by = {"scipy": "filterpy", "IPython": "ipywidgets", "nbformat": "nbval"}
     # the repo's own modules
     local = {"lfteach", "conftest", "synthetic", "strategies", "browser_util", "cli_checks", "make_exercises",
-             "nb"}
+             "nb", "offline_checks"}
     allowed = set(sys.stdlib_module_names) | local | declared
     for path in [*ROOT.glob("lfteach/**/*.py"), *ROOT.glob("tests/**/*.py"), *ROOT.glob("tools/*.py")]:
         for name in _imported_top_levels(path):

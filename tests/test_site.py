@@ -1,8 +1,8 @@
 """The static site (``lfteach site``): pages, links in course order, outputs, and a headless browser's view.
 
-The site is built once from two notebooks (the first, and the full simulation with
-its animation and widget) to keep CI short; ``lfteach site`` builds all of them
-the same way.
+The whole site is built once for the module (every worked notebook executed in a
+fresh kernel, about a minute on 2 cores): the page tests, the browser's view and
+the check that no page loads anything from the network share it.
 """
 
 from __future__ import annotations
@@ -16,19 +16,17 @@ from urllib.parse import urlsplit
 import pytest
 from browser_util import chromium, loopback_only, require_browser, screenshot_folder
 from cli_checks import one_line_error
+from offline_checks import remote_loads
 
 from lfteach import site
 from lfteach.cli import main
 from lfteach.course import COURSE, lesson
 
-BUILT = ["00", "12"]
-
-#: Remote scripts a page may ask for (blocked here): each only adds to what is readable offline.
-SITE_OPTIONAL = {
-    "https://cdnjs.cloudflare.com/ajax/libs/mathjax/": "typesets the formulas (offline: TeX source)",
-    "https://cdnjs.cloudflare.com/ajax/libs/require.js/": "loads the widget manager",
-    "https://unpkg.com/@jupyter-widgets/html-manager": "draws the widgets from their embedded state",
-}
+#: Every lesson: the scan below covers every worked notebook's outputs.
+BUILT = [les.number for les in COURSE]
+#: How nbconvert's lab template marks a stderr stream (JupyterLab's red box); test_cli_site_builds_and_reports
+#: checks that it still does.
+STDERR_OUTPUT = 'data-mime-type="application/vnd.jupyter.stderr"'
 
 
 class _Links(HTMLParser):
@@ -58,7 +56,7 @@ def _links(path: Path) -> _Links:
 def built(tmp_path_factory):
     out = tmp_path_factory.mktemp("site")
     lines = []
-    index = site.build_site(out, notebooks=BUILT, progress=lines.append)
+    index = site.build_site(out, notebooks=BUILT, progress=lines.append, timeout=120)  # a cell takes < 15 s
     assert index == out / "index.html"
     assert [line.split()[0] for line in lines] == [site.page_name(lesson(n)) for n in BUILT]
     return out
@@ -104,7 +102,8 @@ def test_the_page_holds_the_executed_outputs(built):
     plots = sum("".join(c["source"]).count("plt.show()") for c in source["cells"] if c["cell_type"] == "code")
     figures = re.findall(r'<img [^>]*src="data:image/png;base64,', text)
     assert plots >= 1 and len(figures) >= plots  # inline figures although CI sets MPLBACKEND=Agg
-    assert len(re.findall(r'<img [^>]*id="_anim_img', text)) == 1  # the animation, its frames in the page
+    assert text.count('<div class="lf-animation">') == 1  # the animation (plotting.animation_html)
+    assert text.count("data:image/png;base64,") > len(figures)  # ... its frames in the page
     assert "application/vnd.jupyter.widget-state+json" in text  # ipywidgets' embedded state
     assert text.count('class="lf-widget-snapshot"') == 1  # the widget's figure, offline
     assert "font-awesome" not in text
@@ -136,12 +135,13 @@ def test_index_and_a_lesson_in_a_headless_browser(built, request):
         sizes = images.evaluate_all("imgs => imgs.map(i => [i.complete, i.naturalWidth])")
         assert all(done and width > 0 for done, width in sizes), sizes
 
-        frame = page.locator('img[id^="_anim_img"]')
+        player = page.locator(".lf-animation")
+        frame = player.locator("img")
         assert frame.count() == 1 and frame.evaluate("i => i.naturalWidth") > 0
         first = frame.get_attribute("src")
-        frame.locator("xpath=..").get_by_role("button", name="Next frame").click()
+        player.get_by_role("button", name="Next frame").click()
         assert frame.get_attribute("src") != first, "the animation's Next frame button does nothing"
-        icon = frame.locator("xpath=..").locator(".fa-play").first
+        icon = player.get_by_role("button", name="Play", exact=True).locator("i")
         assert icon.evaluate("i => getComputedStyle(i, '::before').content") not in ("none", "normal", "")
 
         snapshot = page.locator(".lf-widget-snapshot img")
@@ -151,13 +151,37 @@ def test_index_and_a_lesson_in_a_headless_browser(built, request):
 
         page.locator("nav.lf-top a[rel=prev]").click()
         page.wait_for_load_state("load")
-        assert page.url.endswith("/00-start-here.html")
-        assert page.locator("nav.lf-top a[rel=prev]").count() == 0
+        assert page.url.endswith("/" + site.page_name(lesson("11")))
         page.locator("nav.lf-bottom a.lf-index").click()
         assert page.url.endswith("/index.html")
+        page.get_by_role("link", name="00 Start here").click()
+        page.wait_for_load_state("load")
+        assert page.url.endswith("/00-start-here.html")
+        assert page.locator("nav.lf-top a[rel=prev]").count() == 0
         context.close()
-    remote = [u for u in blocked if not any(u.startswith(p) for p in SITE_OPTIONAL)]
-    assert not remote, f"the pages asked for other remote files: {remote}"
+    assert not blocked, f"the pages asked for remote files (blocked): {blocked}"
+
+
+def test_no_page_loads_anything_from_the_network_or_shows_a_stderr_box(built):
+    """Every page of the whole site: every worked notebook, executed, with its outputs.
+
+    What a page would fetch by itself (``<script src>``, ``<link href>``, ``<img src>``,
+    CSS ``url()``...: ``offline_checks.remote_loads``) must all be inside the page. This
+    covers the outputs of every solution notebook; the exercise notebooks run the same
+    library code (minus the answers) and are executed by nbval, not scanned here. No
+    output is a stderr stream either: the monitors' messages are plain lines
+    (``lfteach.show_messages``), not red boxes.
+    """
+    pages = sorted(built.glob("*.html"))
+    assert len(pages) == len(COURSE) + 1
+    loads = {p.name: remote_loads(p.read_text(encoding="utf-8")) for p in pages}
+    assert not any(loads.values()), {name: urls for name, urls in loads.items() if urls}
+    stderr = [p.name for p in pages if STDERR_OUTPUT in p.read_text(encoding="utf-8")]
+    assert not stderr, f"stderr outputs (red boxes in JupyterLab) in {stderr}"
+    full = (built / "12-full-simulation.html").read_text(encoding="utf-8")
+    assert "lfteach: follower_1: communication lost at t=" in full  # ... shown as ordinary output
+    # offline, a formula reads as its TeX source
+    assert r"$$\dot x = v\cos\theta" in (built / "01-kinematics.html").read_text(encoding="utf-8")
 
 
 def test_build_site_refuses_bad_input(tmp_path):
@@ -194,13 +218,17 @@ def test_a_failing_notebook_is_named_with_its_error(tmp_path):
 
 
 def test_cli_site_builds_and_reports(tmp_path, capsys):
-    _notebook(tmp_path / "00-start-here.ipynb", "print('hello from the course')")
+    code = "import sys\nprint('hello from the course')\nsys.stderr.write('a red box')"
+    _notebook(tmp_path / "00-start-here.ipynb", code)
     out = tmp_path / "site"
     assert main(["site", "--out", str(out), "--notebooks", "00", "--source", str(tmp_path)]) == 0
     captured = capsys.readouterr()
     assert str(out / "index.html") in captured.out
     assert "00-start-here.html" in captured.err
-    assert "hello from the course" in (out / "00-start-here.html").read_text(encoding="utf-8")
+    page = (out / "00-start-here.html").read_text(encoding="utf-8")
+    assert "hello from the course" in page
+    assert page.count(STDERR_OUTPUT) == 1  # how the scan above recognises a stderr output
+    assert (out / "index.html").read_text(encoding="utf-8").count("(not built)") == len(COURSE) - 1
 
 
 def test_cli_site_errors_are_one_line(tmp_path, capsys, monkeypatch):
