@@ -213,24 +213,27 @@ def build_parser() -> argparse.ArgumentParser:
 
 @contextlib.contextmanager
 def _messages_to_stderr(enabled: bool):
-    """Print the library's log messages (the monitors of §VII-VIII) as ``lfteach: ...`` lines."""
+    """Print the library's log messages (the monitors of §VII-VIII) as ``lfteach: ...`` lines.
+
+    For the run, the command's handler is the logger's only one (a notebook's
+    :func:`lfteach.show_messages` does not print each line a second time); the
+    handlers it had before (the library's NullHandler among them) are put back.
+    """
     logger = logging.getLogger("lfteach")
     handler = logging.StreamHandler(sys.stderr)
     handler.setFormatter(logging.Formatter("lfteach: %(message)s"))
-    saved = logger.level, logger.propagate
+    saved = logger.level, logger.propagate, list(logger.handlers)
     if enabled:
-        logger.addHandler(handler)
+        logger.handlers = [handler]
         logger.setLevel(logging.INFO)
     else:
-        logger.addHandler(logging.NullHandler())
+        logger.handlers = [logging.NullHandler()]
         logger.setLevel(logging.CRITICAL + 1)
     logger.propagate = False
     try:
         yield
     finally:
-        logger.handlers = [
-            h for h in logger.handlers if h is not handler and not isinstance(h, logging.NullHandler)
-        ]
+        logger.handlers = saved[2]
         logger.setLevel(saved[0])
         logger.propagate = saved[1]
 

@@ -149,6 +149,9 @@ def test_console_script_runs_without_traceback(tmp_path):
 
 def test_run_messages_progress_and_quiet(tmp_path, capsys):
     """Monitor messages reach stderr as ``lfteach: ...`` lines unless --quiet; --progress draws a bar."""
+    import logging
+
+    handlers = list(logging.getLogger("lfteach").handlers)  # the library's NullHandler
     p = tmp_path / "lossy.toml"
     p.write_text(
         "[simulation]\nduration = 12.0\n"
@@ -161,9 +164,7 @@ def test_run_messages_progress_and_quiet(tmp_path, capsys):
     assert "simulating" in err                      # the tqdm bar
     assert main(["run", str(p), "--out", str(tmp_path / "b"), "--no-plots", "--quiet"]) == 0
     assert capsys.readouterr().err == ""
-    import logging
-
-    assert not logging.getLogger("lfteach").handlers   # nothing left behind
+    assert logging.getLogger("lfteach").handlers == handlers   # nothing left behind, nothing taken away
 
 
 # `lfteach lab` (the course copied into a folder of the learner's): tests/test_coursefolder.py
