@@ -143,12 +143,16 @@ def interactive_figure(
     ipywidgets.VBox
         Controls and the figure's output area. ``box.controls`` holds the
         controls by name and ``box.last_data`` the last result of ``compute``.
+        On the page the box has the CSS class ``lf-interactive`` and the
+        figure's output area ``lf-interactive-figure``.
     """
     fixed = dict(fixed or {})
     out = widgets.Output()
     names = list(controls)
     ui = widgets.HBox(list(controls.values()), layout={"flex_flow": "row wrap"})
     box = widgets.VBox([ui, out])
+    box.add_class("lf-interactive")  # hooks for a page, a style or a test: the widget, its figure
+    out.add_class("lf-interactive-figure")
     box.controls = dict(controls)
     box.last_data = None
 

@@ -57,19 +57,6 @@ LAB_SETTINGS = {
     },
 }
 
-#: Requests to other hosts that a page may attempt (they are blocked all the same) and why they
-#: are harmless: each one only decorates what is already readable.
-OPTIONAL_REMOTE = {
-    "https://maxcdn.bootstrapcdn.com/font-awesome/": "icons of matplotlib's animation player "
-    "(to_jshtml links Font Awesome; JupyterLab bundles its own copy)",
-}
-
-
-def unexpected_remote(blocked: list[str], optional: dict[str, str] = OPTIONAL_REMOTE) -> list[str]:
-    """The blocked URLs that are not known, harmless decorations (``optional``: URL prefix -> why)."""
-    return [url for url in blocked if not any(url.startswith(prefix) for prefix in optional)]
-
-
 #: Where the screenshots go unless ``LFTEACH_SCREENSHOTS`` names another folder.
 DEFAULT_SCREENSHOTS = ROOT / "build" / "screenshots"
 

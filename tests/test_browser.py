@@ -7,14 +7,19 @@ that redraws nothing, a figure that never appears. These tests start
 throwaway config and runtime folders), open notebooks in Chromium, run all cells
 from the Run menu as a learner would, and check what is on the page:
 
-* every code cell ran and the saved notebook holds no error output;
+* every code cell ran and the saved notebook holds no error output, and no stderr
+  stream either (JupyterLab's red box: the monitors' messages are plain lines);
 * no "Error displaying widget" or "Loading widget..." is left;
 * every widget shows its figure, and moving its first slider one step with the
   keyboard changes the figure (its screenshot before and after differ);
 * every animation shows a frame, and its "Next frame" button changes it;
-* the kernel is still alive at the end, and nothing but 127.0.0.1 was contacted (other
-  hosts are blocked; the only attempt allowed is the known, harmless one in
-  ``browser_util.OPTIONAL_REMOTE``).
+* the kernel is still alive at the end, and nothing but 127.0.0.1 was contacted (a
+  request to any other host is blocked, and fails the test).
+
+The page is read through ARIA roles (menu items, sliders, buttons), JupyterLab's
+``jp-*`` classes (its documented styling surface: panel, code cell, prompt, output)
+and lfteach's own classes (``lf-interactive``, ``lf-interactive-figure``,
+``lf-animation``), never the internals of Lumino, noUiSlider or matplotlib's player.
 
 A screenshot of each notebook (at its first widget, after the slider moved) goes to
 ``$LFTEACH_SCREENSHOTS`` or ``build/screenshots/`` (``NN-slug-FAILED.png`` when a check
@@ -30,15 +35,7 @@ import time
 import urllib.error
 
 import pytest
-from browser_util import (
-    ROOT,
-    JupyterLab,
-    chromium,
-    loopback_only,
-    require_browser,
-    screenshot_folder,
-    unexpected_remote,
-)
+from browser_util import ROOT, JupyterLab, chromium, loopback_only, require_browser, screenshot_folder
 
 pytestmark = pytest.mark.browser
 
@@ -105,7 +102,8 @@ def _kernel_state(lab, name):
 def _menu(page, menu: str, item: str):
     """Click ``menu`` in the menu bar, then its entry ``item`` (its label, without the shortcut)."""
     page.get_by_role("menuitem", name=menu, exact=True).click()
-    page.locator(".lm-Menu .lm-Menu-itemLabel").get_by_text(item, exact=True).click()
+    # the entry's role varies (menuitem, menuitemcheckbox) and its name carries the shortcut: its label
+    page.get_by_role("menu").get_by_text(item, exact=True).first.click()
 
 
 _ALL_RAN = """([panel, n]) => {
@@ -178,9 +176,13 @@ def test_notebook_works_in_jupyterlab(slug, lab, browser, screenshots, record_pr
         saved = _saved_outputs(lab, name) or []
         errors = [o for c in saved for o in c["outputs"] if o["output_type"] == "error"]
         assert not errors, f"{name}: error outputs {[(e['ename'], e['evalue']) for e in errors]}"
+        outputs = [o for c in saved for o in c["outputs"]]
+        stderr = [o for o in outputs if o["output_type"] == "stream" and o["name"] == "stderr"]
+        record_property("stderr_outputs", len(stderr))
+        assert not stderr, f"{name}: {len(stderr)} stderr output(s), red boxes: {[o['text'] for o in stderr]}"
 
         # widgets: rendered by the front end (asynchronously, after the kernel is idle), each with its figure
-        boxes = panel.locator(".jp-OutputArea-output > .widget-vbox")
+        boxes = panel.locator(".lf-interactive")
         assert n_widgets >= 1, f"{name} has no widget to drive"
         loading, failed = page.get_by_text("Loading widget"), page.get_by_text("Error displaying widget")
         _wait(page, lambda: boxes.count() == n_widgets or failed.count(), f"{name}'s {n_widgets} widget(s)")
@@ -189,10 +191,10 @@ def test_notebook_works_in_jupyterlab(slug, lab, browser, screenshots, record_pr
         assert boxes.count() == n_widgets, (name, n_widgets, boxes.count())
         for i in range(n_widgets):
             box = boxes.nth(i)
-            figure = box.locator(".widget-output img")
+            figure = box.locator(".lf-interactive-figure img")
             _wait(page, lambda figure=figure: figure.count() == 1, f"{name}: widget {i}'s figure")
             assert figure.evaluate("img => img.naturalWidth") > 0, f"{name}: widget {i}'s figure is empty"
-            knob = box.locator(".widget-slider .noUi-handle").first
+            knob = box.get_by_role("slider").first
             value = knob.get_attribute("aria-valuenow")
 
             def nudge(knob=knob):
@@ -203,14 +205,18 @@ def test_notebook_works_in_jupyterlab(slug, lab, browser, screenshots, record_pr
             assert knob.get_attribute("aria-valuenow") != value, f"{name}: widget {i}'s slider did not move"
             assert failed.count() == 0
 
-        # animations (matplotlib's JavaScript player): a frame shown, "Next frame" shows another
-        frames = panel.locator('img[id^="_anim_img"]')
+        # animations (matplotlib's JavaScript player): a frame shown, "Next frame" shows another, icons drawn
+        players = panel.locator(".lf-animation")
         n_animations = sum(src.count("animation_html(") for src in sources)
-        _wait(page, lambda: frames.count() == n_animations, f"{name}'s {n_animations} animation(s)")
+        _wait(page, lambda: players.count() == n_animations, f"{name}'s {n_animations} animation(s)")
         for i in range(n_animations):
-            frame = frames.nth(i)
+            player = players.nth(i)
+            frame = player.locator("img")
             assert frame.evaluate("img => img.naturalWidth") > 0, f"{name}: animation {i} shows no frame"
-            button = frame.locator("xpath=..").get_by_role("button", name="Next frame")
+            icon = player.get_by_role("button", name="Play", exact=True).locator("i")
+            drawn = icon.evaluate("i => getComputedStyle(i, '::before').content")
+            assert drawn not in ("none", "normal", ""), f"{name}: animation {i}'s Play button has no icon"
+            button = player.get_by_role("button", name="Next frame")
             src = frame.get_attribute("src")
             button.click()
             _wait(page, lambda frame=frame, src=src: frame.get_attribute("src") != src, "the next frame")
@@ -223,8 +229,7 @@ def test_notebook_works_in_jupyterlab(slug, lab, browser, screenshots, record_pr
 
         state = _kernel_state(lab, name)
         assert state == "idle", f"{name}: the kernel is {state!r} at the end"
-        extra = unexpected_remote(blocked)
-        assert not extra, f"{name}: requests to other hosts were attempted (and blocked): {extra}"
+        assert not blocked, f"{name}: requests to other hosts were attempted (and blocked): {blocked}"
     except BaseException:
         with contextlib.suppress(Exception):  # the page as it was when the test failed, for a person
             page.screenshot(path=screenshots / f"{slug}-FAILED.png")
