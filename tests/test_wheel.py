@@ -29,6 +29,7 @@ from importlib.metadata import version
 from pathlib import Path
 
 import pytest
+from offline_checks import remote_loads
 
 ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOK = "exercises/03-ekf-prediction.ipynb"
@@ -162,16 +163,21 @@ def test_a_learner_copies_the_course_runs_an_exercise_and_keeps_their_changes(in
         nb.cells.append(nbformat.v4.new_code_cell("import lfteach; print('LFTEACH', lfteach.__file__)"))
         nbclient.NotebookClient(nb, timeout=300, kernel_name="python3",
                                 resources={{"metadata": {{"path": str(path.parent)}}}}).execute()
-        texts = []
+        texts, html = [], []
         for cell in nb.cells:
             for o in cell.get("outputs", []):
                 texts.append(o.get("text", "") + str(o.get("data", {{}}).get("text/plain", "")))
+                html.append(str(o.get("data", {{}}).get("text/html", "")))
                 assert o["output_type"] != "error", o
+                assert o.get("name") != "stderr", o
         print("\\n".join(texts))
+        Path("outputs.html").write_text("\\n".join(html))
     """).stdout
     (where,) = [line.split(" ", 1)[1] for line in executed.splitlines() if line.startswith("LFTEACH ")]
     assert Path(where).is_relative_to(installed.site)
     assert executed.count("not attempted") >= 3
+    html = (installed.learner / "outputs.html").read_text()
+    assert "not attempted" in html and remote_loads(html) == []          # the checks' boxes, offline
 
     # the learner works on a notebook; a newer lfteach changes it and another one
     mine, untouched = course / NOTEBOOK, course / "solutions" / "01-kinematics.ipynb"
