@@ -45,6 +45,7 @@ __all__ = [
     "Belief",
     "ConsiderResult",
     "EKFConfig",
+    "SingularInnovationError",
     "UpdateResult",
     "chi2_gate_threshold",
     "consider_update",
@@ -465,6 +466,16 @@ def _check_update_inputs(x: np.ndarray, P: np.ndarray, R: np.ndarray) -> None:
         raise ValueError("update: R must be finite")
 
 
+class SingularInnovationError(ValueError):
+    """The innovation covariance ``S = H P H^T + R`` (Eq. 10) cannot be inverted in floating point.
+
+    With a positive definite ``R`` this only happens under extreme tuning (``H P
+    H^T`` so large that ``R`` is lost in its round-off). A ``ValueError``, so code
+    that catches that keeps working; the simulation catches this class to skip
+    such a reading instead of ending the run.
+    """
+
+
 _SINGULAR_S = "update: S = H P H^T + R is singular; R must be positive definite"
 
 
@@ -519,7 +530,7 @@ def _update_3x2(x, P, H, R, y, valid, angular_states):
     s11 = h10 * c[0][1] + h11 * c[1][1] + h12 * c[2][1] + r[1][1]
     det = s00 * s11 - s01 * s10
     if not _all_true(det != 0.0, axis=None):
-        raise ValueError(_SINGULAR_S)
+        raise SingularInnovationError(_SINGULAR_S)
     i00, i01, i10, i11 = s11 / det, -s01 / det, -s10 / det, s00 / det
     # K = C S^-1 (11); x = x + K y (12); NIS = y^T S^-1 y
     k = [(ci[0] * i00 + ci[1] * i10, ci[0] * i01 + ci[1] * i11) for ci in c]
@@ -655,7 +666,7 @@ def update(
         try:
             S_inv = _inv(S)
         except np.linalg.LinAlgError:
-            raise ValueError(_SINGULAR_S) from None
+            raise SingularInnovationError(_SINGULAR_S) from None
         K = PHt @ S_inv  # (11)
         x_new = x + _mv(K, y)  # (12)
         if y.ndim == 1:

@@ -82,7 +82,7 @@ import numpy as np
 from lfteach import kernels
 from lfteach.angles import wrap_angle
 from lfteach.crosscov import limit_cross, predict_cross, update_cross
-from lfteach.ekf import chi2_gate_threshold, consider_update
+from lfteach.ekf import SingularInnovationError, chi2_gate_threshold, consider_update
 from lfteach.ekf import predict as ekf_predict
 from lfteach.ekf import update as ekf_update
 from lfteach.kinematics import body_to_wheel, unicycle_cv_jacobian, unicycle_cv_step, unicycle_step_floats
@@ -302,10 +302,8 @@ def _update(*args, **kwargs):
     """
     try:
         return ekf_update(*args, **kwargs)
-    except ValueError as exc:
-        if "singular" in str(exc):
-            return None
-        raise
+    except SingularInnovationError:
+        return None
 
 
 class _AugmentedEKF:
@@ -394,10 +392,8 @@ class _AugmentedEKF:
         try:
             c = consider_update(self.x, self.P, C, np.asarray(z, dtype=float), camera_model, camera_jacobian,
                                 J, np.diag(R), leader_P, args=(lxy,), residual=camera_residual)
-        except ValueError as exc:  # a numerically singular S, as _update
-            if "singular" in str(exc):
-                return math.nan, False, None, None, None
-            raise
+        except SingularInnovationError:  # as _update
+            return math.nan, False, None, None, None
         u = c.update
         if not (bool(u.accepted) and u.dof == 2 and u.nis <= gate):
             return (float(u.nis) if u.dof else math.nan), False, None, None, None

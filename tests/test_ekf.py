@@ -362,3 +362,12 @@ def test_camera_batch_equals_samples_one_at_a_time(rng):
         assert flat["nis"][k] == pytest.approx(r1.nis, rel=1e-12, abs=1e-13)
     np.testing.assert_array_equal(flat["P"], np.swapaxes(flat["P"], -1, -2))   # exactly symmetric
     np.testing.assert_array_equal(flat["x"][3], xs[3])
+
+
+@pytest.mark.parametrize("n", [3, 4])   # the 3-state lane and the general path
+def test_a_singular_S_raises_its_own_error_class_which_is_a_value_error(n):
+    x, P = np.zeros(n), np.diag([0.0, 0.0] + [1.0] * (n - 2))
+    H = np.eye(2, n)
+    with pytest.raises(ekf.SingularInnovationError, match="singular") as info:
+        ekf.update(x, P, np.array([0.1, 0.2]), lambda s: s[:2], lambda s: H, np.zeros((2, 2)))
+    assert isinstance(info.value, ValueError)
