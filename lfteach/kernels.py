@@ -54,6 +54,7 @@ import numpy as np
 
 from lfteach._validate import check_covariance, check_finite, check_vector
 from lfteach.angles import wrap_angle
+from lfteach.crosscov import CROSS_LIMIT  # one number, beside the textbook's limit_cross
 
 __all__ = [
     "ConsiderUpdate",
@@ -87,9 +88,6 @@ _add = operator.add  # for floats, and for the rows of lfteach.batchkernels
 #: A predicted camera range below this (m) is no geometry: H holds 1/d and 1/d^2.
 MIN_CAMERA_RANGE = 1e-9
 
-#: The largest share of the predecessor's position covariance that the follower's error may explain
-#: (:func:`cross_limit`, :func:`lfteach.crosscov.limit_cross`).
-CROSS_LIMIT = 0.99
 
 
 class KernelUpdate(NamedTuple):
