@@ -84,7 +84,16 @@ def test_every_import_is_declared_in_pyproject():
     """A module the code imports must be stdlib, lfteach, or a declared dependency."""
     meta = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
     declared = {re.split(r"[<>=!~ \[]", d)[0].lower() for d in meta["dependencies"]}
-    declared |= {re.split(r"[<>=!~ \[]", d)[0].lower() for d in meta["optional-dependencies"]["test"]}
+    # the test extra, and the extras it pulls in by naming lfteach itself ("lfteach[instructor]")
+    extras, todo = meta["optional-dependencies"], ["test"]
+    while todo:
+        for d in extras[todo.pop()]:
+            m = re.match(r"\s*([A-Za-z0-9_.-]+)\s*(?:\[([^\]]*)\])?", d)
+            if m[1].lower() == "lfteach":
+                todo += [e.strip() for e in (m[2] or "").split(",") if e.strip()]
+            else:
+                declared.add(m[1].lower())
+    assert {"pytest", "nbgrader"} <= declared
     # arrives with a declared dependency: scipy with filterpy (design card), IPython with
     # ipywidgets, nbformat with nbval
     provided_by = {"scipy": "filterpy", "IPython": "ipywidgets", "nbformat": "nbval"}
