@@ -144,6 +144,55 @@ def _prepare_outputs(nb) -> None:
                 data["text/html"] = offline_player(data["text/html"])
 
 
+#: Longest a wait for one kernel message sleeps before it looks at the socket again, s.
+POLL_INTERVAL = 0.25
+
+
+def _kernel_manager_class():
+    """A kernel manager whose client never sleeps through a message that has arrived.
+
+    nbclient waits for a cell's reply with one ``get_msg(timeout)`` on the shell
+    channel, the whole cell timeout at once. Seen here (2 cores, ipykernel 7.4,
+    pyzmq 27.3, jupyter_client 8.10, nbclient 0.11, under load): now and then the
+    socket's wake-up is missed, and the wait sleeps the whole timeout although
+    the reply came long before; the cell then completes "normally" at exactly the
+    timeout (12 s of notebook took 123 s with ``timeout=120``; 2 stalls in 8 runs
+    of one notebook beside two busy processes, none in 8 with this client). So
+    each wait here is cut into slices of :data:`POLL_INTERVAL` that look at the
+    socket again; the total timeout is unchanged. Built only from the documented
+    extension points: ``NotebookClient.kernel_manager_class``, the manager's
+    ``client_factory``, the client's ``*_channel_class`` and the channel's
+    ``get_msg``.
+    """
+    from queue import Empty
+
+    from jupyter_client.asynchronous.client import AsyncKernelClient
+    from jupyter_client.channels import AsyncZMQSocketChannel
+    from jupyter_client.manager import AsyncKernelManager
+    from traitlets import Type
+
+    class SlicedChannel(AsyncZMQSocketChannel):
+        async def get_msg(self, timeout=None):
+            deadline = None if timeout is None else time.monotonic() + timeout
+            while True:
+                left = POLL_INTERVAL if deadline is None else deadline - time.monotonic()
+                try:
+                    return await super().get_msg(timeout=max(0.0, min(POLL_INTERVAL, left)))
+                except Empty:
+                    if deadline is not None and time.monotonic() >= deadline:
+                        raise
+
+    class SlicedClient(AsyncKernelClient):
+        shell_channel_class = Type(SlicedChannel)
+        iopub_channel_class = Type(SlicedChannel)
+        control_channel_class = Type(SlicedChannel)
+
+    class SlicedKernelManager(AsyncKernelManager):
+        client_factory = Type(SlicedClient)
+
+    return SlicedKernelManager
+
+
 def _execute(path: Path, timeout: float):
     """The notebook at ``path``, executed in a fresh kernel with the widget state stored."""
     import nbformat
@@ -160,6 +209,7 @@ def _execute(path: Path, timeout: float):
         nb,
         timeout=timeout,
         kernel_name="python3",
+        kernel_manager_class=_kernel_manager_class(),
         store_widget_state=True,
         resources={"metadata": {"path": str(path.parent)}},
     )

@@ -249,3 +249,59 @@ def test_cli_site_errors_are_one_line(tmp_path, capsys, monkeypatch):
     _notebook(tmp_path / "00-start-here.ipynb", "raise RuntimeError('broken on purpose')")
     assert main(["site", "--out", str(tmp_path / "s"), "--notebooks", "00", "--source", str(tmp_path)]) == 2
     one_line_error(capsys, "00-start-here.ipynb", "RuntimeError", "broken on purpose")
+
+
+def test_the_site_kernel_client_waits_in_slices_and_still_gets_every_message():
+    """The site's kernel client (``site._kernel_manager_class``) looks at the socket every 0.25 s.
+
+    A reply that arrives during a long wait is returned at once, a wait with nothing to get
+    still ends after its whole timeout with ``Empty``, and the wait is cut into slices (so a
+    missed wake-up of the socket costs at most one slice, not the cell's whole timeout).
+    """
+    import asyncio
+    import time
+    from queue import Empty
+
+    import zmq
+    import zmq.asyncio
+    from jupyter_client.session import Session
+
+    channel_class = site._kernel_manager_class()().client_factory.shell_channel_class.default_value
+    session = Session(key=b"")
+    sync_ctx, async_ctx = zmq.Context(), zmq.asyncio.Context()
+    sender, receiver = sync_ctx.socket(zmq.PAIR), async_ctx.socket(zmq.PAIR)
+    port = receiver.bind_to_random_port("tcp://127.0.0.1")
+    sender.connect(f"tcp://127.0.0.1:{port}")
+    slices = []
+
+    base = channel_class.__mro__[1]                 # jupyter_client's AsyncZMQSocketChannel
+    original = base.get_msg
+
+    async def counting(self, timeout=None):
+        slices.append(timeout)
+        return await original(self, timeout)
+
+    async def scenario():
+        channel = channel_class(receiver, session)
+        start = time.monotonic()
+        with pytest.raises(Empty):
+            await channel.get_msg(timeout=1.0)
+        waited = time.monotonic() - start
+        n_empty = len(slices)
+        loop = asyncio.get_running_loop()
+        loop.call_later(0.6, lambda: session.send(sender, "execute_reply", content={"status": "ok"}))
+        start = time.monotonic()
+        msg = await channel.get_msg(timeout=30.0)
+        return waited, n_empty, msg, time.monotonic() - start
+
+    base.get_msg = counting
+    try:
+        waited, n_empty, msg, took = asyncio.run(scenario())
+    finally:
+        base.get_msg = original
+        sender.close(0)
+        receiver.close(0)
+        sync_ctx.term()
+        async_ctx.term()
+    assert 1.0 <= waited < 2.0 and n_empty >= 4 and max(slices) <= site.POLL_INTERVAL + 1e-9
+    assert msg["header"]["msg_type"] == "execute_reply" and took < 5.0
