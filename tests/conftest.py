@@ -1,4 +1,4 @@
-"""Shared fixtures: random states that exercise the awkward corners."""
+"""Shared fixtures: random states for the awkward corners; the static site built beside the suite."""
 
 import numpy as np
 import pytest
@@ -42,3 +42,52 @@ def pytest_terminal_summary(terminalreporter, config):
     folder = config.stash.get(SCREENSHOTS_KEY, None)
     if folder is not None:
         terminalreporter.write_line(f"browser screenshots (what a learner sees): {folder}")
+
+
+# ----------------------------------------------------------------- the static site, built beside the suite
+#: The running build of the whole static site that tests/test_site.py checks (see below).
+SITE_BUILD = pytest.StashKey[dict]()
+#: What the background process runs: every lesson, a cell timeout far above the slowest cell (< 15 s).
+_SITE_SCRIPT = """
+import sys
+from lfteach import site
+from lfteach.course import COURSE
+site.build_site(sys.argv[1], notebooks=[les.number for les in COURSE], progress=print, timeout=120)
+"""
+
+
+def pytest_collection_finish(session):
+    """Start building the static site as soon as the tests are collected, if test_site will check it.
+
+    Building it executes all fourteen worked notebooks: about a minute of work,
+    mostly one kernel at a time. In a process of its own it runs on the second
+    core beside the rest of the suite, and ``test_site``'s ``built`` fixture waits
+    for it. The process runs the library's own ``build_site``.
+    """
+    import subprocess
+    import sys
+    import tempfile
+    from pathlib import Path
+
+    wanted = any(item.path.name == "test_site.py" and "built" in getattr(item, "fixturenames", ())
+                 for item in session.items)  # fmt: skip
+    if not wanted:
+        return
+    root = Path(tempfile.mkdtemp(prefix="lfteach-test-site-"))
+    log = open(root / "build.log", "w+")  # closed in pytest_sessionfinish
+    proc = subprocess.Popen([sys.executable, "-c", _SITE_SCRIPT, str(root / "site")],
+                            stdout=log, stderr=subprocess.STDOUT)  # fmt: skip
+    session.config.stash[SITE_BUILD] = {"proc": proc, "out": root / "site", "log": log, "root": root}
+
+
+def pytest_sessionfinish(session):
+    """Stop a build nobody waited for (a failed or interrupted session) and remove its folder."""
+    import shutil
+
+    job = session.config.stash.get(SITE_BUILD, None)
+    if job is not None:
+        if job["proc"].poll() is None:
+            job["proc"].kill()
+            job["proc"].wait()
+        job["log"].close()
+        shutil.rmtree(job["root"], ignore_errors=True)

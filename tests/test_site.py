@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import re
+import subprocess
 from html.parser import HTMLParser
 from pathlib import Path
 from urllib.parse import urlsplit
@@ -53,11 +54,25 @@ def _links(path: Path) -> _Links:
 
 
 @pytest.fixture(scope="module")
-def built(tmp_path_factory):
-    out = tmp_path_factory.mktemp("site")
-    lines = []
-    index = site.build_site(out, notebooks=BUILT, progress=lines.append, timeout=120)  # a cell takes < 15 s
-    assert index == out / "index.html"
+def built(request):
+    """The whole site, built by ``site.build_site`` in a process of its own started after collection.
+
+    ``tests/conftest.py`` starts it (``pytest_collection_finish``) so that its minute of
+    notebooks runs beside the rest of the suite; here we wait for it and check what it said.
+    """
+    from conftest import SITE_BUILD
+
+    job = request.config.stash[SITE_BUILD]
+    try:
+        job["proc"].wait(timeout=900)
+    except subprocess.TimeoutExpired:
+        job["proc"].kill()
+        raise
+    job["log"].seek(0)
+    lines = job["log"].read().splitlines()
+    assert job["proc"].returncode == 0, "\n".join(lines[-30:])
+    out = job["out"]
+    assert (out / "index.html").is_file()
     assert [line.split()[0] for line in lines] == [site.page_name(lesson(n)) for n in BUILT]
     return out
 
