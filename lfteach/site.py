@@ -162,14 +162,19 @@ def _kernel_manager_class():
     socket again; the total timeout is unchanged. Built only from the documented
     extension points: ``NotebookClient.kernel_manager_class``, the manager's
     ``client_factory``, the client's ``*_channel_class`` and the channel's
-    ``get_msg``.
+    ``get_msg``. (jupyter_client and traitlets come with nbclient. Where their
+    classes are not where jupyter_client 8 keeps them, this returns None and
+    nbclient's own kernel manager is used.)
     """
     from queue import Empty
 
-    from jupyter_client.asynchronous.client import AsyncKernelClient
-    from jupyter_client.channels import AsyncZMQSocketChannel
-    from jupyter_client.manager import AsyncKernelManager
-    from traitlets import Type
+    try:
+        from jupyter_client.asynchronous.client import AsyncKernelClient
+        from jupyter_client.channels import AsyncZMQSocketChannel
+        from jupyter_client.manager import AsyncKernelManager
+        from traitlets import Type
+    except ImportError:  # pragma: no cover - a jupyter_client older than the stack allows today
+        return None
 
     class SlicedChannel(AsyncZMQSocketChannel):
         async def get_msg(self, timeout=None):
@@ -205,11 +210,12 @@ def _execute(path: Path, timeout: float):
         raise SiteError(f"{path}: cannot read the notebook ({exc})") from None
     # the kernel draws inline whatever the caller's MPLBACKEND (CI sets Agg)
     env = dict(os.environ, MPLBACKEND="module://matplotlib_inline.backend_inline")
+    sliced = _kernel_manager_class()
     client = NotebookClient(
         nb,
+        **({"kernel_manager_class": sliced} if sliced is not None else {}),
         timeout=timeout,
         kernel_name="python3",
-        kernel_manager_class=_kernel_manager_class(),
         store_widget_state=True,
         resources={"metadata": {"path": str(path.parent)}},
     )

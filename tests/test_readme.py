@@ -95,8 +95,10 @@ def test_every_import_is_declared_in_pyproject():
                 declared.add(m[1].lower())
     assert {"pytest", "nbgrader"} <= declared
     # arrives with a declared dependency: scipy with filterpy (design card), IPython with
-    # ipywidgets, nbformat with nbval
-    provided_by = {"scipy": "filterpy", "IPython": "ipywidgets", "nbformat": "nbval"}
+    # ipywidgets, nbformat with nbval, jupyter_client and traitlets with nbclient (its own requirements),
+    # zmq (pyzmq) with jupyter_client
+    provided_by = {"scipy": "filterpy", "IPython": "ipywidgets", "nbformat": "nbval",
+                   "jupyter_client": "nbclient", "traitlets": "nbclient", "zmq": "nbclient"}
     # the repo's own modules
     local = {"lfteach", "conftest", "synthetic", "strategies", "browser_util", "cli_checks", "make_exercises",
              "nb", "offline_checks"}
