@@ -192,9 +192,9 @@ class PrepareReport(NamedTuple):
         """What happened, in a few lines for a person (the ``lfteach lab`` output)."""
         would = "would be " if self.dry_run else ""
         out = list(self.warnings)
-        for action, label in ((COPIED, "copied"), (UPDATED, "updated (you had not changed them)")):
+        for action, label in ((COPIED, "copied into"), (UPDATED, "updated (you had not changed them) in")):
             if self.count(action):
-                out.append(f"{self.count(action)} course files {would}{label} in {self.folder}")
+                out.append(f"{self.count(action)} course files {would}{label} {self.folder}")
         kept = self.names(KEPT)
         if kept:
             out.append(
