@@ -52,7 +52,7 @@ from pathlib import Path
 from typing import NamedTuple
 
 from lfteach import __version__
-from lfteach._coursefiles import PACKAGED, files_in
+from lfteach._coursefiles import PACKAGED, PARTS, files_in
 from lfteach._io import atomic_file, write_text_atomic
 
 __all__ = [
@@ -100,8 +100,6 @@ class CourseSource(NamedTuple):
         """The folder holding one part of the course (``"exercises"``, ``"solutions"`` or ``"data"``)."""
         if self.kind == "package":
             return self.root / part
-        from lfteach._coursefiles import PARTS
-
         for p in PARTS:
             if p.name == part:
                 return self.root / p.repository

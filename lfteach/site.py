@@ -35,6 +35,7 @@ import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
+from lfteach._coursefiles import PACKAGED
 from lfteach.course import COURSE, Lesson, lesson
 from lfteach.coursefolder import course_source
 
@@ -47,7 +48,7 @@ def _installed_solutions() -> Path:
     try:
         return course_source().folder("solutions")
     except FileNotFoundError:  # an installation without the course: build_site says so
-        return Path(__file__).resolve().parent / "_course" / "solutions"
+        return Path(__file__).resolve().parent / PACKAGED / "solutions"
 
 
 #: The worked notebooks: the clone's ``notebooks/solutions/``, or the copy inside an installed wheel.
