@@ -25,7 +25,8 @@ import timeit
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 
-from lfteach import ekf, kernels
+from lfteach import ekf
+from lfteach._engine import floats as kernels
 from lfteach.kinematics import unicycle_jacobian_x, unicycle_step
 from lfteach.sensors import gps_jacobian, gps_model
 

@@ -84,15 +84,15 @@ def main() -> None:
     per_round = max(1, args.serial // args.rounds)
     for _ in range(args.rounds):
         w0, c0 = time.perf_counter(), time.process_time()
-        batch = montecarlo._Batch(sc, 1, args.runs)
+        batch = montecarlo._new_batch(sc, 1, args.runs)
         w1, c1 = time.perf_counter(), time.process_time()
-        res = batch.run()
+        res = montecarlo._result(batch.run())
         w2, c2 = time.perf_counter(), time.process_time()
         keep("setup", w1 - w0, c1 - c0)
         keep("loop", w2 - w1, c2 - c1)
         keep("total", w2 - w0, c2 - c0)
-        noise_bytes = sum(a.nbytes for a in (batch.enc_noise, batch.gps_noise, batch.cam_noise,
-                                             batch.gps_off, batch.link_off))
+        noise_bytes = sum(a.nbytes for r in batch.robots for a in (*r.noise.values(), r.gps_off, r.link_off)
+                          if isinstance(a, np.ndarray))
         log_bytes = sum(getattr(res, k).nbytes for k in montecarlo._SERIES)
         del batch, res
         w0, c0 = time.perf_counter(), time.process_time()

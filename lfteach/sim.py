@@ -71,21 +71,29 @@ the same seed gives bit-identical arrays, and changing one robot's sensor does
 not shift the noise of the others.
 """
 
+
 from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from lfteach import kernels
+from lfteach._engine.single import Single
 from lfteach.angles import wrap_angle
 from lfteach.crosscov import limit_cross, predict_cross, update_cross
 from lfteach.ekf import SingularInnovationError, chi2_gate_threshold, consider_update
 from lfteach.ekf import predict as ekf_predict
 from lfteach.ekf import update as ekf_update
-from lfteach.kinematics import body_to_wheel, unicycle_cv_jacobian, unicycle_cv_step, unicycle_step_floats
+from lfteach.kinematics import (
+    body_to_wheel,
+    unicycle_cv_jacobian,
+    unicycle_cv_step,
+    unicycle_jacobian_x,
+    unicycle_step,
+    wheel_to_body,
+)
 from lfteach.lowpass import lowpass_pose_step
 from lfteach.outages import (
     gps_monitor_init,
@@ -97,7 +105,7 @@ from lfteach.outages import (
     outage_mask_bursty,
     outage_mask_independent,
 )
-from lfteach.pid import distance_keeping_config, distance_keeping_step, pid_init
+from lfteach.pid import PIDState, distance_keeping_config, distance_keeping_step, pid_init
 from lfteach.pure_pursuit import pure_pursuit_step, saturate_wheel_speeds
 from lfteach.result import (
     GPS_NONE,
@@ -120,6 +128,7 @@ from lfteach.sensors import (
     camera_residual,
     encoder_jacobian,
     encoder_model,
+    encoder_process_noise,
     encoder_reading_valid,
     gps_fix_valid,
     gps_jacobian,
@@ -130,8 +139,8 @@ from lfteach.sensors import (
 )
 
 __all__ = [
-    "CAMERA_RESEED_HEADING_STD", "ENCODER_FAULT_INFLATION", "ENCODER_HOLD_TIME", "STREAMS", "Message",
-    "robot_streams", "simulate",
+    "CAMERA_RESEED_HEADING_STD", "ENCODER_FAULT_INFLATION", "ENCODER_HOLD_TIME", "EVENT_CODES", "STREAMS",
+    "Message", "carried_forward", "robot_streams", "simulate",
 ]
 
 #: How long (s) an invalid encoder reading is bridged by the last valid one (§VII.3).
@@ -150,7 +159,13 @@ ENCODER_FAULT_INFLATION = 1000.0
 #: heading may be as wrong as the position, and one reading cannot tell it.
 CAMERA_RESEED_HEADING_STD = 0.3
 
-_GPS_CODES = {"ok": GPS_OK, "outage": GPS_OUTAGE, "persistent": GPS_PERSISTENT}
+#: A message older than this (s) was not sent this step: the camera may not fuse it.
+SAME_STEP = 1e-9
+#: Below this turn (rad) a carried-forward arc is a straight line (no division by a zero turn rate).
+STRAIGHT_ARC = 1e-9
+#: Closer than this (m), the predecessor has no bearing: steer straight.
+SAME_POINT = 1e-9
+
 #: The random streams of each robot, in the order they are spawned (:func:`robot_streams`).
 STREAMS = ("init", "encoders", "gps", "gps_outages", "camera", "link")
 
@@ -199,99 +214,321 @@ class Message:
 
     def position_at(self, t: float, filtered: bool = False) -> tuple[float, float]:
         """The broadcast position (raw or filtered) carried forward to ``t`` on a constant-turn arc."""
-        age = t - self.t
-        x, y, th = self.filtered if filtered else self.pose
-        if age <= 0.0:
-            return x, y
-        w = self.omega
-        if abs(w * age) < 1e-9:
-            return x + self.v * age * math.cos(th), y + self.v * age * math.sin(th)
-        r = self.v / w
-        th1 = th + w * age
-        return x + r * (math.sin(th1) - math.sin(th)), y - r * (math.cos(th1) - math.cos(th))
+        return carried_forward(self.filtered if filtered else self.pose, self.v, self.omega, t - self.t, Single)
 
 
-# --------------------------------------------------------------------- estimators
-_I9 = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
-_H_GPS = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0)
-_Z9 = (0.0,) * 9
 
 
-class _PoseEKF:
-    """Design (a): 3-state EKF, encoders as the prediction's input, plain-float kernels."""
-
-    __slots__ = ("F", "M", "N", "P", "Q0", "b", "r", "track", "var", "w", "x")
-
-    def __init__(self, x0, P0, Q0, wheel_radius, wheel_base, encoder_var, track=True):
-        self.track = track  # keep F, M, N for the cross-covariance bookkeeping
-        self.x = tuple(float(v) for v in x0)
-        self.P = tuple(float(v) for v in np.asarray(P0, dtype=float).ravel())
-        self.Q0 = tuple(float(v) for v in np.asarray(Q0, dtype=float)[:3, :3].ravel())
-        self.r, self.b, self.var = wheel_radius, wheel_base, encoder_var
-        self.w = (0.0, 0.0)
-        # this step's Jacobian F and error transition M, N (row-major 3x3 tuples; lfteach.crosscov)
-        self.F = self.M = _I9
-        self.N = None
-
-    def predict(self, omega_l, omega_r, dt, var_scale=1.0):
-        self.w = (omega_l, omega_r)
-        if self.track:
-            vdt = self.r * (omega_l + omega_r) / 2.0 * dt
-            th = self.x[2]
-            self.F = self.M = (1.0, 0.0, -vdt * math.sin(th), 0.0, 1.0, vdt * math.cos(th), 0.0, 0.0, 1.0)
-            self.N = None
-        self.x, self.P = kernels.encoder_predict(
-            self.x, self.P, omega_l, omega_r, dt, self.r, self.b, self.var * var_scale, self.Q0
-        )
-
-    def gps(self, z, R, gate, gate1):
-        u = kernels.gps_update(self.x, self.P, z, R, gate=gate, gate1=gate1)
-        if u.accepted:
-            self.x, self.P = u.x, u.P
-            if self.track:
-                self.M = kernels.mm3(kernels.error_transition(u.K, _H_GPS), self.M)
-        return u.nis, u.accepted
-
-    def camera(self, z, leader_xy, R, leader_P, gate):
-        u = kernels.camera_update(self.x, self.P, z, leader_xy, R, leader_P=leader_P, gate=gate)
-        if u.accepted:
-            self.x, self.P = u.x, u.P
-        return u.nis, u.accepted
-
-    def camera_consider(self, z, leader_xy, R, leader_P, C, gate):
-        """The consider update (:func:`kernels.camera_consider_update`): nis, accepted, A, K J, C."""
-        c = kernels.camera_consider_update(self.x, self.P, z, leader_xy, R, leader_P, C, gate=gate)
-        u = c.update
-        if not u.accepted:
-            return u.nis, False, None, None, None
-        self.x, self.P = u.x, u.P
-        self.M = kernels.mm3(c.A, self.M)
-        self.N = tuple(-v for v in c.KJ)
-        return u.nis, True, c.A, c.KJ, c.C
-
-    def reseed(self, z, var, heading_var=None):
-        P = list(self.P)
-        for i in (0, 1):
-            for j in range(3):
-                P[3 * i + j] = P[3 * j + i] = 0.0
-        P[0] = P[4] = var
-        if heading_var is not None:
-            P[8] = heading_var
-        self.x, self.P = (z[0], z[1], self.x[2]), tuple(P)
-        # the position error is now the fix's own, independent of the past
-        self.M = kernels.mm3((0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0), self.M)
-
-    def pose(self):
-        return self.x
-
-    def cov(self):
-        return self.P
-
-    def velocity(self):
-        wl, wr = self.w
-        return self.r * (wl + wr) / 2.0, self.r * (wr - wl) / self.b
+# --------------------------------------------------------------------- events
+#: Every event a step can record, ``(kind, detail)``, in the order a robot's step records them.
+#: The detail is formatted with the event's ``value`` (a NIS, or seconds). One run keeps the
+#: text; a Monte Carlo batch keeps the code and the value (:data:`lfteach.montecarlo.EVENT_CODES`).
+EVENT_CODES = (
+    ("measurement_rejected", "encoders: reading not finite or above the limit"),
+    ("encoder_fault", "no valid encoder reading for {hold:g} s"),
+    ("measurement_rejected", "gps: fix not finite, absurd or off the map"),
+    ("measurement_rejected", "gps: gated (NIS {value:.1f})"),
+    ("gps_reseeded", "{reseed} fixes gated in a row"),
+    ("gps_outage_persistent", "{value:.1f} s since the last valid fix"),
+    ("gps_restored", "{value:.1f} s since the last valid fix"),
+    ("gps_outage", "no valid fix"),
+    ("comm_lost", "last message {value:.1f} s ago"),
+    ("comm_restored", "last message {value:.1f} s ago"),
+    ("measurement_rejected", "camera: out of range or field of view"),
+    ("measurement_rejected", "camera: gated (NIS {value:.1f})"),
+    ("camera_reseeded", "{reseed} camera readings gated in a row"),
+)
+(ENC_REJECTED, ENC_FAULT, GPS_INVALID, GPS_GATED, GPS_RESEEDED, GPS_PERSISTENT_EVENT, GPS_RESTORED,
+ GPS_OUTAGE_EVENT, COMM_LOST, COMM_RESTORED, CAM_INVALID, CAM_GATED, CAM_RESEEDED) = range(len(EVENT_CODES))
 
 
+def event_text(code: int, value, reseed_after) -> tuple[str, str]:
+    """``(kind, detail)`` of event ``code`` with its number ``value`` (None: it has none)."""
+    kind, detail = EVENT_CODES[code]
+    return kind, detail.format(value=math.nan if value is None else value, hold=ENCODER_HOLD_TIME,
+                               reseed=reseed_after)
+
+
+def carried_forward(pose, v, omega, age, ops):
+    """A broadcast position ``(x, y)`` carried ``age`` s forward on a constant-turn arc.
+
+    ``pose`` is ``(x, y, theta)``, ``v`` and ``omega`` the broadcast velocity; a
+    message from now or the future (``age <= 0``) is where it says. ``ops`` is the
+    array backend (``math``-like for one run, numpy for a batch).
+    """
+    x, y, th = pose
+    straight = abs(omega * age) < STRAIGHT_ARC
+    r = v / ops.where(straight, 1.0, omega)
+    th1 = th + omega * age
+    arc_x = x + r * (ops.sin(th1) - ops.sin(th))
+    arc_y = y - r * (ops.cos(th1) - ops.cos(th))
+    line_x = x + v * age * ops.cos(th)
+    line_y = y + v * age * ops.sin(th)
+    now = age <= 0.0
+    return ops.where(now, x, ops.where(straight, line_x, arc_x)), ops.where(now, y, ops.where(straight, line_y, arc_y))
+
+
+# --------------------------------------------------------------------- one robot
+@dataclass(slots=True)
+class _Robot:
+    """What one robot carries from step to step (floats in one run, rows (B,) in a batch)."""
+
+    name: str
+    index: int
+    has_gps: bool
+    est: object  # its filter (lfteach._engine.single.PoseEKF, ..., or the textbook _TextbookEKF)
+    truth: object
+    filtered: object
+    rngs: dict | None  # its random streams (one run) ...
+    noise: dict | None  # ... or its pre-drawn noise (a batch)
+    gps_off: object  # per step: no GPS fix (scripted or random outage)
+    link_off: object  # per step: no message (scripted loss or random drop)
+    camera_off: list  # per step: scripted camera loss (the same in every run)
+    wheels: object = None  # true wheel speeds being driven
+    hold: object = None
+    enc_fault: object = False
+    gps_mon: object = None
+    gps_was_ok: object = True
+    rejections: object = 0
+    cam_rejections: object = 0
+    link_mon: object = None
+    last: Message | None = None  # the predecessor's last accepted broadcast
+    cross: tuple = ()  # E[e_self e_j^T] for every robot j ahead (crosscov)
+    relay: tuple = ()  # the (M, N) pairs of the robots ahead, as last received
+    pid: object = None
+    progress: object = 0.0
+    message: Message | None = None  # this step's broadcast
+
+
+# --------------------------------------------------------------------- the phases of a step
+def sense_encoders(run, r: _Robot, k: int, t: float):
+    """Encoders, validity hold and prediction (§VII.3, erratum 2): returns the reading.
+
+    The encoders read the wheel speeds driven during the last step. A reading
+    that is not finite or above the wheel-speed limit is rejected and the last
+    valid one held; after ``ENCODER_HOLD_TIME`` of that, an ``encoder_fault``,
+    and the held reading drives the prediction with ``ENCODER_FAULT_INFLATION``
+    times the encoder variance.
+    """
+    ops, rob = run.ops, run.sc.robot
+    z = read_encoders(r.wheels, **ops.draws(r, "encoders", k), noise_std=run.sc.sensors.encoder_noise_std,
+                      max_wheel_speed=rob.max_wheel_speed)
+    valid = encoder_reading_valid(z, rob.max_wheel_speed)
+    run.event(k, t, r, ENC_REJECTED, ops.no(valid))
+    r.hold, held = hold_step(r.hold, z, valid, run.dt, ENCODER_HOLD_TIME)
+    run.event(k, t, r, ENC_FAULT, held.fault & ops.no(r.enc_fault))
+    r.enc_fault = held.fault
+    r.est.predict(held.value, run.dt, ops.where(r.enc_fault, ENCODER_FAULT_INFLATION, 1.0))
+    return z
+
+
+def sense_gps(run, r: _Robot, k: int, t: float):
+    """GPS: validity, the chi-square gate, the re-seed after a lock-out, the monitor (§VII).
+
+    Returns ``(fix, nis, mode)`` for the log. A fix that is not finite or off the
+    map is rejected; a valid one is fused through the gate. After
+    ``reseed_after_rejections`` gated fixes in a row (a filter too sure of a
+    drifted estimate) the position is re-seeded from the fix. The monitor
+    declares an outage persistent after ``gps_outage_timeout`` without a fix.
+    """
+    ops, sc = run.ops, run.sc
+    sen, est = sc.sensors, sc.estimator
+    out = r.gps_off[k]
+    z = read_gps(r.truth, **ops.draws(r, "gps", k), noise_std=sen.gps_noise_std, map_size=sc.simulation.map_size,
+                 available=ops.no(out))
+    fix_ok = ops.no(out) & gps_fix_valid(z, sc.simulation.map_size)
+    run.event(k, t, r, GPS_INVALID, ops.no(out) & ops.no(fix_ok))
+    nis = ops.fill(math.nan)
+    if ops.any(fix_ok):
+        nis, accepted = r.est.gps(z, fix_ok, run.R_gps, run.gate2, run.gate1)
+        gated = fix_ok & ops.no(accepted)
+        r.rejections = ops.where(accepted, 0, r.rejections + gated)
+        run.event(k, t, r, GPS_GATED, gated, nis)
+        reseed = gated & (r.rejections >= est.reseed_after_rejections)
+        if ops.any(reseed):
+            r.est.reseed(reseed, ops.position_rows(z), sen.gps_noise_std**2)
+            r.rejections = ops.where(reseed, 0, r.rejections)
+            run.event(k, t, r, GPS_RESEEDED, reseed)
+    r.gps_mon, status = gps_monitor_step(r.gps_mon, t, fix_ok, sen.gps_outage_timeout, r.name, log=ops.single)
+    mode = ops.where(fix_ok, GPS_OK, ops.where(status.status == "persistent", GPS_PERSISTENT, GPS_OUTAGE))
+    run.event(k, t, r, GPS_PERSISTENT_EVENT, status.event == "gps_outage_persistent", status.time_since_fix)
+    run.event(k, t, r, GPS_RESTORED, status.event == "gps_restored", status.time_since_fix)
+    run.event(k, t, r, GPS_OUTAGE_EVENT, r.gps_was_ok & ops.no(fix_ok))
+    r.gps_was_ok = fix_ok
+    return z, nis, mode
+
+
+def listen(run, r: _Robot, k: int, t: float, msg: Message):
+    """The link (§VIII): this step's broadcast of the predecessor, unless dropped; the link monitor.
+
+    Returns ``(fresh, mode)``: whether a broadcast of this very step arrived (the
+    only kind the camera update may fuse, erratum 6), and the link mode for the
+    log. The follower keeps the last accepted message for its controller; the
+    monitor switches it to dead reckoning after ``comm_timeout`` of silence. With
+    ``cross_covariance = "tracked"`` the cross-covariances with the robots ahead
+    are carried through the step here (:mod:`lfteach.crosscov`); a lost message is
+    bridged with the last transitions received (the robots ahead move their errors
+    in much the same way from one step to the next).
+    """
+    ops = run.ops
+    stamp = ops.stamp(r.link_off[k], msg.t)
+    r.link_mon, link = link_monitor_step(r.link_mon, t, stamp, run.sc.sensors.comm_timeout, r.name,
+                                         log=ops.single)
+    r.last = ops.where_message(link.accepted, msg, r.last)
+    run.event(k, t, r, COMM_LOST, link.event == "comm_lost", link.time_since_message)
+    run.event(k, t, r, COMM_RESTORED, link.event == "comm_restored", link.time_since_message)
+    mode = ops.where(link.mode == "dead_reckoning", LINK_DEAD_RECKONING, LINK_OK)
+    fresh = link.accepted & (link.message_age <= SAME_STEP)
+    if run.tracked:
+        r.relay = ops.where_rows(fresh, (*msg.relay, (msg.M, msg.N)), r.relay)
+        r.cross = r.est.cross_predict(r.cross, r.relay)
+    return fresh, mode
+
+
+def sense_camera(run, r: _Robot, k: int, t: float, prev: _Robot, msg: Message, fresh):
+    """The camera on the predecessor (Eqs. 14-21, errata 1, 4, 6): returns ``(reading, nis)``.
+
+    A reading too close, too far or outside the field of view is rejected. A
+    valid one is fused only against a fresh broadcast: the predecessor's
+    estimated position with its uncertainty, through a consider update that
+    keeps the cross-covariance (``"tracked"``) or with that uncertainty folded
+    into the camera noise (``"ignored"``). After ``reseed_after_rejections``
+    camera readings gated in a row the position is re-seeded from the camera
+    (:func:`camera_reseed`).
+    """
+    ops, sen = run.ops, run.sc.sensors
+    z = read_camera(r.truth, ops.position(prev.truth), **ops.draws(r, "camera", k), range_std=sen.camera_range_std,
+                    bearing_std=sen.camera_bearing_std, available=not r.camera_off[k])
+    nis = ops.fill(math.nan)
+    if r.camera_off[k]:
+        return z, nis
+    ok = camera_reading_valid(z, min_range=sen.camera_min_range, max_range=sen.camera_max_range,
+                              field_of_view=sen.camera_field_of_view)
+    run.event(k, t, r, CAM_INVALID, ops.no(ok))
+    fuse = ok & fresh
+    if not ops.any(fuse):
+        return z, nis
+    lead_xy = ops.position_rows(msg.pose)
+    if run.tracked:
+        T = r.cross
+        nis, accepted, A, KJ, C = r.est.camera_consider(z, lead_xy, run.R_cam, msg.P, T[-1], run.gate2, fuse)
+        if ops.any(accepted):  # with the predecessor: from the update itself; with the robots ahead: crosscov
+            ahead = r.est.cross_update(A, KJ, T[:-1], msg.cross[:-1], msg.cross[-1]) if r.index > 1 else ()
+            r.cross = ops.where_rows(accepted, (*ahead, C), T)
+    else:
+        nis, accepted = r.est.camera(z, lead_xy, run.R_cam, msg.P_xy, run.gate2, fuse)
+    nis = ops.where(fuse, nis, math.nan)
+    run.event(k, t, r, CAM_GATED, fuse & ops.no(accepted), nis)
+    rejected = ops.where(accepted | ops.no(ops.isfinite(nis)), 0, r.cam_rejections + 1)
+    r.cam_rejections = ops.where(fuse, rejected, r.cam_rejections)
+    lockout = fuse & (r.cam_rejections >= run.sc.estimator.reseed_after_rejections)
+    if ops.any(lockout):
+        camera_reseed(run, r, k, t, z, msg, lockout)
+    return z, nis
+
+
+def camera_reseed(run, r: _Robot, k: int, t: float, z, msg: Message, where):
+    """A gate lock-out on the camera: put the position where the reading says it is.
+
+    After ``reseed_after_rejections`` camera readings gated in a row, the
+    filter is sure of a position the camera keeps contradicting (a long
+    encoder fault, a link loss). Like the GPS re-seed, the position is set
+    from the measurement, ``p = p_pred - d [cos(theta + alpha), sin(theta + alpha)]``,
+    with a variance covering the reading, the heading and the predecessor's
+    uncertainty: ``sigma_d^2 + d^2 (sigma_alpha^2 + P_theta) + max(P_pred)``.
+    What the follower shared with the robots ahead is not known any more.
+    """
+    ops, sen = run.ops, run.sc.sensors
+    d, alpha = ops.split(z)
+    th = ops.split(r.est.pose())[2]
+    var_th = ops.maximum(r.est.heading_var(), CAMERA_RESEED_HEADING_STD**2)
+    lx, ly = ops.position_rows(msg.pose)
+    P_xx, _, P_yy = msg.P_xy
+    phi = th + alpha
+    var = sen.camera_range_std**2 + d * d * (sen.camera_bearing_std**2 + var_th) + ops.maximum(P_xx, P_yy)
+    r.est.reseed(where, (lx - d * ops.cos(phi), ly - d * ops.sin(phi)), var, var_th, forget=run.tracked)
+    r.cam_rejections = ops.where(where, 0, r.cam_rejections)
+    if run.tracked:
+        r.cross = ops.where_rows(where, tuple(r.est.zero_cross() for _ in r.cross), r.cross)
+    run.event(k, t, r, CAM_RESEEDED, where)
+
+
+def broadcast(run, r: _Robot, t: float) -> Message:
+    """Low-pass filter (Eq. 22) and this step's message to the robot behind (§VIII)."""
+    pose = r.est.pose()
+    r.filtered = lowpass_pose_step(r.filtered, pose, run.sc.estimator.lowpass_alpha)
+    if run.ops.single:
+        r.filtered = tuple(r.filtered.tolist())
+    v, w = r.est.velocity()
+    if not run.tracked:
+        return Message(t, pose, r.filtered, v, w, r.est.P_xy())
+    return Message(t, pose, r.filtered, v, w, r.est.P_xy(), r.est.P, r.est.M, r.est.N, r.relay, tuple(r.cross))
+
+
+def steer_leader(run, r: _Robot, pose):
+    """The leader's command: pure pursuit on its path (Eq. 26, erratum 3)."""
+    sc = run.sc
+    rob = sc.robot
+    cmd = pure_pursuit_step(sc.path, pose, r.progress, lookahead=sc.leader.lookahead, speed=sc.leader.speed,
+                            wheel_radius=rob.wheel_radius, wheel_base=rob.wheel_base,
+                            max_wheel_speed=rob.max_wheel_speed)
+    r.progress = cmd.progress
+    return cmd.v, cmd.omega
+
+
+def steer_follower(run, r: _Robot, pose, t: float, filtered: bool):
+    """A follower's command: steer at the predecessor, PID on the distance (Eq. 25, erratum 7).
+
+    ``omega = heading_gain * bearing`` toward the predecessor's last broadcast
+    position carried forward to now (a constant-turn arc, :func:`carried_forward`;
+    in dead reckoning that is all the follower has, §VIII), and the PID distance
+    keeper with the broadcast speed as feedforward. Wheel speeds are saturated
+    keeping the curvature.
+    """
+    ops, sc = run.ops, run.sc
+    rob, fol = sc.robot, sc.followers
+    msg = r.last
+    px, py = carried_forward(ops.split(msg.filtered if filtered else msg.pose), msg.v, msg.omega, t - msg.t, ops)
+    x, y, th = ops.split(pose)
+    dx, dy = px - x, py - y
+    d = ops.hypot(dx, dy)
+    bearing = ops.where(d > SAME_POINT, wrap_angle(ops.atan2(dy, dx) - th), 0.0)
+    r.pid, terms = distance_keeping_step(run.pid_cfg, r.pid, fol.desired_distance, d, msg.v, run.dt)
+    return saturate_wheel_speeds(terms.u, fol.heading_gain * bearing, rob.wheel_radius, rob.wheel_base,
+                                 rob.max_wheel_speed)
+
+
+def estimate(run, r: _Robot, k: int, t: float, prev: _Robot | None) -> None:
+    """One robot's sensing and estimation at step ``k``, in order: encoders, GPS, link, camera, broadcast."""
+    ops = run.ops
+    z_enc = sense_encoders(run, r, k, t)
+    z_gps, gps_nis, gps_mode = sense_gps(run, r, k, t) if r.has_gps else (run.nan2, ops.fill(math.nan), GPS_NONE)
+    z_cam, cam_nis, link_mode = run.nan2, ops.fill(math.nan), LINK_NONE
+    if prev is not None:
+        msg = prev.message
+        fresh, link_mode = listen(run, r, k, t, msg)
+        z_cam, cam_nis = sense_camera(run, r, k, t, prev, msg, fresh)
+    r.message = broadcast(run, r, t)
+    ops.write(k, r, gps=ops.steps(z_gps), encoders=ops.steps(z_enc), camera=ops.steps(z_cam), gps_mode=gps_mode,
+              link_mode=link_mode, gps_nis=gps_nis, camera_nis=cam_nis)
+
+
+def control(run, r: _Robot, t: float):
+    """One robot's command ``(v, omega)`` from its estimates only, and the truth moving with it (Eq. 2)."""
+    ops, sc = run.ops, run.sc
+    rob = sc.robot
+    filtered = sc.estimator.controller_input == "filtered"
+    pose = r.filtered if filtered else r.est.pose()
+    v, w = steer_leader(run, r, pose) if r.index == 0 else steer_follower(run, r, pose, t, filtered)
+    v, w = ops.command(v, w)
+    r.wheels = ops.pair(*body_to_wheel(v, w, rob.wheel_radius, rob.wheel_base))
+    ops.write(run.k, r, truth=r.truth, estimate=r.est.pose(), filtered=r.filtered, covariance=r.est.cov(),
+              commands=ops.pair(v, w))
+    # Eq. (2): the truth moves with the true wheel speeds, nothing else
+    r.truth = ops.drive(r.truth, v, w, run.dt)
+
+
+# --------------------------------------------------------------------- the textbook filters
 def _update(*args, **kwargs):
     """:func:`lfteach.ekf.update`, or None when its ``S`` is numerically singular.
 
@@ -306,44 +543,21 @@ def _update(*args, **kwargs):
         return None
 
 
-class _AugmentedEKF:
-    """Design (b): ``[x, y, theta, v, omega]``, encoders as a measurement, generic numpy EKF."""
+class _TextbookEKF:
+    """A robot's filter written with the textbook functions of :mod:`lfteach.ekf` and :mod:`lfteach.crosscov`.
 
-    __slots__ = ("F", "M", "N", "P", "Q", "R_enc", "b", "r", "var", "x")
+    The updates (GPS, camera, the consider update), the re-seed and the
+    cross-covariance bookkeeping for any state that starts with ``[x, y, theta]``;
+    the prediction is the design's (:class:`_TextbookPoseEKF`, :class:`_AugmentedEKF`).
+    ``M`` and ``N`` are this step's error transition (:mod:`lfteach.crosscov`).
+    """
 
-    def __init__(self, x0, P0, Q, wheel_radius, wheel_base, encoder_var):
-        self.x = np.array([*x0, 0.0, 0.0], dtype=float)
-        self.P = np.asarray(P0, dtype=float).copy()
-        self.Q = np.asarray(Q, dtype=float)
-        self.r, self.b, self.var = wheel_radius, wheel_base, encoder_var
-        self.R_enc = np.eye(2) * encoder_var
-        self.F = self.M = np.eye(5)
-        self.N = None
+    def __init__(self, x, P):
+        self.x, self.P = x, P
+        n = x.size
+        self.M, self.N = np.eye(n), None
 
-    def predict(self, omega_l, omega_r, dt, var_scale=1.0):
-        # The readings are the wheel speeds of the step just driven: fuse them into
-        # [v, omega] first, then move the pose with them (fusing after the motion
-        # would use them one step late).
-        u = _update(
-            self.x,
-            self.P,
-            np.array([omega_l, omega_r]),
-            encoder_model,
-            encoder_jacobian,
-            self.R_enc * var_scale,
-            args=(self.r, self.b),
-        )
-        A = np.eye(5)
-        if u is not None and u.accepted:
-            self.x, self.P = u.x, u.P
-            A = A - u.K @ encoder_jacobian(self.x, self.r, self.b)
-        self.F = unicycle_cv_jacobian(self.x, dt)
-        self.M, self.N = self.F @ A, None
-        self.x, self.P = ekf_predict(
-            self.x, self.P, unicycle_cv_step, unicycle_cv_jacobian, self.Q, args=(dt,)
-        )
-
-    def gps(self, z, R, gate, gate1):
+    def gps(self, z, fuse, R, gate, gate1):
         Rm = np.array([[R[0], R[1]], [R[1], R[2]]])
         u = _update(self.x, self.P, np.asarray(z, dtype=float), gps_model, gps_jacobian, Rm)
         if u is None:
@@ -351,26 +565,18 @@ class _AugmentedEKF:
         ok = bool(u.accepted) and u.dof > 0 and u.nis <= (gate if u.dof == 2 else gate1)
         if ok:
             self.x, self.P = u.x, u.P
-            self.M = (np.eye(5) - u.K @ gps_jacobian(self.x)) @ self.M
+            self.M = (np.eye(self.x.size) - u.K @ gps_jacobian(self.x)) @ self.M
         return (float(u.nis) if u.dof else math.nan), ok
 
-    def camera(self, z, leader_xy, R, leader_P, gate):
-        lxy = np.asarray(leader_xy, dtype=float)
-        if math.hypot(lxy[0] - self.x[0], lxy[1] - self.x[1]) < 1e-9:
+    def camera(self, z, lead_xy, R, lead_P_xy, gate, fuse):
+        lxy = np.asarray(lead_xy, dtype=float)
+        if math.hypot(lxy[0] - self.x[0], lxy[1] - self.x[1]) < SAME_POINT:
             return math.nan, False
         # erratum 6: the predecessor's position covariance joins the camera noise
-        Pl = np.array([[leader_P[0], leader_P[1]], [leader_P[1], leader_P[2]]])
+        Pl = np.array([[lead_P_xy[0], lead_P_xy[1]], [lead_P_xy[1], lead_P_xy[2]]])
         Rm = camera_effective_noise(self.x, lxy, np.diag(R), Pl)
-        u = _update(
-            self.x,
-            self.P,
-            np.asarray(z, dtype=float),
-            camera_model,
-            camera_jacobian,
-            Rm,
-            args=(lxy,),
-            residual=camera_residual,
-        )
+        u = _update(self.x, self.P, np.asarray(z, dtype=float), camera_model, camera_jacobian, Rm, args=(lxy,),
+                    residual=camera_residual)
         if u is None:
             return math.nan, False
         ok = bool(u.accepted) and u.dof == 2 and u.nis <= gate
@@ -378,9 +584,11 @@ class _AugmentedEKF:
             self.x, self.P = u.x, u.P
         return (float(u.nis) if u.dof else math.nan), ok
 
-    def camera_consider(self, z, leader_xy, R, leader_P, C, gate):
-        lxy = np.asarray(leader_xy, dtype=float)
-        if math.hypot(lxy[0] - self.x[0], lxy[1] - self.x[1]) < 1e-9:
+    def camera_consider(self, z, lead_xy, R, lead_P, C, gate, fuse):
+        lxy = np.asarray(lead_xy, dtype=float)
+        lead_P = np.asarray(lead_P, dtype=float).reshape(self.P.shape)
+        C = limit_cross(np.asarray(C, dtype=float).reshape(self.P.shape), self.P, lead_P)
+        if math.hypot(lxy[0] - self.x[0], lxy[1] - self.x[1]) < SAME_POINT:
             return math.nan, False, None, None, None
         n = self.x.size
 
@@ -391,7 +599,7 @@ class _AugmentedEKF:
 
         try:
             c = consider_update(self.x, self.P, C, np.asarray(z, dtype=float), camera_model, camera_jacobian,
-                                J, np.diag(R), leader_P, args=(lxy,), residual=camera_residual)
+                                J, np.diag(R), lead_P, args=(lxy,), residual=camera_residual)
         except SingularInnovationError:  # as _update
             return math.nan, False, None, None, None
         u = c.update
@@ -402,10 +610,23 @@ class _AugmentedEKF:
         self.M, self.N = c.A @ self.M, -KJ
         return float(u.nis), True, c.A, KJ, c.C
 
-    def reseed(self, z, var, heading_var=None):
-        self.M = np.diag([0.0, 0.0, 1.0, 1.0, 1.0]) @ self.M
+    def cross_predict(self, cross, relay):
+        return predict_cross(self.M, [np.asarray(c, dtype=float).reshape(self.P.shape) for c in cross],
+                             [None if tr is None else tuple(None if m is None else
+                                                            np.asarray(m, dtype=float).reshape(self.P.shape)
+                                                            for m in tr) for tr in relay])
+
+    def cross_update(self, A, KJ, T, predecessor_cross, predecessor_last):
+        shape = self.P.shape
+        return update_cross(A, KJ, T, [np.asarray(c, dtype=float).reshape(shape) for c in predecessor_cross],
+                            np.asarray(predecessor_last, dtype=float).reshape(shape))
+
+    def reseed(self, where, xy, var, heading_var=None, forget=False):
+        keep = np.ones(self.x.size)
+        keep[:2] = 0.0
+        self.M = np.diag(keep) @ self.M
         self.x = self.x.copy()
-        self.x[:2] = z
+        self.x[:2] = xy
         self.P = self.P.copy()
         self.P[:2, :] = 0.0
         self.P[:, :2] = 0.0
@@ -413,6 +634,11 @@ class _AugmentedEKF:
         if heading_var is not None:
             self.P[2, :] = self.P[:, 2] = 0.0
             self.P[2, 2] = heading_var
+        if forget:
+            self.N = None
+
+    def zero_cross(self):
+        return np.zeros(self.P.shape)
 
     def pose(self):
         return (float(self.x[0]), float(self.x[1]), float(self.x[2]))
@@ -420,37 +646,60 @@ class _AugmentedEKF:
     def cov(self):
         return tuple(float(v) for v in self.P[:3, :3].ravel())
 
+    def P_xy(self):
+        return (float(self.P[0, 0]), float(self.P[0, 1]), float(self.P[1, 1]))
+
+    def heading_var(self):
+        return float(self.P[2, 2])
+
+
+class _TextbookPoseEKF(_TextbookEKF):
+    """Design (a) of erratum 2 on the textbook functions: the reference the engine's filter is held to.
+
+    The measured wheel speeds are the input of Eq. (2), their noise enters as
+    ``V M V^T`` (:func:`lfteach.sensors.encoder_process_noise`) beside ``Q0``.
+    """
+
+    def __init__(self, x0, P0, Q0, wheel_radius, wheel_base, encoder_var, track=True):
+        super().__init__(np.array(x0, dtype=float), np.asarray(P0, dtype=float).copy())
+        self.Q0 = np.asarray(Q0, dtype=float)
+        self.r, self.b, self.var = wheel_radius, wheel_base, encoder_var
+        self.u = np.zeros(2)
+
+    def predict(self, wheels, dt, var_scale):
+        self.u = u = np.asarray(wheel_to_body(wheels[0], wheels[1], self.r, self.b), dtype=float)
+        Q = self.Q0 + encoder_process_noise(self.x, dt, self.r, self.b, math.sqrt(self.var * var_scale))
+        self.M, self.N = unicycle_jacobian_x(self.x, u, dt), None
+        self.x, self.P = ekf_predict(self.x, self.P, unicycle_step, unicycle_jacobian_x, Q, args=(u, dt))
+
+    def velocity(self):
+        return float(self.u[0]), float(self.u[1])
+
+
+class _AugmentedEKF(_TextbookEKF):
+    """Design (b) of erratum 2: ``[x, y, theta, v, omega]``, the encoders fused as a measurement."""
+
+    def __init__(self, x0, P0, Q, wheel_radius, wheel_base, encoder_var, track=True):
+        super().__init__(np.array([*x0, 0.0, 0.0], dtype=float), np.asarray(P0, dtype=float).copy())
+        self.Q = np.asarray(Q, dtype=float)
+        self.r, self.b = wheel_radius, wheel_base
+        self.R_enc = np.eye(2) * encoder_var
+
+    def predict(self, wheels, dt, var_scale):
+        # The readings are the wheel speeds of the step just driven: fuse them into
+        # [v, omega] first, then move the pose with them (fusing after the motion
+        # would use them one step late).
+        u = _update(self.x, self.P, np.asarray(wheels, dtype=float), encoder_model, encoder_jacobian,
+                    self.R_enc * var_scale, args=(self.r, self.b))
+        A = np.eye(5)
+        if u is not None and u.accepted:
+            self.x, self.P = u.x, u.P
+            A = A - u.K @ encoder_jacobian(self.x, self.r, self.b)
+        self.M, self.N = unicycle_cv_jacobian(self.x, dt) @ A, None
+        self.x, self.P = ekf_predict(self.x, self.P, unicycle_cv_step, unicycle_cv_jacobian, self.Q, args=(dt,))
+
     def velocity(self):
         return float(self.x[3]), float(self.x[4])
-
-
-# --------------------------------------------------------------------- one robot
-@dataclass(slots=True)
-class _Robot:
-    name: str
-    index: int
-    has_gps: bool
-    ekf: object
-    truth: tuple
-    filtered: tuple
-    rng: dict
-    gps_off: list  # (N,) bool per step: no GPS fix (scripted or random outage)
-    link_off: list  # (N,) bool per step: no message (scripted loss or random drop)
-    camera_off: list  # (N,) bool per step: scripted camera loss
-    wheels: tuple = (0.0, 0.0)  # true wheel speeds being driven
-    enc_hold: object = None
-    enc_fault: bool = False
-    gps_mon: object = None
-    gps_was_ok: bool = True
-    rejections: int = 0
-    camera_rejections: int = 0
-    link_mon: object = None
-    last_msg: Message | None = None
-    cross: list = field(default_factory=list)  # E[e_self e_j^T] for every robot j ahead (crosscov)
-    relay: tuple = ()  # the (M, N) pairs of the robots ahead received this step
-    pid: object = None
-    progress: float = 0.0
-    message: Message | None = None  # this step's broadcast
 
 
 def robot_streams(seed: int, spawn_key: tuple[int, ...], n_robots: int) -> list[dict]:
@@ -570,398 +819,166 @@ def simulate(
             f"scenario must be a lfteach Scenario (see load_scenario), got {type(scenario).__name__}"
         )
     seed, key = (scenario.simulation.seed, ()) if seed is None else _check_seed(seed)
-    return _Run(scenario, seed, key).run(progress)
+    return _Run(scenario, seed, [key], Single()).run(progress).result()
+
+
+
+
+# --------------------------------------------------------------------- a run
+def _scripted(sc: Scenario, t: np.ndarray) -> tuple[dict, list]:
+    """The scripted faults as per-step masks ``{(kind, robot): (N,) bool}``, and their events."""
+    masks, events = {}, []
+    for f in sc.faults:
+        if f.start > t[-1] + 1e-9:  # after the end of this run: nothing happens
+            continue
+        m = masks.setdefault((f.kind, f.robot), np.zeros(t.size, dtype=bool))
+        m |= f.active(t)
+        what = f"{f.kind} scripted from {f.start:g} s to {f.end:g} s"
+        events.append(Event(float(f.start), f.robot, "fault_start", what))
+        if f.end <= t[-1] + 1e-9:
+            events.append(Event(float(f.end), f.robot, "fault_end", what))
+    return masks, events
 
 
 class _Run:
-    """The state of one run; :meth:`run` is the time loop."""
+    """The state of one run, or of a batch of runs, and the time loop (:meth:`run`).
 
-    def __init__(self, sc: Scenario, seed: int, spawn_key: tuple[int, ...] = ()):
-        self.sc, self.seed, self.spawn_key = sc, seed, spawn_key
+    ``ops`` is the array backend: :class:`lfteach._engine.single.Single` (one run,
+    ``keys`` one spawn key) or :class:`lfteach._engine.batch.Batch` (a run per key).
+    ``filters`` makes each robot's filter: the engine's for the default design, the
+    textbook's (:class:`_TextbookPoseEKF`) for the reference run.
+    """
+
+    def __init__(self, sc: Scenario, seed: int, keys: list, ops, pose_filter=None):
+        self.sc, self.seed, self.keys, self.ops = sc, seed, keys, ops
         sim, rob, sen, est, fol = sc.simulation, sc.robot, sc.sensors, sc.estimator, sc.followers
         self.dt, self.N = sim.dt, sim.n_steps + 1
+        self.t = np.arange(self.N) * self.dt
         self.names = sc.robot_names
-        self.events: list[Event] = []
-        enc_var = sen.encoder_noise_std**2
+        self.tracked = est.cross_covariance == "tracked"
         self.gate2, self.gate1 = (_gate(est.gate_probability, dof) for dof in (2, 1))
         self.R_gps = (sen.gps_noise_std**2, 0.0, sen.gps_noise_std**2)
         self.R_cam = (sen.camera_range_std**2, sen.camera_bearing_std**2)
-        pid_cfg = replace(distance_keeping_config(fol.max_speed), kp=fol.kp, ki=fol.ki, kd=fol.kd)
-        self.pid_cfg = pid_cfg
-        p_std = (est.initial_position_std, est.initial_position_std, est.initial_heading_std)
-        # scripted faults as per-step masks
-        ts = np.arange(self.N) * self.dt
-        self.t = ts
-        scripted = {}
-        for f in sc.faults:
-            if f.start > ts[-1] + 1e-9:  # after the end of this run: nothing happens
-                continue
-            m = scripted.setdefault((f.kind, f.robot), np.zeros(self.N, dtype=bool))
-            m |= f.active(ts)
-            what = f"{f.kind} scripted from {f.start:g} s to {f.end:g} s"
-            self._event(f.start, f.robot, "fault_start", what)
-            if f.end <= ts[-1] + 1e-9:
-                self._event(f.end, f.robot, "fault_end", what)
+        self.pid_cfg = replace(distance_keeping_config(fol.max_speed), kp=fol.kp, ki=fol.ki, kd=fol.kd)
+        self.nan2 = (math.nan, math.nan)
+        self.k = 0
+        masks, self.scripted_events = _scripted(sc, self.t)
         none = np.zeros(self.N, dtype=bool)
-        streams = robot_streams(seed, spawn_key, len(self.names))
+        p_std = np.array([est.initial_position_std, est.initial_position_std, est.initial_heading_std])
+        enc_var = sen.encoder_noise_std**2
+        R = len(self.names)
+        streams = [robot_streams(seed, key, R) for key in keys]
         self.robots: list[_Robot] = []
         for i, (name, pose) in enumerate(zip(self.names, _initial_poses(sc), strict=True)):
-            rngs = streams[i]
-            x0 = tuple(
-                p + s * n for p, s, n in zip(pose, p_std, rngs["init"].standard_normal(3), strict=True)
-            )
-            x0 = (x0[0], x0[1], float(wrap_angle(x0[2])))
+            rngs = [s[i] for s in streams]
             has_gps = i == 0 or fol.gps
+            # the draws made before the first step: the initial error, the random outages and drops
+            init = ops.gather([g["init"].standard_normal(3) for g in rngs])
+            gps_off = ops.gather_steps([
+                outage_mask_bursty(self.N, self.dt, sen.gps_outage_probability, sen.gps_outage_mean_duration,
+                                   g["gps_outages"]) if has_gps and sen.gps_outage_probability > 0 else none
+                for g in rngs], masks.get(("gps_outage", name), none))
+            link_off = ops.gather_steps([
+                outage_mask_independent(self.N, sen.comm_drop_probability, g["link"])
+                if i > 0 and sen.comm_drop_probability > 0 else none
+                for g in rngs], masks.get(("comm_loss", name), none))
+            truth = ops.poses(np.broadcast_to(np.array(pose), init.shape))
+            x0 = np.array(pose) + p_std * init
+            x0[..., 2] = wrap_angle(x0[..., 2])
             if est.encoder_design == "input":
                 P0 = np.diag(np.square(p_std))
                 Q0 = np.diag([est.process_position_std**2] * 2 + [est.process_heading_std**2])
-                ekf = _PoseEKF(x0, P0, Q0, rob.wheel_radius, rob.wheel_base, enc_var,
-                               track=est.cross_covariance == "tracked")
+                ekf = (pose_filter or ops.pose_filter)(ops.poses(x0), P0, Q0, rob.wheel_radius, rob.wheel_base, enc_var,
+                                  track=self.tracked)
             else:
                 P0 = np.diag([*np.square(p_std), 0.1**2, 0.1**2])
-                Q = np.diag(
-                    [est.process_position_std**2] * 2
-                    + [est.process_heading_std**2, est.process_speed_std**2, est.process_yaw_rate_std**2]
-                )
-                ekf = _AugmentedEKF(x0, P0, Q, rob.wheel_radius, rob.wheel_base, enc_var)
-            gps_mask = none
-            if has_gps and sen.gps_outage_probability > 0:
-                gps_mask = outage_mask_bursty(
-                    self.N,
-                    self.dt,
-                    sen.gps_outage_probability,
-                    sen.gps_outage_mean_duration,
-                    rngs["gps_outages"],
-                )
-            drop = none
-            if i > 0 and sen.comm_drop_probability > 0:
-                drop = outage_mask_independent(self.N, sen.comm_drop_probability, rngs["link"])
+                Q = np.diag([est.process_position_std**2] * 2 + [est.process_heading_std**2,
+                                                                 est.process_speed_std**2,
+                                                                 est.process_yaw_rate_std**2])
+                ekf = _AugmentedEKF(ops.poses(x0), P0, Q, rob.wheel_radius, rob.wheel_base, enc_var)
+            zero = ops.fill(0.0)
             r = _Robot(
-                name=name,
-                index=i,
-                has_gps=has_gps,
-                ekf=ekf,
-                truth=pose,
-                filtered=x0,
-                rng=rngs,
-                gps_off=(gps_mask | scripted.get(("gps_outage", name), none)).tolist(),
-                link_off=(drop | scripted.get(("comm_loss", name), none)).tolist(),
-                camera_off=scripted.get(("camera_loss", name), none).tolist(),
+                name=name, index=i, has_gps=has_gps, est=ekf, truth=truth, filtered=ops.poses(x0),
+                rngs=rngs[0] if ops.single else None,
+                noise=None if ops.single else ops.predraw(rngs, has_gps, i > 0, self.N),
+                gps_off=gps_off, link_off=link_off,
+                camera_off=masks.get(("camera_loss", name), none).tolist(),
+                wheels=ops.pair(zero, zero),
+                hold=hold_init(ops.pair(zero, zero))._replace(time_invalid=zero),
+                enc_fault=ops.fill(False, bool), gps_was_ok=ops.fill(True, bool),
+                rejections=ops.fill(0, int), cam_rejections=ops.fill(0, int), progress=zero,
             )
-            r.enc_hold = hold_init((0.0, 0.0))
-            r.gps_mon = gps_monitor_init(0.0) if has_gps else None
-            r.link_mon = link_monitor_init(0.0) if i > 0 else None
-            r.pid = pid_init(pid_cfg) if i > 0 else None
-            r.cross = [_Z9 if est.encoder_design == "input" else np.zeros((5, 5)) for _ in range(i)]
-            r.relay = (None,) * i
+            if has_gps:
+                r.gps_mon = gps_monitor_init(0.0)._replace(t_last_valid=zero, persistent=ops.fill(False, bool))
+            if i > 0:
+                r.link_mon = link_monitor_init(0.0)._replace(t_last_message=zero,
+                                                             last_message_stamp=ops.fill(-math.inf),
+                                                             dead_reckoning=ops.fill(False, bool))
+                r.pid = PIDState(*(ops.fill(v) for v in pid_init(self.pid_cfg)))
+                r.cross = tuple(ekf.zero_cross() for _ in range(i))
+                r.relay = (ops.no_transition(ekf),) * i
             self.robots.append(r)
-        self.tracked = est.cross_covariance == "tracked"
-        self.log = {
-            key: []
-            for key in (
-                "truth",
-                "estimate",
-                "filtered",
-                "cov",
-                "gps",
-                "enc",
-                "cam",
-                "gps_mode",
-                "link_mode",
-                "cmd",
-                "gps_nis",
-                "cam_nis",
-            )
-        }
+        ops.start_log(self.N, R)
 
-    # ------------------------------------------------------------------ helpers
-    def _message(self, r: _Robot, t: float, pose, v, w, P) -> Message:
-        """This step's broadcast: the estimate, and what the robot behind needs for its bookkeeping."""
-        if not self.tracked:
-            return Message(t, pose, r.filtered, v, w, (P[0], P[1], P[4]))
-        return Message(t, pose, r.filtered, v, w, (P[0], P[1], P[4]), r.ekf.P, r.ekf.M, r.ekf.N, r.relay,
-                       tuple(r.cross))
+    def event(self, k: int, t: float, r: _Robot, code: int, mask, value=None):
+        """Record event ``code`` of robot ``r`` wherever ``mask`` holds (its number: ``value``)."""
+        self.ops.record(k, t, r, code, mask, value, self._text)
 
-    def _event(self, t, robot, kind, detail=""):
-        self.events.append(Event(float(t), robot, kind, detail))
+    def _text(self, code, value):
+        return event_text(code, value, self.sc.estimator.reseed_after_rejections)
 
-    # ------------------------------------------------------------------ sensing + estimation
-    def _estimate(self, r: _Robot, k: int, t: float, prev: _Robot | None):
-        sc, dt = self.sc, self.dt
-        rob, sen = sc.robot, sc.sensors
-        # encoders: the wheel speeds driven during the last step
-        z_enc = read_encoders(
-            r.wheels, r.rng["encoders"], noise_std=sen.encoder_noise_std, max_wheel_speed=rob.max_wheel_speed
-        )
-        valid = encoder_reading_valid(z_enc, rob.max_wheel_speed)
-        if not valid:
-            self._event(t, r.name, "measurement_rejected", "encoders: reading not finite or above the limit")
-        r.enc_hold, held = hold_step(r.enc_hold, z_enc, valid, dt, ENCODER_HOLD_TIME)
-        if held.fault and not r.enc_fault:
-            self._event(t, r.name, "encoder_fault", f"no valid encoder reading for {ENCODER_HOLD_TIME:g} s")
-        r.enc_fault = bool(held.fault)
-        wl, wr = held.value.tolist()
-        r.ekf.predict(wl, wr, dt, ENCODER_FAULT_INFLATION if r.enc_fault else 1.0)
-
-        gps_nis = math.nan
-        z_gps = (math.nan, math.nan)
-        gps_mode = GPS_NONE
-        if r.has_gps:
-            out = r.gps_off[k]
-            zg = read_gps(
-                r.truth,
-                r.rng["gps"],
-                noise_std=sen.gps_noise_std,
-                map_size=sc.simulation.map_size,
-                available=not out,
-            )
-            z_gps = zg.tolist()
-            fix_ok = not out and gps_fix_valid(z_gps, sc.simulation.map_size)
-            if not out and not fix_ok:
-                self._event(t, r.name, "measurement_rejected", "gps: fix not finite, absurd or off the map")
-            if fix_ok:
-                gps_nis, accepted = r.ekf.gps(z_gps, self.R_gps, self.gate2, self.gate1)
-                if accepted:
-                    r.rejections = 0
-                else:
-                    r.rejections += 1
-                    self._event(t, r.name, "measurement_rejected", f"gps: gated (NIS {gps_nis:.1f})")
-                    if r.rejections >= sc.estimator.reseed_after_rejections:
-                        r.ekf.reseed(z_gps, sen.gps_noise_std**2)
-                        r.rejections = 0
-                        self._event(
-                            t,
-                            r.name,
-                            "gps_reseeded",
-                            f"{sc.estimator.reseed_after_rejections} fixes gated in a row",
-                        )
-            r.gps_mon, status = gps_monitor_step(r.gps_mon, t, fix_ok, sen.gps_outage_timeout, r.name)
-            gps_mode = _GPS_CODES[status.status]
-            if status.event is not None:
-                self._event(
-                    t, r.name, status.event, f"{status.time_since_fix:.1f} s since the last valid fix"
-                )
-            if r.gps_was_ok and not fix_ok:
-                self._event(t, r.name, "gps_outage", "no valid fix")
-            r.gps_was_ok = fix_ok
-
-        cam_nis = math.nan
-        z_cam = (math.nan, math.nan)
-        link_mode = LINK_NONE
+    def _start(self, r: _Robot, t: float, prev: _Robot | None):
+        """Step 0: the initial belief is broadcast, nothing is measured."""
+        ops = self.ops
+        pose = r.est.pose()
+        v, w = r.est.velocity()
+        if self.tracked:
+            r.message = Message(t, pose, r.filtered, v, w, r.est.P_xy(), r.est.P, r.est.M, r.est.N, r.relay,
+                                tuple(r.cross))
+        else:
+            r.message = Message(t, pose, r.filtered, v, w, r.est.P_xy())
         if prev is not None:
-            # the predecessor's broadcast of this step, through the link
-            lost = r.link_off[k]
-            msg = None if lost else prev.message
-            r.link_mon, link = link_monitor_step(
-                r.link_mon, t, None if msg is None else msg.t, sen.comm_timeout, r.name
-            )
-            if link.accepted:
-                r.last_msg = msg
-            if link.event is not None:
-                self._event(t, r.name, link.event, f"last message {link.time_since_message:.1f} s ago")
-            link_mode = LINK_DEAD_RECKONING if link.mode == "dead_reckoning" else LINK_OK
-            fresh = link.accepted and link.message_age <= 1e-9  # sent this step
-            if self.tracked:
-                # the cross-covariances with the robots ahead, carried through this step (crosscov);
-                # a lost message is bridged with the last transitions received (the robots ahead move
-                # their errors in much the same way from one step to the next)
-                if fresh:
-                    r.relay = (*msg.relay, (msg.M, msg.N))
-                floats = isinstance(r.ekf, _PoseEKF)
-                T = (kernels.cross_predict if floats else predict_cross)(r.ekf.M, r.cross, r.relay)
-                r.cross = T
-            cam_off = r.camera_off[k]
-            zc = read_camera(
-                r.truth,
-                prev.truth[:2],
-                r.rng["camera"],
-                range_std=sen.camera_range_std,
-                bearing_std=sen.camera_bearing_std,
-                available=not cam_off,
-            )
-            z_cam = zc.tolist()
-            if not cam_off:
-                if not camera_reading_valid(
-                    zc,
-                    min_range=sen.camera_min_range,
-                    max_range=sen.camera_max_range,
-                    field_of_view=sen.camera_field_of_view,
-                ):
-                    self._event(t, r.name, "measurement_rejected", "camera: out of range or field of view")
-                elif fresh:
-                    # fresh broadcast only (erratum 6): a late message, though newer than the last
-                    # one, holds where the predecessor was, not where it is
-                    if self.tracked:
-                        C = (kernels.cross_limit if floats else limit_cross)(T[-1], r.ekf.P, msg.P)
-                        T = (*T[:-1], C)
-                        cam_nis, ok, A, KJ, C_new = r.ekf.camera_consider(z_cam, msg.pose[:2], self.R_cam,
-                                                                          msg.P, C, self.gate2)
-                        if ok:  # the predecessor's from the update itself, the others' as crosscov says
-                            ahead = ((kernels.cross_update if floats else update_cross)(
-                                A, KJ, T[:-1], msg.cross[:-1], msg.cross[-1]) if r.index > 1 else ())
-                            r.cross = (*ahead, C_new)
-                    else:
-                        cam_nis, ok = r.ekf.camera(z_cam, msg.pose[:2], self.R_cam, msg.P_xy, self.gate2)
-                    if not ok:
-                        self._event(t, r.name, "measurement_rejected", f"camera: gated (NIS {cam_nis:.1f})")
-                    r.camera_rejections = 0 if ok or not math.isfinite(cam_nis) else r.camera_rejections + 1
-                    if r.camera_rejections >= sc.estimator.reseed_after_rejections:
-                        self._camera_reseed(r, t, z_cam, msg)
-        pose = r.ekf.pose()
-        r.filtered = tuple(lowpass_pose_step(r.filtered, pose, sc.estimator.lowpass_alpha).tolist())
-        P = r.ekf.cov()
-        v, w = r.ekf.velocity()
-        r.message = self._message(r, t, pose, v, w, P)
-        lg = self.log
-        lg["gps"].append(z_gps)
-        lg["enc"].append(z_enc.tolist())
-        lg["cam"].append(z_cam)
-        lg["gps_mode"].append(gps_mode)
-        lg["link_mode"].append(link_mode)
-        lg["gps_nis"].append(gps_nis)
-        lg["cam_nis"].append(cam_nis)
+            r.last = prev.message
+        ops.write(0, r, gps=self.nan2, encoders=self.nan2, camera=self.nan2,
+                  gps_mode=GPS_OK if r.has_gps else GPS_NONE, link_mode=LINK_OK if r.index else LINK_NONE,
+                  gps_nis=math.nan, camera_nis=math.nan)
 
-    def _camera_reseed(self, r: _Robot, t: float, z_cam, msg: Message):
-        """A gate lock-out on the camera: put the position where the reading says it is.
-
-        After ``reseed_after_rejections`` camera readings gated in a row, the
-        filter is sure of a position the camera keeps contradicting (a long
-        encoder fault, a link loss). Like the GPS re-seed, the position is set
-        from the measurement, ``p = p_pred - d [cos(theta + alpha), sin(theta + alpha)]``,
-        with a variance covering the reading, the heading and the predecessor's
-        uncertainty: ``sigma_d^2 + d^2 (sigma_alpha^2 + P_theta) + max(P_pred)``.
-        """
-        sen = self.sc.sensors
-        d, alpha = z_cam
-        th = r.ekf.pose()[2]
-        var_th = max(r.ekf.cov()[8], CAMERA_RESEED_HEADING_STD**2)
-        lx, ly = msg.pose[:2]
-        phi = th + alpha
-        var = (sen.camera_range_std**2 + d * d * (sen.camera_bearing_std**2 + var_th)
-               + max(msg.P_xy[0], msg.P_xy[2]))
-        r.ekf.reseed((lx - d * math.cos(phi), ly - d * math.sin(phi)), var, var_th)
-        r.camera_rejections = 0
-        if self.tracked:  # a new start: what it shared with the robots ahead is not known any more
-            r.cross = tuple(np.zeros_like(np.asarray(c, dtype=float)) if not isinstance(c, tuple) else _Z9
-                            for c in r.cross)
-            r.ekf.N = None
-        self._event(t, r.name, "camera_reseeded",
-                    f"{self.sc.estimator.reseed_after_rejections} camera readings gated in a row")
-
-    # ------------------------------------------------------------------ control
-    def _control(self, r: _Robot, t: float) -> tuple[float, float]:
-        sc = self.sc
-        rob = sc.robot
-        use_filtered = sc.estimator.controller_input == "filtered"
-        pose = r.filtered if use_filtered else r.ekf.pose()
-        if r.index == 0:
-            cmd = pure_pursuit_step(
-                sc.path,
-                pose,
-                r.progress,
-                lookahead=sc.leader.lookahead,
-                speed=sc.leader.speed,
-                wheel_radius=rob.wheel_radius,
-                wheel_base=rob.wheel_base,
-                max_wheel_speed=rob.max_wheel_speed,
-            )
-            r.progress = cmd.progress
-            return cmd.v, cmd.omega
-        msg = r.last_msg
-        if msg is None:
-            return 0.0, 0.0
-        px, py = msg.position_at(t, filtered=use_filtered)
-        dx, dy = px - pose[0], py - pose[1]
-        d = math.hypot(dx, dy)
-        bearing = float(wrap_angle(math.atan2(dy, dx) - pose[2])) if d > 1e-9 else 0.0
-        r.pid, terms = distance_keeping_step(
-            self.pid_cfg, r.pid, sc.followers.desired_distance, d, msg.v, self.dt
-        )
-        v, w = saturate_wheel_speeds(
-            terms.u,
-            sc.followers.heading_gain * bearing,
-            rob.wheel_radius,
-            rob.wheel_base,
-            rob.max_wheel_speed,
-        )
-        return float(v), float(w)
-
-    # ------------------------------------------------------------------ the loop
-    def run(self, progress=None) -> SimResult:
-        dt, rob = self.dt, self.sc.robot
-        lg = self.log
+    def run(self, progress=None) -> _Run:
+        """The time loop: every robot senses and estimates (leader first), then every robot moves."""
+        every = self.ops.progress_every
         for k in range(self.N):
-            if progress is not None and k and k % 100 == 0:
-                progress(100)
-            t = k * dt
+            self.k = k
+            t = k * self.dt
             prev = None
             for r in self.robots:
                 if k > 0:
-                    self._estimate(r, k, t, prev)
+                    estimate(self, r, k, t, prev)
                 else:
-                    self._initial_log(r, t)
+                    self._start(r, t, prev)
                 prev = r
             for r in self.robots:
-                v, w = self._control(r, t)
-                wl, wr = body_to_wheel(v, w, rob.wheel_radius, rob.wheel_base)
-                r.wheels = (float(wl), float(wr))
-                lg["truth"].append(r.truth)
-                lg["estimate"].append(r.ekf.pose())
-                lg["filtered"].append(r.filtered)
-                lg["cov"].append(r.ekf.cov())
-                lg["cmd"].append((v, w))
-                # Eq. (2): the truth moves with the true wheel speeds, nothing else
-                r.truth = unicycle_step_floats(r.truth, v, w, dt)
-        if progress is not None and (self.N - 1) % 100:
-            progress((self.N - 1) % 100)
-        return self._result()
+                control(self, r, t)
+            if progress is not None and k and k % every == 0:
+                progress(every)
+        if progress is not None and (self.N - 1) % every:
+            progress((self.N - 1) % every)
+        return self
 
-    def _initial_log(self, r: _Robot, t: float):
-        pose = r.ekf.pose()
-        P = r.ekf.cov()
-        r.message = self._message(r, t, pose, 0.0, 0.0, P)
-        if r.index > 0:
-            r.last_msg = self.robots[r.index - 1].message
-        lg = self.log
-        nan2 = (math.nan, math.nan)
-        lg["gps"].append(nan2)
-        lg["enc"].append(nan2)
-        lg["cam"].append(nan2)
-        lg["gps_mode"].append(GPS_OK if r.has_gps else GPS_NONE)
-        lg["link_mode"].append(LINK_OK if r.index > 0 else LINK_NONE)
-        lg["gps_nis"].append(math.nan)
-        lg["cam_nis"].append(math.nan)
-
-    def _result(self) -> SimResult:
+    def result(self) -> SimResult:
+        """One run's :class:`lfteach.result.SimResult`."""
         N, R = self.N, len(self.robots)
-        lg = self.log
+        log = self.ops.log
 
         def arr(key, *shape, dtype=float):
-            return np.array(lg[key], dtype=dtype).reshape(N, R, *shape)
+            return np.array(log[key], dtype=dtype).reshape(N, R, *shape)
 
-        events = tuple(sorted(self.events, key=lambda e: e.t))
+        events = tuple(sorted([*self.scripted_events, *self.ops.events], key=lambda e: e.t))
         return SimResult(
-            t=self.t.copy(),
-            robots=self.names,
-            truth=arr("truth", 3),
-            estimate=arr("estimate", 3),
-            filtered=arr("filtered", 3),
-            covariance=arr("cov", 3, 3),
-            gps=arr("gps", 2),
-            encoders=arr("enc", 2),
-            camera=arr("cam", 2),
-            gps_mode=arr("gps_mode", dtype=np.int8),
-            link_mode=arr("link_mode", dtype=np.int8),
-            commands=arr("cmd", 2),
-            gps_nis=arr("gps_nis"),
-            camera_nis=arr("cam_nis"),
-            path=np.asarray(self.sc.path.points, dtype=float),
-            desired_distance=self.sc.followers.desired_distance,
-            dt=self.dt,
-            seed=self.seed,
-            events=events,
-            scenario=self.sc.to_dict(),
-            spawn_key=self.spawn_key,
+            t=self.t.copy(), robots=self.names, truth=arr("truth", 3), estimate=arr("estimate", 3),
+            filtered=arr("filtered", 3), covariance=arr("covariance", 3, 3), gps=arr("gps", 2),
+            encoders=arr("encoders", 2), camera=arr("camera", 2), gps_mode=arr("gps_mode", dtype=np.int8),
+            link_mode=arr("link_mode", dtype=np.int8), commands=arr("commands", 2), gps_nis=arr("gps_nis"),
+            camera_nis=arr("camera_nis"), path=np.asarray(self.sc.path.points, dtype=float),
+            desired_distance=self.sc.followers.desired_distance, dt=self.dt, seed=self.seed, events=events,
+            scenario=self.sc.to_dict(), spawn_key=self.keys[0],
         )
-
-

@@ -40,8 +40,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from lfteach.angles import wrap_angle
-from lfteach.kernels import (
+from lfteach._engine.floats import (
     CROSS_LIMIT,
     MIN_CAMERA_RANGE,
     _considered,
@@ -53,6 +52,7 @@ from lfteach.kernels import (
     cross_update,
     error_transition,
 )
+from lfteach.angles import wrap_angle
 
 __all__ = [
     "RowUpdate",
