@@ -10,7 +10,7 @@ It times, warm (imports and scipy's chi-square quantiles loaded first):
 * ``lfteach.simulate`` on ``--serial`` seeds, scaled to ``n_runs`` (1000
   serial runs would take minutes; each run costs the same, so the scaling is
   linear; the script says so in its output);
-* one GPS update and one camera consider update of :mod:`lfteach.batchkernels`
+* one GPS update and one camera consider update of :mod:`lfteach._engine.rows`
   on ``n_runs`` rows, the filter's share of a step.
 
 It prints the times, the ratio (goal >= 30x), the cost per robot-step inside
@@ -32,7 +32,8 @@ import numpy as np
 from ekf_step import cpu_name
 
 import lfteach
-from lfteach import batchkernels, montecarlo
+from lfteach import montecarlo
+from lfteach._engine import rows as batchkernels
 from lfteach.ekf import chi2_gate_threshold
 
 

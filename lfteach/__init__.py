@@ -20,9 +20,9 @@ module                 idea                                            paper
 ``paths``              predefined paths and CSV paths                   Sec. VI
 ``errata``             the paper's printed (wrong) forms, for lessons   errata 1-8
 ``testing``            finite-difference Jacobian checks                --
-``kernels``            the 3-state EKF step written out in floats       Eqs. 2-13, 14-21
 ``scenario``           scenario files (TOML) to a validated config      --
-``sim``                the whole system in one run                      Sec. VI-VIII
+``sim``                the system's step, written once; one run         Sec. VI-VIII
+``montecarlo``         many runs of it at once                          --
 ``result``             a run's arrays, events, metrics, ``.npz``        --
 ``plotting``           the run's figures (matplotlib)                   --
 ``cli``                the ``lfteach`` command                          --

@@ -18,7 +18,7 @@ from pathlib import Path
 
 MODULES = (
     "angles", "kinematics", "dead_reckoning", "sensors", "ekf", "lowpass", "pid",
-    "pure_pursuit", "paths", "outages", "kernels",
+    "pure_pursuit", "paths", "outages", "crosscov",
 )
 
 #: The course notebook (issue "The course") where each module's idea is taught.

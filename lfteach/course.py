@@ -162,7 +162,7 @@ COURSE: tuple[Lesson, ...] = (
         "The full three-robot simulation",
         "everything together: scenario files, figures, animation, a playground",
         "Sec. VI-VIII",
-        ("lfteach.scenario", "lfteach.sim", "lfteach.result", "lfteach.kernels", "lfteach.cli"),
+        ("lfteach.scenario", "lfteach.sim", "lfteach.result", "lfteach.cli"),
     ),
     Lesson(
         "13",

@@ -12,7 +12,7 @@ measures it).
 The remedy is bookkeeping. Robot ``k`` keeps ``E[e_k e_j^T]``, the
 cross-covariance of its error with the error of every robot ``j`` ahead of it,
 and uses the one with its predecessor in the camera update
-(:func:`lfteach.ekf.consider_update`, or :func:`lfteach.kernels.camera_consider_update`).
+(:func:`lfteach.ekf.consider_update`).
 To keep these up to date, every robot broadcasts, besides its estimate and its
 whole covariance, how its error moved during the step:
 

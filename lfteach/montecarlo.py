@@ -7,17 +7,14 @@ following error, how the error spreads during a GPS outage: these need many
 runs. :func:`run` makes them as one batch, every array carrying a leading
 runs axis:
 
-* **The same code.** The batch loop calls the library's own functions with
-  that leading axis: the sensor models, readers and validity checks of
-  :mod:`lfteach.sensors`, :func:`lfteach.lowpass.lowpass_pose_step`, the hold,
-  GPS and link monitors of :mod:`lfteach.outages`, :func:`lfteach.pid.distance_keeping_step`
-  and :func:`lfteach.pure_pursuit.pure_pursuit_step`. The filter is the one a
-  single run uses, :mod:`lfteach.kernels` (erratum 2 design a, the Joseph form,
-  the consider update and the cross-covariance bookkeeping of
-  :mod:`lfteach.crosscov`), with one row of numbers per run instead of one
-  float (:mod:`lfteach.batchkernels`: the same lines, tested equal run by run,
-  and the whole batch against :func:`lfteach.simulate` on fuzzed scenarios).
-  Only the loop is here; :mod:`lfteach.sim` is its specification, step by step.
+* **The same code.** A batch runs the one description of the system's step
+  in :mod:`lfteach.sim` (its named phases: encoders, GPS, link, camera,
+  broadcast, control), on an array backend whose values carry a leading runs
+  axis: every gate, re-seed, monitor, event and control law is the one a single
+  run executes. Only the numbers are held differently: the filter of each
+  robot keeps one row of ``B`` numbers per entry (the private engine's
+  ``rows`` kernels, the same formulas as one run's float kernels), a branch of
+  one run becomes a mask, and events go to a table.
 * **The same random streams.** Run ``i`` of a batch seeded with ``seed`` is
   seeded with ``numpy.random.SeedSequence(seed).spawn(n_runs)[i]``. Each run's
   noise is drawn up front from that run's own generators, in the order and
@@ -504,7 +501,7 @@ def run(scenario: Scenario | None = None, n_runs: int = 100, seed: int | None = 
 
 
 def _new_batch(scenario: Scenario, seed: int, n_runs: int) -> _Run:
-    """The batch's state: the system of :mod:`lfteach.sim` on the batch backend, run ``i`` spawned ``(i,)``."""
+    """The batch's state: the system of :mod:`lfteach.sim` on the batch backend, run ``i`` keyed ``(i,)``."""
     return _Run(scenario, seed, [(i,) for i in range(n_runs)], Batch(n_runs))
 
 

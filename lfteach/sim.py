@@ -23,7 +23,7 @@ What happens in one step ``k`` (time ``t_k = k dt``), robot by robot, leader fir
      "input"``, erratum 2 design a) uses the measured wheel speeds as the input
      of Eq. (2) and lets their noise into P through ``V M V^T``: the state stays
      the paper's ``[x, y, theta]``, so every Jacobian of the course applies
-     unchanged, and it runs on the plain-float kernels of :mod:`lfteach.kernels`.
+     unchanged, and it runs on the private engine's plain-float kernels.
      ``"measurement"`` (design b) estimates ``[x, y, theta, v, omega]`` and fuses
      the encoders as a measurement with the generic :mod:`lfteach.ekf`;
    * the leader fuses GPS through a chi-square gate. The GPS monitor of §VII
@@ -214,7 +214,8 @@ class Message:
 
     def position_at(self, t: float, filtered: bool = False) -> tuple[float, float]:
         """The broadcast position (raw or filtered) carried forward to ``t`` on a constant-turn arc."""
-        return carried_forward(self.filtered if filtered else self.pose, self.v, self.omega, t - self.t, Single)
+        pose = self.filtered if filtered else self.pose
+        return carried_forward(pose, self.v, self.omega, t - self.t, Single)
 
 
 
@@ -238,6 +239,9 @@ EVENT_CODES = (
     ("measurement_rejected", "camera: gated (NIS {value:.1f})"),
     ("camera_reseeded", "{reseed} camera readings gated in a row"),
 )
+#: What a step logs of each robot: after sensing, and after moving (the fields of SimResult).
+SENSED = ("gps", "encoders", "camera", "gps_mode", "link_mode", "gps_nis", "camera_nis")
+MOVED = ("truth", "estimate", "filtered", "covariance", "commands")
 (ENC_REJECTED, ENC_FAULT, GPS_INVALID, GPS_GATED, GPS_RESEEDED, GPS_PERSISTENT_EVENT, GPS_RESTORED,
  GPS_OUTAGE_EVENT, COMM_LOST, COMM_RESTORED, CAM_INVALID, CAM_GATED, CAM_RESEEDED) = range(len(EVENT_CODES))
 
@@ -265,7 +269,8 @@ def carried_forward(pose, v, omega, age, ops):
     line_x = x + v * age * ops.cos(th)
     line_y = y + v * age * ops.sin(th)
     now = age <= 0.0
-    return ops.where(now, x, ops.where(straight, line_x, arc_x)), ops.where(now, y, ops.where(straight, line_y, arc_y))
+    return (ops.where(now, x, ops.where(straight, line_x, arc_x)),
+            ops.where(now, y, ops.where(straight, line_y, arc_y)))
 
 
 # --------------------------------------------------------------------- one robot
@@ -334,8 +339,8 @@ def sense_gps(run, r: _Robot, k: int, t: float):
     ops, sc = run.ops, run.sc
     sen, est = sc.sensors, sc.estimator
     out = r.gps_off[k]
-    z = read_gps(r.truth, **ops.draws(r, "gps", k), noise_std=sen.gps_noise_std, map_size=sc.simulation.map_size,
-                 available=ops.no(out))
+    z = read_gps(r.truth, **ops.draws(r, "gps", k), noise_std=sen.gps_noise_std,
+                 map_size=sc.simulation.map_size, available=ops.no(out))
     fix_ok = ops.no(out) & gps_fix_valid(z, sc.simulation.map_size)
     run.event(k, t, r, GPS_INVALID, ops.no(out) & ops.no(fix_ok))
     nis = ops.fill(math.nan)
@@ -371,7 +376,7 @@ def listen(run, r: _Robot, k: int, t: float, msg: Message):
     in much the same way from one step to the next).
     """
     ops = run.ops
-    stamp = ops.stamp(r.link_off[k], msg.t)
+    stamp = None if msg is None else ops.stamp(r.link_off[k], msg.t)
     r.link_mon, link = link_monitor_step(r.link_mon, t, stamp, run.sc.sensors.comm_timeout, r.name,
                                          log=ops.single)
     r.last = ops.where_message(link.accepted, msg, r.last)
@@ -380,7 +385,8 @@ def listen(run, r: _Robot, k: int, t: float, msg: Message):
     mode = ops.where(link.mode == "dead_reckoning", LINK_DEAD_RECKONING, LINK_OK)
     fresh = link.accepted & (link.message_age <= SAME_STEP)
     if run.tracked:
-        r.relay = ops.where_rows(fresh, (*msg.relay, (msg.M, msg.N)), r.relay)
+        if ops.any(fresh):
+            r.relay = ops.where_rows(fresh, (*msg.relay, (msg.M, msg.N)), r.relay)
         r.cross = r.est.cross_predict(r.cross, r.relay)
     return fresh, mode
 
@@ -397,8 +403,9 @@ def sense_camera(run, r: _Robot, k: int, t: float, prev: _Robot, msg: Message, f
     (:func:`camera_reseed`).
     """
     ops, sen = run.ops, run.sc.sensors
-    z = read_camera(r.truth, ops.position(prev.truth), **ops.draws(r, "camera", k), range_std=sen.camera_range_std,
-                    bearing_std=sen.camera_bearing_std, available=not r.camera_off[k])
+    z = read_camera(r.truth, ops.position(prev.truth), **ops.draws(r, "camera", k),
+                    range_std=sen.camera_range_std, bearing_std=sen.camera_bearing_std,
+                    available=not r.camera_off[k])
     nis = ops.fill(math.nan)
     if r.camera_off[k]:
         return z, nis
@@ -462,7 +469,8 @@ def broadcast(run, r: _Robot, t: float) -> Message:
     v, w = r.est.velocity()
     if not run.tracked:
         return Message(t, pose, r.filtered, v, w, r.est.P_xy())
-    return Message(t, pose, r.filtered, v, w, r.est.P_xy(), r.est.P, r.est.M, r.est.N, r.relay, tuple(r.cross))
+    return Message(t, pose, r.filtered, v, w, r.est.P_xy(), r.est.P, r.est.M, r.est.N, r.relay,
+                   tuple(r.cross))
 
 
 def steer_leader(run, r: _Robot, pose):
@@ -488,7 +496,8 @@ def steer_follower(run, r: _Robot, pose, t: float, filtered: bool):
     ops, sc = run.ops, run.sc
     rob, fol = sc.robot, sc.followers
     msg = r.last
-    px, py = carried_forward(ops.split(msg.filtered if filtered else msg.pose), msg.v, msg.omega, t - msg.t, ops)
+    sent = ops.split(msg.filtered if filtered else msg.pose)
+    px, py = carried_forward(sent, msg.v, msg.omega, t - msg.t, ops)
     x, y, th = ops.split(pose)
     dx, dy = px - x, py - y
     d = ops.hypot(dx, dy)
@@ -502,15 +511,17 @@ def estimate(run, r: _Robot, k: int, t: float, prev: _Robot | None) -> None:
     """One robot's sensing and estimation at step ``k``, in order: encoders, GPS, link, camera, broadcast."""
     ops = run.ops
     z_enc = sense_encoders(run, r, k, t)
-    z_gps, gps_nis, gps_mode = sense_gps(run, r, k, t) if r.has_gps else (run.nan2, ops.fill(math.nan), GPS_NONE)
+    z_gps, gps_nis, gps_mode = run.nan2, ops.fill(math.nan), GPS_NONE
+    if r.has_gps:
+        z_gps, gps_nis, gps_mode = sense_gps(run, r, k, t)
     z_cam, cam_nis, link_mode = run.nan2, ops.fill(math.nan), LINK_NONE
     if prev is not None:
         msg = prev.message
         fresh, link_mode = listen(run, r, k, t, msg)
         z_cam, cam_nis = sense_camera(run, r, k, t, prev, msg, fresh)
     r.message = broadcast(run, r, t)
-    ops.write(k, r, gps=ops.steps(z_gps), encoders=ops.steps(z_enc), camera=ops.steps(z_cam), gps_mode=gps_mode,
-              link_mode=link_mode, gps_nis=gps_nis, camera_nis=cam_nis)
+    ops.write(k, r, SENSED, (ops.steps(z_gps), ops.steps(z_enc), ops.steps(z_cam), gps_mode, link_mode,
+                             gps_nis, cam_nis))
 
 
 def control(run, r: _Robot, t: float):
@@ -522,8 +533,7 @@ def control(run, r: _Robot, t: float):
     v, w = steer_leader(run, r, pose) if r.index == 0 else steer_follower(run, r, pose, t, filtered)
     v, w = ops.command(v, w)
     r.wheels = ops.pair(*body_to_wheel(v, w, rob.wheel_radius, rob.wheel_base))
-    ops.write(run.k, r, truth=r.truth, estimate=r.est.pose(), filtered=r.filtered, covariance=r.est.cov(),
-              commands=ops.pair(v, w))
+    ops.write(run.k, r, MOVED, (r.truth, r.est.pose(), r.filtered, r.est.cov(), ops.pair(v, w)))
     # Eq. (2): the truth moves with the true wheel speeds, nothing else
     r.truth = ops.drive(r.truth, v, w, run.dt)
 
@@ -575,8 +585,8 @@ class _TextbookEKF:
         # erratum 6: the predecessor's position covariance joins the camera noise
         Pl = np.array([[lead_P_xy[0], lead_P_xy[1]], [lead_P_xy[1], lead_P_xy[2]]])
         Rm = camera_effective_noise(self.x, lxy, np.diag(R), Pl)
-        u = _update(self.x, self.P, np.asarray(z, dtype=float), camera_model, camera_jacobian, Rm, args=(lxy,),
-                    residual=camera_residual)
+        u = _update(self.x, self.P, np.asarray(z, dtype=float), camera_model, camera_jacobian, Rm,
+                    args=(lxy,), residual=camera_residual)
         if u is None:
             return math.nan, False
         ok = bool(u.accepted) and u.dof == 2 and u.nis <= gate
@@ -696,7 +706,8 @@ class _AugmentedEKF(_TextbookEKF):
             self.x, self.P = u.x, u.P
             A = A - u.K @ encoder_jacobian(self.x, self.r, self.b)
         self.M, self.N = unicycle_cv_jacobian(self.x, dt) @ A, None
-        self.x, self.P = ekf_predict(self.x, self.P, unicycle_cv_step, unicycle_cv_jacobian, self.Q, args=(dt,))
+        self.x, self.P = ekf_predict(self.x, self.P, unicycle_cv_step, unicycle_cv_jacobian, self.Q,
+                                     args=(dt,))
 
     def velocity(self):
         return float(self.x[3]), float(self.x[4])
@@ -888,8 +899,9 @@ class _Run:
             if est.encoder_design == "input":
                 P0 = np.diag(np.square(p_std))
                 Q0 = np.diag([est.process_position_std**2] * 2 + [est.process_heading_std**2])
-                ekf = (pose_filter or ops.pose_filter)(ops.poses(x0), P0, Q0, rob.wheel_radius, rob.wheel_base, enc_var,
-                                  track=self.tracked)
+                make = pose_filter or ops.pose_filter
+                ekf = make(ops.poses(x0), P0, Q0, rob.wheel_radius, rob.wheel_base, enc_var,
+                           track=self.tracked)
             else:
                 P0 = np.diag([*np.square(p_std), 0.1**2, 0.1**2])
                 Q = np.diag([est.process_position_std**2] * 2 + [est.process_heading_std**2,
@@ -909,7 +921,8 @@ class _Run:
                 rejections=ops.fill(0, int), cam_rejections=ops.fill(0, int), progress=zero,
             )
             if has_gps:
-                r.gps_mon = gps_monitor_init(0.0)._replace(t_last_valid=zero, persistent=ops.fill(False, bool))
+                r.gps_mon = gps_monitor_init(0.0)._replace(t_last_valid=zero,
+                                                           persistent=ops.fill(False, bool))
             if i > 0:
                 r.link_mon = link_monitor_init(0.0)._replace(t_last_message=zero,
                                                              last_message_stamp=ops.fill(-math.inf),
@@ -919,10 +932,10 @@ class _Run:
                 r.relay = (ops.no_transition(ekf),) * i
             self.robots.append(r)
         ops.start_log(self.N, R)
-
-    def event(self, k: int, t: float, r: _Robot, code: int, mask, value=None):
-        """Record event ``code`` of robot ``r`` wherever ``mask`` holds (its number: ``value``)."""
-        self.ops.record(k, t, r, code, mask, value, self._text)
+        ops.describe = self._text
+        #: ``event(k, t, robot, code, mask, value=None)``: record event ``code`` of ``robot`` wherever
+        #: ``mask`` holds, ``value`` the number in its text (:data:`EVENT_CODES`)
+        self.event = ops.record
 
     def _text(self, code, value):
         return event_text(code, value, self.sc.estimator.reseed_after_rejections)
@@ -939,9 +952,8 @@ class _Run:
             r.message = Message(t, pose, r.filtered, v, w, r.est.P_xy())
         if prev is not None:
             r.last = prev.message
-        ops.write(0, r, gps=self.nan2, encoders=self.nan2, camera=self.nan2,
-                  gps_mode=GPS_OK if r.has_gps else GPS_NONE, link_mode=LINK_OK if r.index else LINK_NONE,
-                  gps_nis=math.nan, camera_nis=math.nan)
+        ops.write(0, r, SENSED, (self.nan2, self.nan2, self.nan2, GPS_OK if r.has_gps else GPS_NONE,
+                                 LINK_OK if r.index else LINK_NONE, math.nan, math.nan))
 
     def run(self, progress=None) -> _Run:
         """The time loop: every robot senses and estimates (leader first), then every robot moves."""
@@ -967,7 +979,9 @@ class _Run:
     def result(self) -> SimResult:
         """One run's :class:`lfteach.result.SimResult`."""
         N, R = self.N, len(self.robots)
-        log = self.ops.log
+        log = {}
+        for names, rows in self.ops.log.items():
+            log.update(zip(names, zip(*rows, strict=True), strict=True))
 
         def arr(key, *shape, dtype=float):
             return np.array(log[key], dtype=dtype).reshape(N, R, *shape)

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from lfteach import batchkernels as bk
-from lfteach import kernels
+from lfteach._engine import floats as kernels
+from lfteach._engine import rows as bk
 from lfteach.ekf import chi2_gate_threshold
 
 B = 400

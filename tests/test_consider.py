@@ -148,7 +148,7 @@ def test_bad_shapes_are_named():
 def test_the_float_kernel_equals_the_numpy_consider_update():
     """kernels.camera_consider_update (one robot, floats) against ekf.consider_update (numpy), with the
     predecessor's whole pose considered (its heading enters through the cross-covariance only)."""
-    from lfteach import kernels
+    from lfteach._engine import floats as kernels
 
     def J_pose(x, c):
         return np.hstack([camera_jacobian_leader(x, c[:2]), np.zeros((2, 1))])
@@ -192,7 +192,8 @@ def _tuple(a):
 def test_the_float_bookkeeping_equals_the_numpy_bookkeeping():
     """kernels.cross_predict / cross_update / cross_limit (tuples, one robot) against lfteach.crosscov
     (numpy), for a follower with two robots ahead, missing transitions included."""
-    from lfteach import crosscov, kernels
+    from lfteach import crosscov
+    from lfteach._engine import floats as kernels
 
     rng = np.random.default_rng(21)
     for trial in range(30):

@@ -1,7 +1,7 @@
 """Measurement streams from hell: NaN, +-inf, 1e300, outlier bursts, duplicate, out-of-order, stale and
 future messages, jittered and zero time steps.
 
-Two levels. The estimators' kernels (``lfteach.kernels``, ``lfteach.ekf``) are fed
+Two levels. The estimators' kernels (``lfteach._engine.floats``, ``lfteach.ekf``) are fed
 bad numbers directly. The whole simulation is fed bad streams by the test
 alone: the sensor readers and the broadcast a follower receives are wrapped
 (``pytest.MonkeyPatch``) for a window of steps, nothing in the library is
@@ -22,8 +22,9 @@ from hypothesis import example, given
 from hypothesis import strategies as st
 from strategies import check_run, examples
 
-from lfteach import ekf, kernels, load_scenario, sensors
+from lfteach import ekf, load_scenario, sensors
 from lfteach import sim as sim_module
+from lfteach._engine import floats as kernels
 from lfteach.sim import ENCODER_HOLD_TIME, simulate
 
 BAD_NUMBERS = [math.nan, math.inf, -math.inf, 1e300, -1e300, 1e200, -1e200]
@@ -219,7 +220,7 @@ class _Injector:
 
     def install(self, mp):
         real_gps, real_enc, real_cam = sim_module.read_gps, sim_module.read_encoders, sim_module.read_camera
-        real_estimate = sim_module._Run._estimate
+        real_estimate = sim_module.estimate
 
         def read_gps(truth, rng, **kw):
             z = real_gps(truth, rng, **kw)
@@ -261,7 +262,7 @@ class _Injector:
             kind = self._kind("link", k)
             delivered = honest
             if kind != "normal" and past:
-                last = r.last_msg if r.last_msg is not None else past[-1]
+                last = r.last if r.last is not None else past[-1]
                 delivered = {
                     "none": None,
                     "duplicate": last,
@@ -277,12 +278,12 @@ class _Injector:
                 real_estimate(run, r, k, t, prev)
             finally:
                 prev.message = honest
-            self.last_used.setdefault(r.index, []).append(r.last_msg.t)
+            self.last_used.setdefault(r.index, []).append(r.last.t)
 
         mp.setattr(sim_module, "read_gps", read_gps)
         mp.setattr(sim_module, "read_encoders", read_encoders)
         mp.setattr(sim_module, "read_camera", read_camera)
-        mp.setattr(sim_module._Run, "_estimate", estimate)
+        mp.setattr(sim_module, "estimate", estimate)
 
 
 def _rejections_by_step(res) -> dict:

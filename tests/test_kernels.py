@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 from filterpy.kalman import ExtendedKalmanFilter
 
-from lfteach import ekf, kernels
+from lfteach import ekf
+from lfteach._engine import floats as kernels
 from lfteach.angles import angle_diff, wrap_angle
 from lfteach.kinematics import unicycle_jacobian_x, unicycle_step
 from lfteach.sensors import (

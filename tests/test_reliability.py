@@ -12,6 +12,7 @@ import pytest
 
 from lfteach import ekf, load_scenario, outages, sensors, simulate
 from lfteach import sim as sim_module
+from lfteach._engine.single import PoseEKF
 from lfteach.kinematics import DifferentialDrive, body_to_wheel, unicycle_jacobian_x, unicycle_step
 
 ROBOT = DifferentialDrive(wheel_radius=0.05, wheel_base=0.30, max_wheel_speed=30.0)
@@ -174,7 +175,7 @@ def _deliver(monkeypatch, robot_index, plan):
     ``history`` holds its predecessor's broadcasts of the steps before; ``plan`` returns a Message,
     None (nothing arrives) or ``"honest"``. Only the test changes what arrives; the library is untouched.
     """
-    real = sim_module._Run._estimate
+    real = sim_module.estimate
     history = []
 
     def estimate(run, r, k, t, prev):
@@ -189,7 +190,7 @@ def _deliver(monkeypatch, robot_index, plan):
             prev.message = honest
             history.append(honest)
 
-    monkeypatch.setattr(sim_module._Run, "_estimate", estimate)
+    monkeypatch.setattr(sim_module, "estimate", estimate)
 
 
 QUIET = load_scenario().with_values({
@@ -247,15 +248,15 @@ def test_case15_stale_duplicate_and_future_messages_are_ignored(monkeypatch):
 def _kidnap(monkeypatch, robot_index, k_jump, offset):
     """Move one robot's estimate by ``offset`` (m) at step ``k_jump``, its P unchanged: a filter sure
     of a wrong position (what a long encoder fault with a link loss leaves behind)."""
-    real = sim_module._Run._estimate
+    real = sim_module.estimate
 
     def estimate(run, r, k, t, prev):
         if r.index == robot_index and k == k_jump:
-            x, y, th = r.ekf.x
-            r.ekf.x = (x + offset[0], y + offset[1], th)
+            x, y, th = r.est.x
+            r.est.x = (x + offset[0], y + offset[1], th)
         return real(run, r, k, t, prev)
 
-    monkeypatch.setattr(sim_module._Run, "_estimate", estimate)
+    monkeypatch.setattr(sim_module, "estimate", estimate)
 
 
 def test_case8_a_camera_gate_lock_out_is_ended_by_re_seeding_from_the_camera(monkeypatch):
@@ -325,12 +326,12 @@ def test_case7_the_first_fix_after_a_30_s_outage_passes_a_99_percent_gate():
 def test_case8_a_gps_gate_lock_out_is_ended_by_re_seeding(monkeypatch):
     """A filter whose Q is 100x too small drifts unseen through the outage; every fix after it is
     gated. Without re-seeding many runs stay locked out; re-seeding after 5 rejections converges."""
-    real = sim_module._PoseEKF.__init__
+    real = PoseEKF.__init__
 
     def overconfident(self, x0, P0, Q0, r, b, encoder_var, **kw):
         real(self, x0, P0, np.asarray(Q0) * 0.01, r, b, encoder_var * 0.01, **kw)
 
-    monkeypatch.setattr(sim_module._PoseEKF, "__init__", overconfident)
+    monkeypatch.setattr(PoseEKF, "__init__", overconfident)
     sc = _leader_outage(encoder_noise_std=0.5)
     summary = {}
     for n in (5, 10**9):
@@ -356,7 +357,7 @@ def test_case8_a_gps_gate_lock_out_is_ended_by_re_seeding(monkeypatch):
 def test_case13_predecessor_behind_on_the_kernels(rng):
     """The plain-float camera update with the predecessor behind (bearing near +/-pi) equals the
     generic one, stays bounded and finite, and keeps the heading wrapped."""
-    from lfteach import kernels
+    from lfteach._engine import floats as kernels
 
     x, P = (0.0, 0.0, 0.0), kernels.cov_tuple(np.diag([0.1, 0.1, 0.05]))
     lead = (-3.0, 0.001)

@@ -248,7 +248,7 @@ class Batch:
         return ((ekf.zero,) * 9, (ekf.zero,) * 9)
 
     def predraw(self, rngs, has_gps: bool, follower: bool, n_steps: int) -> dict:
-        """Every run's sensor noise of one robot, (N, B, 2), drawn in the order and shapes one run draws it."""
+        """Every run's sensor noise of one robot, (N, B, 2), drawn in the order and shapes of one run."""
         streams = ["encoders", *(["gps"] if has_gps else []), *(["camera"] if follower else [])]
         noise = {}
         for stream in streams:
@@ -266,7 +266,7 @@ class Batch:
     def draws(robot, stream, k):
         return {"noise": robot.noise[stream][k]}
 
-    def record(self, k, t, robot, code, mask, value, describe):
+    def record(self, k, t, robot, code, mask, value=None):
         if not mask.any():
             return
         runs = np.flatnonzero(mask)
@@ -274,7 +274,7 @@ class Batch:
         n = runs.size
         self.events.append((np.full(n, k), runs, np.full(n, robot.index), np.full(n, code), val))
 
-    def write(self, k, robot, **values):
+    def write(self, k, robot, names, values):
         log = self.log
-        for key, v in values.items():
+        for key, v in zip(names, values, strict=True):
             log[key][k, :, robot.index] = v

@@ -10,6 +10,7 @@ what the system does; it only says how one run holds its numbers.
 
 from __future__ import annotations
 
+import collections
 import math
 
 import numpy as np
@@ -221,7 +222,7 @@ class Single:
         return None
 
     def start_log(self, n_steps, n_robots):
-        self.log = {}
+        self.log = collections.defaultdict(list)
 
     # ---- noise, events, logs
     @staticmethod
@@ -229,14 +230,12 @@ class Single:
         """What a sensor reader takes as its source of noise: the robot's Generator of that stream."""
         return {"rng": robot.rngs[stream]}
 
-    def record(self, k, t, robot, code, mask, value, describe):
-        """Keep the event ``code`` of ``robot`` if ``mask`` holds; ``describe(code, value)`` gives its text."""
+    def record(self, k, t, robot, code, mask, value=None):
+        """Keep the event ``code`` of ``robot`` if ``mask`` holds (its text: ``describe(code, value)``)."""
         if mask:
-            kind, detail = describe(code, value)
+            kind, detail = self.describe(code, value)
             self.events.append(Event(float(t), robot.name, kind, detail))
 
-    def write(self, k, robot, **values):
-        """Log this step's ``values`` of one robot (robot by robot, in order)."""
-        log = self.log
-        for key, v in values.items():
-            log.setdefault(key, []).append(v)
+    def write(self, k, robot, names, values):
+        """Log this step's ``values`` of one robot (robot by robot, in order), named ``names``."""
+        self.log[names].append(values)
