@@ -17,6 +17,7 @@ import numpy as np
 
 from lfteach._engine import rows as rk
 from lfteach._engine.floats import cross_predict, cross_update, error_transition, mm3
+from lfteach._engine.single import PoseEKF
 from lfteach.kinematics import unicycle_step
 
 _H_GPS = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0)
@@ -52,10 +53,10 @@ def _where_nested(mask, new, old):
     return np.where(mask, new, old)
 
 
-class RowsPoseEKF:
+class RowsPoseEKF(PoseEKF):
     """:class:`lfteach._engine.single.PoseEKF` for ``B`` runs: each entry of ``x`` and ``P`` a row (B,)."""
 
-    __slots__ = ("M", "N", "P", "Q0", "b", "one", "r", "track", "var", "vel", "x", "zero")
+    __slots__ = ("one", "vel", "zero")
 
     def __init__(self, x0, P0, Q0, wheel_radius, wheel_base, encoder_var, track=True):
         B = x0.shape[0]
@@ -135,13 +136,6 @@ class RowsPoseEKF:
 
     def cov(self):
         return np.stack(self.P, axis=-1).reshape(-1, 3, 3)
-
-    def P_xy(self):
-        P = self.P
-        return (P[0], P[1], P[4])
-
-    def heading_var(self):
-        return self.P[8]
 
     def velocity(self):
         return self.vel
