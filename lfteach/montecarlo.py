@@ -62,7 +62,7 @@ from lfteach.result import (
     write_npz,
 )
 from lfteach.scenario import Scenario, load_scenario
-from lfteach.sim import EVENT_CODES, _check_seed, _Run, event_text
+from lfteach.sim import EVENT_CODES, Run, check_seed, event_text
 
 __all__ = ["EVENT_CODES", "FORMAT_VERSION", "PROGRESS_MIN_ROBOT_STEPS", "MonteCarloResult", "load", "run"]
 
@@ -479,7 +479,7 @@ def run(scenario: Scenario | None = None, n_runs: int = 100, seed: int | None = 
         seed = scenario.simulation.seed
     elif isinstance(seed, np.random.SeedSequence):
         raise ValueError("seed must be a non-negative integer (the batch spawns one SeedSequence per run)")
-    seed, _ = _check_seed(seed)
+    seed, _ = check_seed(seed)
     if scenario.estimator.encoder_design != "input":
         raise ValueError(
             "[estimator] encoder_design must be 'input' for a Monte Carlo batch (design a of erratum 2), "
@@ -500,12 +500,12 @@ def run(scenario: Scenario | None = None, n_runs: int = 100, seed: int | None = 
         return _result(batch.run(bar.update))
 
 
-def _new_batch(scenario: Scenario, seed: int, n_runs: int) -> _Run:
+def _new_batch(scenario: Scenario, seed: int, n_runs: int) -> Run:
     """The batch's state: the system of :mod:`lfteach.sim` on the batch backend, run ``i`` keyed ``(i,)``."""
-    return _Run(scenario, seed, [(i,) for i in range(n_runs)], Batch(n_runs))
+    return Run(scenario, seed, [(i,) for i in range(n_runs)], Batch(n_runs))
 
 
-def _result(run: _Run) -> MonteCarloResult:
+def _result(run: Run) -> MonteCarloResult:
     """The batch's :class:`MonteCarloResult`: the logged series runs first, the event table sorted."""
     ops = run.ops
     if ops.events:

@@ -754,7 +754,7 @@ def _gate(probability: float, dof: int) -> float:
     return max(chi2_gate_threshold(probability, dof), math.ulp(0.0))
 
 
-def _check_seed(seed) -> tuple[int, tuple[int, ...]]:
+def check_seed(seed) -> tuple[int, tuple[int, ...]]:
     """``(entropy, spawn_key)`` of a seed: a non-negative int, or a SeedSequence made from one."""
     if isinstance(seed, np.random.SeedSequence):
         entropy, key = seed.entropy, tuple(seed.spawn_key)
@@ -829,8 +829,8 @@ def simulate(
         raise ValueError(
             f"scenario must be a lfteach Scenario (see load_scenario), got {type(scenario).__name__}"
         )
-    seed, key = (scenario.simulation.seed, ()) if seed is None else _check_seed(seed)
-    return _Run(scenario, seed, [key], Single()).run(progress).result()
+    seed, key = (scenario.simulation.seed, ()) if seed is None else check_seed(seed)
+    return Run(scenario, seed, [key], Single()).run(progress).result()
 
 
 
@@ -851,7 +851,7 @@ def _scripted(sc: Scenario, t: np.ndarray) -> tuple[dict, list]:
     return masks, events
 
 
-class _Run:
+class Run:
     """The state of one run, or of a batch of runs, and the time loop (:meth:`run`).
 
     ``ops`` is the array backend: :class:`lfteach._engine.single.Single` (one run,
@@ -955,7 +955,7 @@ class _Run:
         ops.write(0, r, SENSED, (self.nan2, self.nan2, self.nan2, GPS_OK if r.has_gps else GPS_NONE,
                                  LINK_OK if r.index else LINK_NONE, math.nan, math.nan))
 
-    def run(self, progress=None) -> _Run:
+    def run(self, progress=None) -> Run:
         """The time loop: every robot senses and estimates (leader first), then every robot moves."""
         every = self.ops.progress_every
         for k in range(self.N):

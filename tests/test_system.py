@@ -35,7 +35,7 @@ FUZZ_ROUND_OFF = 1e-6
 
 def reference(scenario, seed):
     """The run of the readable reference: the same step, every filter on the textbook functions."""
-    return sim._Run(scenario, seed, [()], Single(), pose_filter=sim._TextbookPoseEKF).run().result()
+    return sim.Run(scenario, seed, [()], Single(), pose_filter=sim._TextbookPoseEKF).run().result()
 
 
 def assert_same_run(a, b, tol):
@@ -62,7 +62,7 @@ def test_the_reference_differs_where_the_filter_does():
         def gps(self, z, fuse, R, gate, gate1):
             return super().gps(z, fuse, tuple(v / 4 for v in R), gate, gate1)
 
-    other = sim._Run(sc, 0, [()], Single(), pose_filter=Overconfident).run().result()
+    other = sim.Run(sc, 0, [()], Single(), pose_filter=Overconfident).run().result()
     with pytest.raises(AssertionError):
         assert_same_run(simulate(sc, 0), other, ROUND_OFF)
 
