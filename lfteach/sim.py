@@ -87,26 +87,20 @@ from lfteach.ekf import SingularInnovationError, chi2_gate_threshold, consider_u
 from lfteach.ekf import predict as ekf_predict
 from lfteach.ekf import update as ekf_update
 from lfteach.kinematics import (
-    body_to_wheel,
     unicycle_cv_jacobian,
     unicycle_cv_step,
     unicycle_jacobian_x,
     unicycle_step,
     wheel_to_body,
 )
-from lfteach.lowpass import lowpass_pose_step
 from lfteach.outages import (
     gps_monitor_init,
-    gps_monitor_step,
     hold_init,
-    hold_step,
     link_monitor_init,
-    link_monitor_step,
     outage_mask_bursty,
     outage_mask_independent,
 )
-from lfteach.pid import PIDState, distance_keeping_config, distance_keeping_step, pid_init
-from lfteach.pure_pursuit import pure_pursuit_step, saturate_wheel_speeds
+from lfteach.pid import PIDState, distance_keeping_config, pid_init
 from lfteach.result import (
     GPS_NONE,
     GPS_OK,
@@ -124,18 +118,12 @@ from lfteach.sensors import (
     camera_jacobian,
     camera_jacobian_leader,
     camera_model,
-    camera_reading_valid,
     camera_residual,
     encoder_jacobian,
     encoder_model,
     encoder_process_noise,
-    encoder_reading_valid,
-    gps_fix_valid,
     gps_jacobian,
     gps_model,
-    read_camera,
-    read_encoders,
-    read_gps,
 )
 
 __all__ = [
@@ -316,11 +304,11 @@ def sense_encoders(run, r: _Robot, k: int, t: float):
     times the encoder variance.
     """
     ops, rob = run.ops, run.sc.robot
-    z = read_encoders(r.wheels, **ops.draws(r, "encoders", k), noise_std=run.sc.sensors.encoder_noise_std,
+    z = ops.read_encoders(r.wheels, **ops.draws(r, "encoders", k), noise_std=run.sc.sensors.encoder_noise_std,
                       max_wheel_speed=rob.max_wheel_speed)
-    valid = encoder_reading_valid(z, rob.max_wheel_speed)
+    valid = ops.encoder_reading_valid(z, rob.max_wheel_speed)
     run.event(k, t, r, ENC_REJECTED, ops.no(valid))
-    r.hold, held = hold_step(r.hold, z, valid, run.dt, ENCODER_HOLD_TIME)
+    r.hold, held = ops.hold_step(r.hold, z, valid, run.dt, ENCODER_HOLD_TIME)
     run.event(k, t, r, ENC_FAULT, held.fault & ops.no(r.enc_fault))
     r.enc_fault = held.fault
     r.est.predict(held.value, run.dt, ops.where(r.enc_fault, ENCODER_FAULT_INFLATION, 1.0))
@@ -339,9 +327,9 @@ def sense_gps(run, r: _Robot, k: int, t: float):
     ops, sc = run.ops, run.sc
     sen, est = sc.sensors, sc.estimator
     out = r.gps_off[k]
-    z = read_gps(r.truth, **ops.draws(r, "gps", k), noise_std=sen.gps_noise_std,
+    z = ops.read_gps(r.truth, **ops.draws(r, "gps", k), noise_std=sen.gps_noise_std,
                  map_size=sc.simulation.map_size, available=ops.no(out))
-    fix_ok = ops.no(out) & gps_fix_valid(z, sc.simulation.map_size)
+    fix_ok = ops.no(out) & ops.gps_fix_valid(z, sc.simulation.map_size)
     run.event(k, t, r, GPS_INVALID, ops.no(out) & ops.no(fix_ok))
     nis = ops.fill(math.nan)
     if ops.any(fix_ok):
@@ -354,7 +342,8 @@ def sense_gps(run, r: _Robot, k: int, t: float):
             r.est.reseed(reseed, ops.position_rows(z), sen.gps_noise_std**2)
             r.rejections = ops.where(reseed, 0, r.rejections)
             run.event(k, t, r, GPS_RESEEDED, reseed)
-    r.gps_mon, status = gps_monitor_step(r.gps_mon, t, fix_ok, sen.gps_outage_timeout, r.name, log=ops.single)
+    r.gps_mon, status = ops.gps_monitor_step(r.gps_mon, t, fix_ok, sen.gps_outage_timeout, r.name,
+                                             log=ops.single)
     mode = ops.where(fix_ok, GPS_OK, ops.where(status.status == "persistent", GPS_PERSISTENT, GPS_OUTAGE))
     run.event(k, t, r, GPS_PERSISTENT_EVENT, status.event == "gps_outage_persistent", status.time_since_fix)
     run.event(k, t, r, GPS_RESTORED, status.event == "gps_restored", status.time_since_fix)
@@ -377,8 +366,8 @@ def listen(run, r: _Robot, k: int, t: float, msg: Message):
     """
     ops = run.ops
     stamp = None if msg is None else ops.stamp(r.link_off[k], msg.t)
-    r.link_mon, link = link_monitor_step(r.link_mon, t, stamp, run.sc.sensors.comm_timeout, r.name,
-                                         log=ops.single)
+    r.link_mon, link = ops.link_monitor_step(r.link_mon, t, stamp, run.sc.sensors.comm_timeout, r.name,
+                                             log=ops.single)
     r.last = ops.where_message(link.accepted, msg, r.last)
     run.event(k, t, r, COMM_LOST, link.event == "comm_lost", link.time_since_message)
     run.event(k, t, r, COMM_RESTORED, link.event == "comm_restored", link.time_since_message)
@@ -403,14 +392,14 @@ def sense_camera(run, r: _Robot, k: int, t: float, prev: _Robot, msg: Message, f
     (:func:`camera_reseed`).
     """
     ops, sen = run.ops, run.sc.sensors
-    z = read_camera(r.truth, ops.position(prev.truth), **ops.draws(r, "camera", k),
-                    range_std=sen.camera_range_std, bearing_std=sen.camera_bearing_std,
-                    available=not r.camera_off[k])
+    z = ops.read_camera(r.truth, ops.position(prev.truth), **ops.draws(r, "camera", k),
+                        range_std=sen.camera_range_std, bearing_std=sen.camera_bearing_std,
+                        available=not r.camera_off[k])
     nis = ops.fill(math.nan)
     if r.camera_off[k]:
         return z, nis
-    ok = camera_reading_valid(z, min_range=sen.camera_min_range, max_range=sen.camera_max_range,
-                              field_of_view=sen.camera_field_of_view)
+    ok = ops.camera_reading_valid(z, min_range=sen.camera_min_range, max_range=sen.camera_max_range,
+                                  field_of_view=sen.camera_field_of_view)
     run.event(k, t, r, CAM_INVALID, ops.no(ok))
     fuse = ok & fresh
     if not ops.any(fuse):
@@ -463,7 +452,7 @@ def camera_reseed(run, r: _Robot, k: int, t: float, z, msg: Message, where):
 def broadcast(run, r: _Robot, t: float) -> Message:
     """Low-pass filter (Eq. 22) and this step's message to the robot behind (§VIII)."""
     pose = r.est.pose()
-    r.filtered = lowpass_pose_step(r.filtered, pose, run.sc.estimator.lowpass_alpha)
+    r.filtered = run.ops.lowpass_pose_step(r.filtered, pose, run.sc.estimator.lowpass_alpha)
     if run.ops.single:
         r.filtered = tuple(r.filtered.tolist())
     v, w = r.est.velocity()
@@ -477,9 +466,9 @@ def steer_leader(run, r: _Robot, pose):
     """The leader's command: pure pursuit on its path (Eq. 26, erratum 3)."""
     sc = run.sc
     rob = sc.robot
-    cmd = pure_pursuit_step(sc.path, pose, r.progress, lookahead=sc.leader.lookahead, speed=sc.leader.speed,
-                            wheel_radius=rob.wheel_radius, wheel_base=rob.wheel_base,
-                            max_wheel_speed=rob.max_wheel_speed)
+    cmd = run.ops.pure_pursuit_step(sc.path, pose, r.progress, lookahead=sc.leader.lookahead,
+                                    speed=sc.leader.speed, wheel_radius=rob.wheel_radius,
+                                    wheel_base=rob.wheel_base, max_wheel_speed=rob.max_wheel_speed)
     r.progress = cmd.progress
     return cmd.v, cmd.omega
 
@@ -502,9 +491,9 @@ def steer_follower(run, r: _Robot, pose, t: float, filtered: bool):
     dx, dy = px - x, py - y
     d = ops.hypot(dx, dy)
     bearing = ops.where(d > SAME_POINT, wrap_angle(ops.atan2(dy, dx) - th), 0.0)
-    r.pid, terms = distance_keeping_step(run.pid_cfg, r.pid, fol.desired_distance, d, msg.v, run.dt)
-    return saturate_wheel_speeds(terms.u, fol.heading_gain * bearing, rob.wheel_radius, rob.wheel_base,
-                                 rob.max_wheel_speed)
+    r.pid, terms = ops.distance_keeping_step(run.pid_cfg, r.pid, fol.desired_distance, d, msg.v, run.dt)
+    return ops.saturate_wheel_speeds(terms.u, fol.heading_gain * bearing, rob.wheel_radius, rob.wheel_base,
+                                     rob.max_wheel_speed)
 
 
 def estimate(run, r: _Robot, k: int, t: float, prev: _Robot | None) -> None:
@@ -532,7 +521,7 @@ def control(run, r: _Robot, t: float):
     pose = r.filtered if filtered else r.est.pose()
     v, w = steer_leader(run, r, pose) if r.index == 0 else steer_follower(run, r, pose, t, filtered)
     v, w = ops.command(v, w)
-    r.wheels = ops.pair(*body_to_wheel(v, w, rob.wheel_radius, rob.wheel_base))
+    r.wheels = ops.pair(*ops.body_to_wheel(v, w, rob.wheel_radius, rob.wheel_base))
     ops.write(run.k, r, MOVED, (r.truth, r.est.pose(), r.filtered, r.est.cov(), ops.pair(v, w)))
     # Eq. (2): the truth moves with the true wheel speeds, nothing else
     r.truth = ops.drive(r.truth, v, w, run.dt)

@@ -18,6 +18,7 @@ import numpy as np
 from lfteach._engine import rows as rk
 from lfteach._engine.floats import cross_predict, cross_update, error_transition, mm3
 from lfteach._engine.single import PoseEKF
+from lfteach._engine.textbook import Textbook
 from lfteach.kinematics import unicycle_step
 
 _H_GPS = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0)
@@ -141,7 +142,7 @@ class RowsPoseEKF(PoseEKF):
         return self.vel
 
 
-class Batch:
+class Batch(Textbook):
     """``B`` runs: values are arrays with the runs first, noise drawn up front, events in a table."""
 
     single = False

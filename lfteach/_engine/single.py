@@ -16,6 +16,7 @@ import math
 import numpy as np
 
 from lfteach._engine import floats as kernels
+from lfteach._engine.textbook import Textbook
 from lfteach.kinematics import unicycle_step_floats
 from lfteach.result import Event
 
@@ -125,7 +126,7 @@ class PoseEKF:
         return self.r * (wl + wr) / 2.0, self.r * (wr - wl) / self.b
 
 
-class Single:
+class Single(Textbook):  # interim: the twins on floats replace these
     """One run: values are Python floats and bools, noise comes from the robot's Generators."""
 
     single = True
