@@ -77,8 +77,10 @@ __all__ = [
     "KEY_DOMAINS",
     "MAX_FOLLOWERS",
     "MAX_STEPS",
+    "WHOLE_STEPS_RTOL",
     "EstimatorConfig",
     "Fault",
+    "FaultError",
     "FollowersConfig",
     "KeyDomain",
     "LeaderConfig",
@@ -98,6 +100,8 @@ CONTROLLER_INPUTS = ("filtered", "raw")
 FAULT_KINDS = ("gps_outage", "comm_loss", "camera_loss")
 MAX_FOLLOWERS = 10
 MAX_STEPS = 1_000_000   # a typo such as duration = 1200000 should not freeze a notebook
+#: A duration is a whole number of steps when ``round(duration / dt) * dt`` is within this of it, relative.
+WHOLE_STEPS_RTOL = 1e-9
 
 _TWO_PI = 2.0 * math.pi
 _FAULT_KEYS = ("kind", "robot", "start", "end")
@@ -208,6 +212,10 @@ class ScenarioError(ValueError):
         super().__init__(" ".join(str(message).split()))
 
 
+class FaultError(ScenarioError):
+    """A ``[[faults]]`` entry does not fit the scenario (a :class:`ScenarioError` like any other)."""
+
+
 # ------------------------------------------------------------------------ field checks
 
 
@@ -258,7 +266,7 @@ class SimulationConfig:
     dt : float
         Time step, s (> 0).
     duration : float
-        Length of the run, s (> 0); a whole number of steps, within 1e-9 relative.
+        Length of the run, s (> 0); a whole number of steps, within ``WHOLE_STEPS_RTOL`` relative.
     seed : int
         Seed of the random generator used when the simulation is given none (>= 0).
     map_size : float
@@ -283,7 +291,7 @@ class SimulationConfig:
         _checked(self, {"dt": check_positive, "duration": check_positive,
                         "seed": check_count, "map_size": check_positive})
         steps = self.duration / self.dt
-        if abs(round(steps) * self.dt - self.duration) > 1e-9 * self.duration or round(steps) < 1:
+        if abs(round(steps) * self.dt - self.duration) > WHOLE_STEPS_RTOL * self.duration or round(steps) < 1:
             raise ValueError(f"duration must be a whole number of steps dt = {self.dt:g} s, "
                              f"got {self.duration:g} s ({steps:.6g} steps)")
         if round(steps) > MAX_STEPS:
@@ -659,15 +667,15 @@ class Scenario:
         for i, fault in enumerate(faults, start=1):
             where = f"{src}: [[faults]] entry {i}"
             if fault.robot not in self.robot_names:
-                raise ScenarioError(f"{where}: robot {fault.robot!r} does not exist; with [followers] "
-                                    f"count = {self.followers.count} the robots are "
-                                    f"{', '.join(self.robot_names)}")
+                raise FaultError(f"{where}: robot {fault.robot!r} does not exist; with [followers] "
+                                 f"count = {self.followers.count} the robots are "
+                                 f"{', '.join(self.robot_names)}")
             if fault.kind in ("comm_loss", "camera_loss") and fault.robot == "leader":
-                raise ScenarioError(f"{where}: kind {fault.kind!r} cannot be on the leader: it follows "
-                                    "no one, so it has no link or camera to lose; use a follower")
+                raise FaultError(f"{where}: kind {fault.kind!r} cannot be on the leader: it follows "
+                                 "no one, so it has no link or camera to lose; use a follower")
             if fault.kind == "gps_outage" and fault.robot != "leader" and not self.followers.gps:
-                raise ScenarioError(f"{where}: kind 'gps_outage' on {fault.robot!r}, which has no GPS; "
-                                    "set [followers] gps = true or put the outage on the leader")
+                raise FaultError(f"{where}: kind 'gps_outage' on {fault.robot!r}, which has no GPS; "
+                                 "set [followers] gps = true or put the outage on the leader")
 
     def __repr__(self) -> str:
         return (f"Scenario(source={self.source!r}, robots={len(self.robot_names)}, "
@@ -887,8 +895,8 @@ def _build(data: dict, source: str, base_dir, *, inherited_faults: str | None) -
     try:
         return Scenario(**sections, faults=tuple(faults), path=path, source=source,
                         base_dir=None if base_dir is None else str(base_dir))
-    except ScenarioError as exc:
-        if inherited_faults and "[[faults]]" in str(exc):
+    except FaultError as exc:
+        if inherited_faults:
             raise ScenarioError(f"{exc} (this fault is one of {inherited_faults}: give faults = [] or "
                                 "your own [[faults]] entries to replace them)") from None
         raise
