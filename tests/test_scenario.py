@@ -605,3 +605,17 @@ def test_the_follower_top_speed_must_be_reachable(tmp_path):
     assert "[followers] max_speed must be <=" in message and "1.5 m/s" in message
     s = load_scenario(write(tmp_path, "[followers]\nmax_speed = 1.6\n[robot]\nmax_wheel_speed = 40.0\n"))
     assert s.followers.max_speed == 1.6
+
+
+def test_a_fault_that_no_longer_fits_says_whether_it_was_inherited():
+    """Fewer followers than the default faults name: the error says the fault came from the defaults."""
+    with pytest.raises(ScenarioError, match=r"one of the default faults: give faults = \[\]"):
+        scenario_from_dict({"followers": {"count": 0}})
+    own = [{"kind": "comm_loss", "robot": "follower_1", "start": 1.0, "end": 2.0}]
+    with pytest.raises(ScenarioError) as info:
+        scenario_from_dict({"followers": {"count": 0}, "faults": own})
+    assert "follower_1" in str(info.value) and "default faults" not in str(info.value)
+    # an error elsewhere in the scenario is not blamed on the faults
+    with pytest.raises(ScenarioError) as info:
+        scenario_from_dict({"followers": {"count": 1, "desired_distance": 1e6}})
+    assert "default faults" not in str(info.value)
