@@ -12,6 +12,7 @@ import math
 import numpy as np
 
 __all__ = [
+    "as_float",
     "bool_or_array",
     "check_count",
     "check_covariance",
@@ -24,7 +25,11 @@ __all__ = [
 ]
 
 
-def _as_float(name: str, value) -> float:
+def as_float(name: str, value) -> float:
+    """Return ``value`` as a float (NaN and inf pass); raise ``ValueError`` naming ``name`` if no number.
+
+    A bool or a string is no number here, although ``float()`` takes them.
+    """
     if isinstance(value, bool | str | bytes):
         raise ValueError(f"{name} must be a number, got {type(value).__name__} {value!r}")
     try:
@@ -41,7 +46,7 @@ def check_finite(name: str, value) -> float:
     """Return ``value`` as a float; raise ``ValueError`` naming ``name`` if NaN/inf."""
     if type(value) is float and -_INF < value < _INF:   # the common case, checked first
         return value
-    out = _as_float(name, value)
+    out = as_float(name, value)
     if not math.isfinite(out):
         raise ValueError(f"{name} must be finite, got {out!r}")
     return out

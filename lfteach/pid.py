@@ -57,9 +57,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from lfteach._validate import _as_float, check_finite, check_nonnegative, check_positive
+from lfteach._validate import as_float, check_finite, check_nonnegative, check_positive
 
 __all__ = [
+    "HOLD_SLACK",
     "PIDConfig",
     "PIDState",
     "PIDTerms",
@@ -69,10 +70,14 @@ __all__ = [
     "pid_step",
 ]
 
+#: Slack on ``hold_time``, relative to ``dt``: a hold of ``N * dt`` lasts exactly ``N`` steps
+#: although ``N`` additions of ``dt`` may round a little above ``N * dt``.
+HOLD_SLACK = 1e-9
+
 
 def _check_limit(name: str, value, allowed_inf: float) -> float:
     """A finite float, or exactly ``allowed_inf`` (``+inf`` or ``-inf``)."""
-    out = _as_float(name, value)
+    out = as_float(name, value)
     if out == allowed_inf:
         return out
     return check_finite(name, out)
@@ -249,8 +254,22 @@ def pid_init(config: PIDConfig, integral: float = 0.0) -> PIDState:
     )
 
 
-def _clip(value: float, lo: float, hi: float) -> float:
-    return min(max(value, lo), hi)
+def _numbers(name: str, value, *, finite: bool) -> np.ndarray:
+    """``value`` as a float array (0-d for a number), rejected by name if it is none (or not finite)."""
+    if np.ndim(value) == 0:
+        return np.asarray(check_finite(name, value) if finite else as_float(name, value))
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number or an array of numbers, got {value!r}") from None
+    if finite and not np.isfinite(arr).all():
+        raise ValueError(f"{name} must be finite, got {arr.tolist()!r}")
+    return arr
+
+
+def _python_if_0d(value: np.ndarray):
+    """A Python ``float`` / ``bool`` for a 0-d result (one controller), the array otherwise."""
+    return value.item() if value.ndim == 0 else value
 
 
 def pid_step(
@@ -311,8 +330,9 @@ def pid_step(
     arrays of shape (B,), and the state's fields arrays of that shape (a
     state from :func:`pid_init` broadcasts): then ``B`` controllers with the
     same configuration step at once, every field of the returned state and
-    terms is an array, and row ``i`` equals the single path fed row ``i``
-    alone (tested). A Monte Carlo batch of followers uses this.
+    terms is an array of the broadcast shape, and row ``i`` equals the call
+    on row ``i`` alone (tested). A Monte Carlo batch of followers uses this.
+    For one controller every field is a Python ``float`` (or ``bool``).
 
     Examples
     --------
@@ -327,90 +347,34 @@ def pid_step(
     >>> terms.u, terms.held
     (array([2.1 , 1.05, 0.  ]), array([False, False,  True]))
     """
-    if isinstance(measurement, np.ndarray) or isinstance(state.integral, np.ndarray):
-        return _pid_step_batch(config, state, setpoint, measurement, dt, feedforward)
     dt = check_positive("dt", dt)
-    r = check_finite("setpoint", setpoint)
-    ff = check_finite("feedforward", feedforward)
-    y = _as_float("measurement", measurement)
-    lo, hi = config.output_min, config.output_max
-
-    if not math.isfinite(y):
-        # No measurement: hold the last command for hold_time, then stop.
-        t = state.time_since_valid + dt
-        # a tiny tolerance so that hold_time = 5 * dt holds for exactly 5 steps
-        held = t <= config.hold_time + 1e-9 * dt
-        u = state.last_output if held else config.stop_output
-        new_state = state._replace(last_output=u, time_since_valid=t)
-        nan = math.nan
-        return new_state, PIDTerms(u, nan, nan, nan, ff, nan, False, held, not held)
-
-    # Eq. (23): the error
-    e = r - y
-    p = config.kp * e
-    # derivative on the measurement: de/dt = -dy/dt while the setpoint is constant
-    if math.isnan(state.previous_measurement):
-        d = 0.0
-    else:
-        t_elapsed = state.time_since_valid + dt
-        d = -config.kd * (y - state.previous_measurement) / t_elapsed
-    # integral, clamped to +/- integral_limit
-    lim = config.integral_limit
-    i = _clip(state.integral + config.ki * e * dt, -lim, lim)
-    v = ff + p + i + d
-    # conditional integration: do not wind further into a saturated output
-    if (v > hi and e > 0.0) or (v < lo and e < 0.0):
-        i = state.integral
-        v = ff + p + i + d
-    u = _clip(v, lo, hi)
-    saturated = u != v
-    new_state = PIDState(integral=i, previous_measurement=y, last_output=u, time_since_valid=0.0)
-    return new_state, PIDTerms(u, p, i, d, ff, e, saturated, False, False)
-
-
-def _finite_array(name: str, value) -> np.ndarray:
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number or an array of numbers, got {value!r}") from None
-    if not np.isfinite(arr).all():
-        raise ValueError(f"{name} must be finite, got {arr.tolist()!r}")
-    return arr
-
-
-def _pid_step_batch(config, state, setpoint, measurement, dt, feedforward):
-    """:func:`pid_step` for a batch of controllers: the same arithmetic, row by row, as arrays."""
-    dt = check_positive("dt", dt)
-    r = _finite_array("setpoint", setpoint)
-    ff = _finite_array("feedforward", feedforward)
-    try:
-        y = np.asarray(measurement, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"measurement must be an array of numbers, got {measurement!r}") from None
-    I_prev, y_prev, u_prev, t_prev = (np.asarray(v, dtype=float) for v in state)
-    shape = np.broadcast_shapes(r.shape, ff.shape, y.shape, I_prev.shape, y_prev.shape, u_prev.shape,
-                                t_prev.shape)
-    r, ff, y, I_prev, y_prev, u_prev, t_prev = (
-        np.broadcast_to(a, shape) for a in (r, ff, y, I_prev, y_prev, u_prev, t_prev)
+    r, ff, y, I_prev, y_prev, u_prev, t_prev = np.broadcast_arrays(
+        _numbers("setpoint", setpoint, finite=True),
+        _numbers("feedforward", feedforward, finite=True),
+        _numbers("measurement", measurement, finite=False),
+        *(np.asarray(v, dtype=float) for v in state),
     )
     lo, hi = config.output_min, config.output_max
     ok = np.isfinite(y)
+    # time since the last valid measurement, this step included
+    t_elapsed = t_prev + dt
     # No measurement: hold the last command for hold_time, then stop.
-    t_missing = t_prev + dt
-    held = ~ok & (t_missing <= config.hold_time + 1e-9 * dt)
+    held = ~ok & (t_elapsed <= config.hold_time + HOLD_SLACK * dt)
     stopped = ~ok & ~held
-    with np.errstate(invalid="ignore", over="ignore"):  # rows without a measurement are replaced below
-        # Eq. (23): the error, P, D on the measurement, clamped I with conditional integration
+    with np.errstate(invalid="ignore", over="ignore"):  # rows without a measurement are dropped below
+        # Eq. (23): the error
         e = r - y
         p = config.kp * e
-        first = np.isnan(y_prev)
-        d = np.where(first, 0.0, -config.kd * (y - np.where(first, 0.0, y_prev)) / t_missing)
+        # derivative on the measurement: de/dt = -dy/dt while the setpoint is constant
+        d = np.where(np.isnan(y_prev), 0.0, -config.kd * (y - y_prev) / t_elapsed)
+        # integral, clamped to +/- integral_limit
         lim = config.integral_limit
         i = np.clip(I_prev + config.ki * e * dt, -lim, lim)
         v = ff + p + i + d
+        # conditional integration: do not wind further into a saturated output
         wind = ((v > hi) & (e > 0.0)) | ((v < lo) & (e < 0.0))
         i = np.where(wind, I_prev, i)
-        v = np.where(wind, ff + p + i + d, v)
+        v = ff + p + i + d
         u_ok = np.clip(v, lo, hi)
     u = np.where(ok, u_ok, np.where(held, u_prev, config.stop_output))
     nan = np.nan
@@ -418,13 +382,20 @@ def _pid_step_batch(config, state, setpoint, measurement, dt, feedforward):
         integral=np.where(ok, i, I_prev),
         previous_measurement=np.where(ok, y, y_prev),
         last_output=u,
-        time_since_valid=np.where(ok, 0.0, t_missing),
+        time_since_valid=np.where(ok, 0.0, t_elapsed),
     )
     terms = PIDTerms(
-        u, np.where(ok, p, nan), np.where(ok, i, nan), np.where(ok, d, nan), ff.copy(),
-        np.where(ok, e, nan), ok & (u_ok != v), held, stopped,
+        u=u,
+        p=np.where(ok, p, nan),
+        i=np.where(ok, i, nan),
+        d=np.where(ok, d, nan),
+        feedforward=ff.copy(),
+        error=np.where(ok, e, nan),
+        saturated=ok & (u_ok != v),
+        held=held,
+        stopped=stopped,
     )
-    return new_state, terms
+    return PIDState(*map(_python_if_0d, new_state)), PIDTerms(*map(_python_if_0d, terms))
 
 
 def distance_keeping_config(v_max: float = 2.0) -> PIDConfig:
@@ -551,17 +522,10 @@ def distance_keeping_step(
     >>> round(terms.u, 3)                       # slower than the leader
     0.495
     """
-    if isinstance(d_actual, np.ndarray) or isinstance(state.integral, np.ndarray):
-        d_des = check_positive("d_desired", d_desired)
-        d_act = np.asarray(d_actual, dtype=float)
-        with np.errstate(invalid="ignore"):
-            if (np.isfinite(d_act) & (d_act < 0.0)).any():
-                raise ValueError(f"d_actual must be >= 0, got {d_act[d_act < 0.0][0]!r}")
-        v_l = _finite_array("v_leader", v_leader)
-        return _pid_step_batch(config, state, -d_des, -d_act, dt, v_l)
     d_des = check_positive("d_desired", d_desired)
-    d_act = _as_float("d_actual", d_actual)
-    if math.isfinite(d_act) and d_act < 0.0:  # NaN/inf: a missing measurement, held
-        raise ValueError(f"d_actual must be >= 0, got {d_act!r}")
-    v_l = check_finite("v_leader", v_leader)
+    d_act = _numbers("d_actual", d_actual, finite=False)
+    too_close = np.isfinite(d_act) & (d_act < 0.0)  # NaN/inf: a missing measurement, held
+    if too_close.any():
+        raise ValueError(f"d_actual must be >= 0, got {float(d_act[too_close][0])!r}")
+    v_l = _numbers("v_leader", v_leader, finite=True)
     return pid_step(config, state, setpoint=-d_des, measurement=-d_act, dt=dt, feedforward=v_l)
