@@ -85,6 +85,12 @@ def _check_series(name: str, value) -> np.ndarray:
     return xs
 
 
+def _line_step(x_prev, x, alpha):
+    # Eq. (22). Callers keep numpy quiet about inf samples (inf - inf): the non-finite value
+    # shows in the output
+    return alpha * x + (1.0 - alpha) * x_prev
+
+
 def _angle_step(theta_prev, theta, alpha):
     # Eq. (22) as x_prev + alpha (x - x_prev), the difference taken the short way round
     return wrap_angle(theta_prev + alpha * angle_diff(theta, theta_prev))
@@ -161,10 +167,8 @@ def lowpass_step(previous, x, alpha):
     alpha = _check_alpha(alpha)
     x = _as_array("x", x)
     x_prev = _as_array("previous", previous)
-    # inf samples: keep numpy quiet and let the non-finite value show in the output
     with np.errstate(invalid="ignore"):
-        x_f = alpha * x + (1.0 - alpha) * x_prev
-    return _scalar_or_array(x_f)
+        return _scalar_or_array(_line_step(x_prev, x, alpha))
 
 
 def lowpass_filter(xs, alpha, initial=None) -> np.ndarray:
@@ -213,14 +217,10 @@ def lowpass_filter(xs, alpha, initial=None) -> np.ndarray:
     x_f = np.empty((xs.shape[0], *sample_shape))
     if xs.shape[0] == 0:
         return x_f
-    b = 1.0 - alpha
     with np.errstate(invalid="ignore"):
-        if initial is None:
-            x_f[0] = xs[0]
-        else:
-            x_f[0] = alpha * xs[0] + b * _as_array("initial", initial)
+        x_f[0] = xs[0] if initial is None else _line_step(_as_array("initial", initial), xs[0], alpha)
         for k in range(1, xs.shape[0]):
-            x_f[k] = alpha * xs[k] + b * x_f[k - 1]
+            x_f[k] = _line_step(x_f[k - 1], xs[k], alpha)
     return x_f
 
 
@@ -321,15 +321,6 @@ def lowpass_angle_filter(thetas, alpha, initial=None) -> np.ndarray:
     return theta_f
 
 
-def _three_floats(value):
-    """A single pose as a list of three Python floats, or None if it is anything else."""
-    if type(value) is np.ndarray:
-        return value.tolist() if value.shape == (3,) and value.dtype == np.float64 else None
-    if type(value) in (list, tuple) and len(value) == 3 and all(type(v) is float for v in value):
-        return value
-    return None
-
-
 def lowpass_pose_step(previous_pose, pose, alpha) -> np.ndarray:
     """One step of Eq. (22) for a pose ``[x, y, theta]``: linear on x, y, circular on theta.
 
@@ -361,31 +352,12 @@ def lowpass_pose_step(previous_pose, pose, alpha) -> np.ndarray:
     >>> lowpass_pose_step([0.0, 0.0, 3.0], [1.0, 2.0, -2.9], 0.5).round(4)
     array([ 0.5   ,  1.    , -3.0916])
     """
-    if type(alpha) is float and 0.0 < alpha <= 1.0:
-        prev3, pose3 = _three_floats(previous_pose), _three_floats(pose)
-        if prev3 is not None and pose3 is not None:
-            # One pose and one alpha: the same arithmetic on Python floats, several times
-            # faster than numpy on arrays of three (tested equal).
-            (x0, y0, th0), (x1, y1, th1) = prev3, pose3
-            b = 1.0 - alpha
-            theta = wrap_angle(th0 + alpha * wrap_angle(th1 - th0))
-            return np.array([alpha * x1 + b * x0, alpha * y1 + b * y0, theta])
-        if (type(previous_pose) is np.ndarray and type(pose) is np.ndarray and pose.ndim >= 2
-                and previous_pose.shape == pose.shape and pose.shape[-1] == 3
-                and pose.dtype == previous_pose.dtype == np.float64):
-            # A batch of poses of one shape (a Monte Carlo batch, every step): the arithmetic
-            # below, without checking alpha three times
-            out = np.empty(pose.shape)
-            with np.errstate(invalid="ignore"):
-                out[..., :2] = alpha * pose[..., :2] + (1.0 - alpha) * previous_pose[..., :2]
-            out[..., 2] = _angle_step(previous_pose[..., 2], pose[..., 2], alpha)
-            return out
     alpha = _check_alpha(alpha)
     prev = check_vector("previous_pose", previous_pose, 3, finite=False)
     pose = check_vector("pose", pose, 3, finite=False)
     a = np.asarray(alpha, dtype=float)
-    batch = np.broadcast_shapes(prev.shape[:-1], pose.shape[:-1], a.shape)
-    out = np.empty((*batch, 3))
-    out[..., :2] = lowpass_step(prev[..., :2], pose[..., :2], a[..., np.newaxis])
+    out = np.empty((*np.broadcast_shapes(prev.shape[:-1], pose.shape[:-1], a.shape), 3))
+    with np.errstate(invalid="ignore"):
+        out[..., :2] = _line_step(prev[..., :2], pose[..., :2], a[..., np.newaxis])
     out[..., 2] = _angle_step(prev[..., 2], pose[..., 2], a)
     return out

@@ -263,35 +263,35 @@ def test_nan_propagates_and_is_not_hidden():
     assert np.isnan(pose[0]) and pose[1] == 0.5 and np.isnan(pose[2])
 
 
-def test_single_pose_fast_path_equals_the_array_path(rng, poses):
-    """One pose and a float alpha run on Python floats; a batch of one runs through numpy."""
+def test_pose_batch_row_equals_the_pose_alone(rng, poses):
+    """Row ``i`` of a batch (one alpha per row) equals the call on pose ``i`` alone, as an array, a list
+    or a tuple: the same numbers, bit for bit, NaN and inf included."""
     raw = poses + rng.normal(0.0, [0.3, 0.3, 0.5], poses.shape)
     raw[::25, 2] += 4 * np.pi  # an unwrapped heading
     raw[3, 0], raw[7, 2], raw[11, 1] = np.nan, np.inf, -np.inf
     alphas = rng.uniform(0.01, 1.0, len(poses))
     alphas[::10] = 1.0
-    for prev, new, alpha in zip(poses, raw, alphas, strict=True):
+    batch = lowpass_pose_step(poses, raw, alphas)
+    assert batch.shape == poses.shape
+    for i, (prev, new, alpha) in enumerate(zip(poses, raw, alphas, strict=True)):
         alpha = float(alpha)
-        fast = lowpass_pose_step(prev, new, alpha)
-        ref = lowpass_pose_step(prev[None], new[None], alpha)[0]
-        np.testing.assert_array_equal(fast, ref)  # bit for bit, NaN where NaN
-        np.testing.assert_array_equal(lowpass_pose_step(prev.tolist(), tuple(new), alpha), ref)
-        assert fast.shape == (3,) and fast.dtype == np.float64
-        assert not np.isfinite(fast[2]) or -np.pi <= fast[2] < np.pi
+        one = lowpass_pose_step(prev, new, alpha)
+        assert one.shape == (3,) and one.dtype == np.float64
+        np.testing.assert_array_equal(one, batch[i])
+        np.testing.assert_array_equal(lowpass_pose_step(prev.tolist(), tuple(new), alpha), batch[i])
+        assert not np.isfinite(one[2]) or -np.pi <= one[2] < np.pi
 
 
-def test_batch_fast_path_equals_the_general_array_path(rng, poses):
-    """Poses of one shape and a float alpha skip the checks of alpha; an array alpha takes the general
-    path: the same numbers, bit for bit, NaN and inf included."""
-    prev = np.stack([poses, poses[::-1]], axis=1)                    # (n, 2, 3): runs x robots
+def test_pose_step_float_alpha_equals_an_alpha_per_pose(rng, poses):
+    """One float alpha for a batch equals the same alpha given per pose, on (runs, robots, 3) and on a
+    transposed view (how the Monte Carlo batch holds its estimates), NaN and inf included."""
+    prev = np.stack([poses, poses[::-1]], axis=1)  # (n, 2, 3): runs x robots
     new = prev + rng.normal(0.0, [0.3, 0.3, 0.5], prev.shape)
     new[::7, 0, 2] += 4 * np.pi
     new[3, 1, 0], new[5, 0, 2], new[9, 1, 1] = np.nan, np.inf, -np.inf
     for alpha in (0.05, 0.5, 1.0):
-        fast = lowpass_pose_step(prev, new, alpha)
-        general = lowpass_pose_step(prev, new, np.full(prev.shape[:-1], alpha))
-        np.testing.assert_array_equal(fast, general)
-        np.testing.assert_array_equal(fast[4, 1], lowpass_pose_step(prev[4, 1], new[4, 1], alpha))
-        # a transposed view (how the Monte Carlo batch holds its estimates) too
+        out = lowpass_pose_step(prev, new, alpha)
+        np.testing.assert_array_equal(out, lowpass_pose_step(prev, new, np.full(prev.shape[:-1], alpha)))
+        np.testing.assert_array_equal(out[4, 1], lowpass_pose_step(prev[4, 1], new[4, 1], alpha))
         view = np.ascontiguousarray(new.transpose(2, 1, 0)).transpose(2, 1, 0)
-        np.testing.assert_array_equal(lowpass_pose_step(prev, view, alpha), fast)
+        np.testing.assert_array_equal(lowpass_pose_step(prev, view, alpha), out)
