@@ -34,8 +34,6 @@ columns for the extra entries.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from lfteach._validate import bool_or_array, check_nonnegative, check_positive, check_rng, check_vector
@@ -94,31 +92,7 @@ def noise_covariance(*stds) -> np.ndarray:
     return np.diag(np.square(vals))
 
 
-# ------------------------------------------------------- one reading, plain floats
-# A simulation reads each sensor of each robot once per step. For a single reading
-# numpy's per-call overhead is most of the cost, so the readers first try these
-# fast lanes: the same formulas on Python floats, the same random draws in the
-# same order (one standard_normal(2) call). Anything unusual (a batch, an error)
-# falls through to the array code, which checks and explains.
-
-
-def _std_ok(value) -> bool:
-    return isinstance(value, float) and 0.0 <= value < math.inf
-
-
-def _point(value, n: int, exact: bool = False):
-    """The first ``n`` entries of a single 1-D point as Python floats, or None.
-
-    With ``exact`` the point must have exactly ``n`` entries.
-    """
-    if type(value) is np.ndarray:
-        size_ok = value.shape == (n,) if exact else (value.ndim == 1 and value.shape[0] >= n)
-        return value[:n].tolist() if size_ok and value.dtype == np.float64 else None
-    if type(value) in (list, tuple):
-        size_ok = len(value) == n if exact else len(value) >= n
-        if size_ok and all(type(v) is float for v in value[:n]):
-            return value[:n]
-    return None
+# ---------------------------------------------------------------------- noise
 
 
 def _draws(name: str, rng, noise, shape: tuple) -> np.ndarray:
@@ -242,16 +216,6 @@ def read_gps(
     >>> read_gps([[10.0, 20.0]], noise=[[1.0, -2.0]], noise_std=0.5)   # draws given
     array([[10.5, 19. ]])
     """
-    if (noise is None and type(available) is bool and _std_ok(noise_std) and type(rng) is np.random.Generator
-            and (map_size is None or (isinstance(map_size, float) and 0.0 < map_size < math.inf))):
-        xy1 = _point(xy_true, 2)
-        if xy1 is not None:  # one fix, on floats
-            n0, n1 = rng.standard_normal(2).tolist()
-            z0, z1 = xy1[0] + noise_std * n0, xy1[1] + noise_std * n1
-            if map_size is not None:  # np.clip: NaN stays NaN
-                z0 = 0.0 if z0 < 0.0 else (map_size if z0 > map_size else z0)
-                z1 = 0.0 if z1 < 0.0 else (map_size if z1 > map_size else z1)
-            return np.array([z0, z1]) if available else np.array([np.nan, np.nan])
     sigma = check_nonnegative("noise_std", noise_std)
     xy = np.asarray(xy_true, dtype=float)[..., :2]
     z = xy + sigma * _draws("read_gps", rng, noise, xy.shape)
@@ -259,19 +223,6 @@ def read_gps(
         z = np.clip(z, 0.0, check_positive("map_size", map_size))
     avail = np.asarray(available, dtype=bool)
     return np.where(avail[..., None], z, np.nan)
-
-
-def _gps_fix_valid_single(p, map_size, margin) -> bool:
-    """:func:`gps_fix_valid` for one fix of Python floats (the same rules)."""
-    if map_size is not None:
-        check_positive("map_size", map_size)
-        check_nonnegative("margin", margin)
-    for c in p:
-        if not (math.isfinite(c) and abs(c) < ABSURD_POSITION_M):
-            return False
-        if map_size is not None and not (-margin <= c <= map_size + margin):
-            return False
-    return True
 
 
 def gps_fix_valid(z, map_size: float | None = None, margin: float = 10.0):
@@ -303,9 +254,6 @@ def gps_fix_valid(z, map_size: float | None = None, margin: float = 10.0):
     >>> gps_fix_valid([1.0, 2.0]), gps_fix_valid([np.nan, 2.0]), gps_fix_valid([1e7, 0.0])
     (True, False, False)
     """
-    p = _point(z, 2, exact=True)
-    if p is not None and (map_size is None or type(map_size) is float) and type(margin) is float:
-        return _gps_fix_valid_single(p, map_size, margin)
     z = np.asarray(z, dtype=float)
     with np.errstate(invalid="ignore"):
         ok = np.isfinite(z).all(axis=-1) & (np.abs(z) < ABSURD_POSITION_M).all(axis=-1)
@@ -528,18 +476,6 @@ def read_encoders(
     >>> read_encoders([5.0, 40.0], np.random.default_rng(0), noise_std=0.0, max_wheel_speed=30.0)
     array([ 5., 30.])
     """
-    if (noise is None and _std_ok(noise_std) and type(rng) is np.random.Generator
-            and (max_wheel_speed is None
-                 or (isinstance(max_wheel_speed, float) and 0.0 < max_wheel_speed < math.inf))):
-        w1 = _point(wheel_speeds_true, 2, exact=True)
-        if w1 is not None:  # one pair of wheels, on floats
-            n0, n1 = rng.standard_normal(2).tolist()
-            z0, z1 = w1[0] + noise_std * n0, w1[1] + noise_std * n1
-            if max_wheel_speed is not None:  # np.clip: NaN stays NaN
-                m = max_wheel_speed
-                z0 = -m if z0 < -m else (m if z0 > m else z0)
-                z1 = -m if z1 < -m else (m if z1 > m else z1)
-            return np.array([z0, z1])
     sigma = check_nonnegative("noise_std", noise_std)
     w = np.asarray(wheel_speeds_true, dtype=float)
     if w.shape[-1:] != (2,):
@@ -582,9 +518,6 @@ def encoder_reading_valid(z, max_wheel_speed: float):
     array([False, False, False])
     """
     m = check_positive("max_wheel_speed", max_wheel_speed)
-    p = _point(z, 2, exact=True)
-    if p is not None:                       # one reading of floats: the same test, no arrays
-        return all(math.isfinite(c) and abs(c) <= m for c in p)
     zz = check_vector("z", z, finite=False)
     with np.errstate(invalid="ignore"):
         ok = np.isfinite(zz) & (np.abs(zz) <= m)
@@ -801,11 +734,6 @@ def camera_reading_valid(
     """
     dmin = check_nonnegative("min_range", min_range)
     fov = check_positive("field_of_view", field_of_view)
-    p = _point(z, 2, exact=True)
-    if p is not None:                       # one reading of floats: the same test, no arrays
-        d, a = p
-        return (math.isfinite(d) and math.isfinite(a) and dmin < d <= max_range
-                and abs(a) <= fov / 2.0)
     z = np.asarray(z, dtype=float)
     with np.errstate(invalid="ignore"):
         ok = np.isfinite(z).all(axis=-1)
@@ -861,17 +789,6 @@ def read_camera(
     ...             bearing_std=0.0).round(4)
     array([5.    , 0.9273])
     """
-    if (noise is None and type(available) is bool and _std_ok(range_std) and _std_ok(bearing_std)
-            and type(rng) is np.random.Generator):
-        x1, l1 = _point(x_true, 3), _point(leader_xy_true, 2)
-        if x1 is not None and l1 is not None:  # one reading, on floats
-            dx, dy = l1[0] - x1[0], l1[1] - x1[1]
-            d = math.hypot(dx, dy)
-            alpha = wrap_angle(math.atan2(dy, dx) - x1[2])
-            n0, n1 = rng.standard_normal(2).tolist()
-            if not available:
-                return np.array([np.nan, np.nan])
-            return np.array([abs(d + n0 * range_std), wrap_angle(alpha + n1 * bearing_std)])
     sr = check_nonnegative("range_std", range_std)
     sb = check_nonnegative("bearing_std", bearing_std)
     z_true = camera_model(x_true, leader_xy_true)

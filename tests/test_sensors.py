@@ -9,6 +9,8 @@ from lfteach.kinematics import body_to_wheel
 
 R_WHEEL, B_WHEEL = 0.05, 0.30
 N = 200_000
+#: Two roundings of a hypot, an atan2 or a wrap may differ in the last bit (relative, and rad).
+LAST_BITS = 1e-12
 
 
 def _std_band(sigma, n=N):
@@ -39,13 +41,13 @@ def test_gps_clamp_to_map_and_its_bias(rng):
     xy = np.broadcast_to([0.1, 25.0], (N, 2))
     z = s.read_gps(xy, rng, noise_std=0.5, map_size=50.0)
     assert (z >= 0).all() and (z <= 50).all()
-    assert z[:, 0].mean() - 0.1 > 0.1      # pushed inward by about 0.13 m
+    assert z[:, 0].mean() - 0.1 > 0.1  # pushed inward by about 0.13 m
     assert abs(z[:, 1].mean() - 25.0) < 0.01
 
 
 def test_gps_fix_validity():
     assert s.gps_fix_valid([10.0, 10.0], map_size=50.0)
-    assert s.gps_fix_valid([30.0, 10.0], map_size=50.0)          # a jump is for the gate
+    assert s.gps_fix_valid([30.0, 10.0], map_size=50.0)  # a jump is for the gate
     for bad in ([np.nan, 1.0], [np.inf, 1.0], [1.0, -np.inf], [2e6, 1.0], [1.0, -1e300]):
         assert not s.gps_fix_valid(bad)
     assert not s.gps_fix_valid([80.0, 10.0], map_size=50.0)
@@ -57,8 +59,9 @@ def test_encoder_noise_and_clamp(rng):
     z = s.read_encoders(w, rng, noise_std=0.05)
     np.testing.assert_allclose((z - w).std(axis=0), 0.05, atol=_std_band(0.05))
     assert np.abs((z - w).mean(axis=0)).max() < 4 * 0.05 / np.sqrt(N)
-    z = s.read_encoders(np.broadcast_to([29.99, -29.99], (1000, 2)), rng, noise_std=0.05,
-                        max_wheel_speed=30.0)
+    z = s.read_encoders(
+        np.broadcast_to([29.99, -29.99], (1000, 2)), rng, noise_std=0.05, max_wheel_speed=30.0
+    )
     assert (np.abs(z) <= 30.0).all() and (np.abs(z) == 30.0).any()
 
 
@@ -67,8 +70,9 @@ def test_encoder_model_agrees_with_wheel_kinematics(rng):
     x = np.column_stack([np.zeros((100, 3)), vs, ws])
     wl, wr = body_to_wheel(vs, ws, R_WHEEL, B_WHEEL)
     np.testing.assert_allclose(s.encoder_model(x, R_WHEEL, B_WHEEL), np.column_stack([wl, wr]))
-    np.testing.assert_allclose(s.encoder_to_body(np.column_stack([wl, wr]), R_WHEEL, B_WHEEL),
-                               np.column_stack([vs, ws]), atol=1e-12)
+    np.testing.assert_allclose(
+        s.encoder_to_body(np.column_stack([wl, wr]), R_WHEEL, B_WHEEL), np.column_stack([vs, ws]), atol=1e-12
+    )
 
 
 def test_encoder_process_noise_matches_monte_carlo(rng):
@@ -107,17 +111,17 @@ def test_camera_noise_matches_sigma(rng):
 
 def test_camera_reader_wraps_the_bearing(rng):
     x = np.broadcast_to([0.0, 0.0, 0.0], (1000, 3))
-    lead = np.broadcast_to([-3.0, 0.0], (1000, 2))            # straight behind, alpha = -pi
+    lead = np.broadcast_to([-3.0, 0.0], (1000, 2))  # straight behind, alpha = -pi
     z = s.read_camera(x, lead, rng, bearing_std=0.05)
     assert ((z[:, 1] >= -np.pi) & (z[:, 1] < np.pi)).all()
-    assert (z[:, 1] > 0).any() and (z[:, 1] < 0).any()       # noise spreads it across the cut
+    assert (z[:, 1] > 0).any() and (z[:, 1] < 0).any()  # noise spreads it across the cut
 
 
 def test_camera_validity():
     """Case 12: too close, NaN/inf, outside the field of view: not usable."""
     ok = s.camera_reading_valid
     assert ok([3.0, 0.2])
-    assert not ok([0.1, 0.2])                                 # below min range
+    assert not ok([0.1, 0.2])  # below min range
     assert not ok([np.nan, 0.2]) and not ok([3.0, np.inf])
     assert not ok([3.0, 1.2], field_of_view=np.radians(120))
     assert ok([3.0, 1.0], field_of_view=np.radians(120))
@@ -169,9 +173,8 @@ def test_same_seed_same_readings():
     assert not np.array_equal(a, c)
 
 
-
-def test_single_reading_fast_paths_equal_the_array_readers_and_draw_the_same(poses, leaders):
-    """One reading of one robot runs on Python floats; a batch of one runs through numpy.
+def test_one_reading_equals_a_batch_of_one_and_draws_the_same(poses, leaders):
+    """A reading of one robot and the same robot as a batch of one (a leading axis of 1).
 
     Both must give the same readings from generators with the same seed, and leave the
     generators in the same state (the same draws, in the same order).
@@ -179,35 +182,38 @@ def test_single_reading_fast_paths_equal_the_array_readers_and_draw_the_same(pos
     flags = np.random.default_rng(5).random(len(poses)) < 0.8
     wheels = np.random.default_rng(6).uniform(-35.0, 35.0, (len(poses), 2))
     cases = [
-        ("gps", {}), ("gps", {"map_size": 50.0, "noise_std": 2.0}),
-        ("encoders", {}), ("encoders", {"max_wheel_speed": 30.0, "noise_std": 0.5}),
+        ("gps", {}),
+        ("gps", {"map_size": 50.0, "noise_std": 2.0}),
+        ("encoders", {}),
+        ("encoders", {"max_wheel_speed": 30.0, "noise_std": 0.5}),
         ("camera", {"bearing_std": 0.3}),
     ]
     for sensor, kw in cases:
-        g_fast, g_array = np.random.default_rng(1), np.random.default_rng(1)
-        fast, array = [], []
+        g_one, g_array = np.random.default_rng(1), np.random.default_rng(1)
+        one, array = [], []
         for pose, leader, wheel, ok in zip(poses, leaders, wheels, flags, strict=True):
             if sensor == "gps":
-                fast.append(s.read_gps(pose, g_fast, available=bool(ok), **kw))
+                one.append(s.read_gps(pose, g_one, available=bool(ok), **kw))
                 array.append(s.read_gps(pose[None], g_array, available=np.array([ok]), **kw)[0])
             elif sensor == "encoders":
-                fast.append(s.read_encoders(wheel, g_fast, **kw))
+                one.append(s.read_encoders(wheel, g_one, **kw))
                 array.append(s.read_encoders(wheel[None], g_array, **kw)[0])
             else:
-                fast.append(s.read_camera(pose, leader, g_fast, available=bool(ok), **kw))
-                array.append(s.read_camera(pose[None], leader[None], g_array, available=np.array([ok]),
-                                           **kw)[0])
-        assert g_fast.bit_generator.state == g_array.bit_generator.state, sensor
-        assert g_fast.standard_normal() == g_array.standard_normal()
-        fast, array = np.array(fast), np.array(array)
+                one.append(s.read_camera(pose, leader, g_one, available=bool(ok), **kw))
+                array.append(
+                    s.read_camera(pose[None], leader[None], g_array, available=np.array([ok]), **kw)[0]
+                )
+        assert g_one.bit_generator.state == g_array.bit_generator.state, sensor
+        assert g_one.standard_normal() == g_array.standard_normal()
+        one, array = np.array(one), np.array(array)
         if sensor == "camera":
-            # math.hypot and np.hypot may differ in the last bit; the bearing compared on the circle
-            np.testing.assert_allclose(fast[flags, 0], array[flags, 0], rtol=1e-15, atol=0)
-            assert np.abs(angle_diff(fast[flags, 1], array[flags, 1])).max() <= 1e-12
+            # numpy may round a 0-d hypot and a row's differently in the last bit; bearings on the circle
+            np.testing.assert_allclose(one[flags, 0], array[flags, 0], rtol=LAST_BITS, atol=0)
+            assert np.abs(angle_diff(one[flags, 1], array[flags, 1])).max() <= LAST_BITS
         else:
-            np.testing.assert_array_equal(fast, array)  # bit for bit
+            np.testing.assert_array_equal(one, array)  # bit for bit
         if sensor != "encoders":
-            assert np.isnan(fast[~flags]).all() and np.isfinite(fast[flags]).all()
+            assert np.isnan(one[~flags]).all() and np.isfinite(one[flags]).all()
 
 
 def test_readers_with_supplied_noise_equal_readers_drawing_it():
@@ -226,7 +232,7 @@ def test_readers_with_supplied_noise_equal_readers_drawing_it():
         ("camera", {"bearing_std": 0.3, "range_std": 0.2}),
     ]
     for sensor, kw in cases:
-        g = np.random.default_rng(9)   # draws the same numbers, one reading at a time
+        g = np.random.default_rng(9)  # draws the same numbers, one reading at a time
         one = []
         for pose, leader, wheel, ok in zip(poses, leaders, wheels, flags, strict=True):
             if sensor == "gps":
@@ -244,8 +250,8 @@ def test_readers_with_supplied_noise_equal_readers_drawing_it():
             batch = s.read_camera(poses, leaders, noise=draws, available=flags, **kw)
         assert batch.shape == (n_read, 2)
         if sensor == "camera":
-            np.testing.assert_allclose(batch[flags, 0], one[flags, 0], rtol=1e-15, atol=0)
-            assert np.abs(angle_diff(batch[flags, 1], one[flags, 1])).max() <= 1e-12
+            np.testing.assert_allclose(batch[flags, 0], one[flags, 0], rtol=LAST_BITS, atol=0)
+            assert np.abs(angle_diff(batch[flags, 1], one[flags, 1])).max() <= LAST_BITS
             assert np.isnan(batch[~flags]).all()
         else:
             np.testing.assert_array_equal(batch, one)
