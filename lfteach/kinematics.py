@@ -85,10 +85,13 @@ def _check_dt(dt) -> float:
     return check_positive("dt", dt)
 
 
+def _float_or_array(a: np.ndarray):
+    """A Python ``float`` for a 0-d result, the array otherwise."""
+    return float(a) if a.ndim == 0 else a
+
+
 def _batch_shape(x: np.ndarray, u: np.ndarray) -> tuple:
     """Common leading (batch) shape of a state and an input."""
-    if x.shape[:-1] == u.shape[:-1]:
-        return x.shape[:-1]
     return np.broadcast_shapes(x.shape[:-1], u.shape[:-1])
 
 
@@ -124,9 +127,10 @@ def unicycle_derivative(x, u) -> np.ndarray:
 def unicycle_step_floats(x, v: float, omega: float, dt: float) -> tuple[float, float, float]:
     """:func:`unicycle_step` for one robot on Python floats (no arrays, no checks).
 
-    Implements Eq. (2) for a single pose; :func:`unicycle_step` uses it for one
-    robot, and the simulation moves the truth with it, so both are the same
-    arithmetic. It does not validate: give it finite floats and ``dt > 0``.
+    Implements Eq. (2) for a single pose. Its home is now the engine (the single
+    run's twin of :func:`unicycle_step`); this name stays only until the single
+    run imports it from there, and then goes. It does not validate: give it
+    finite floats and ``dt > 0``.
 
     Parameters
     ----------
@@ -178,10 +182,6 @@ def unicycle_step(x, u, dt: float) -> np.ndarray:
     dt = _check_dt(dt)
     x = np.asarray(x, dtype=float)
     u = np.asarray(u, dtype=float)
-    if x.ndim == 1 and u.ndim == 1:
-        # One robot: the same formulas on Python floats, several times faster than 0-d arrays.
-        v, w = u[:2].tolist()
-        return np.array(unicycle_step_floats(x[:3].tolist(), v, w, dt))
     th = x[..., 2]
     v = u[..., 0]
     out = np.empty(_batch_shape(x, u) + (3,))
@@ -268,10 +268,6 @@ def unicycle_jacobian_x(x, u, dt: float) -> np.ndarray:
     dt = _check_dt(dt)
     x = np.asarray(x, dtype=float)
     u = np.asarray(u, dtype=float)
-    if x.ndim == 1 and u.ndim == 1:  # one robot: the same matrix from Python floats
-        th, vdt = float(x[2]), float(u[0]) * dt
-        return np.array([[1.0, 0.0, -vdt * math.sin(th)], [0.0, 1.0, vdt * math.cos(th)],
-                         [0.0, 0.0, 1.0]])
     th = x[..., 2]
     vdt = u[..., 0] * dt
     F = np.zeros(_batch_shape(x, u) + (3, 3))
@@ -360,9 +356,7 @@ def wheel_to_body(omega_l, omega_r, wheel_radius: float, wheel_base: float):
     wr = np.asarray(omega_r, dtype=float)
     v = r * (wl + wr) / 2.0
     w = r * (wr - wl) / b
-    if v.ndim == 0 and w.ndim == 0:
-        return float(v), float(w)
-    return v, w
+    return _float_or_array(v), _float_or_array(w)
 
 
 def body_to_wheel(v, omega, wheel_radius: float, wheel_base: float):
@@ -394,15 +388,11 @@ def body_to_wheel(v, omega, wheel_radius: float, wheel_base: float):
     """
     r = check_positive("wheel_radius", wheel_radius)
     b = check_positive("wheel_base", wheel_base)
-    if type(v) is float and type(omega) is float:       # one command: plain floats, same formula
-        return (v - omega * b / 2.0) / r, (v + omega * b / 2.0) / r
     v = np.asarray(v, dtype=float)
     w = np.asarray(omega, dtype=float)
     wl = (v - w * b / 2.0) / r
     wr = (v + w * b / 2.0) / r
-    if wl.ndim == 0 and wr.ndim == 0:
-        return float(wl), float(wr)
-    return wl, wr
+    return _float_or_array(wl), _float_or_array(wr)
 
 
 def wheel_jacobian(wheel_radius: float, wheel_base: float) -> np.ndarray:

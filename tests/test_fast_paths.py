@@ -1,9 +1,10 @@
-"""One-reading float fast lanes give exactly what the array code gives.
+"""One reading, one command: the same answer as its row in a batch, and bad input rejected by name.
 
-Several functions take a shortcut on Python floats for a single pose or reading
-(the simulation calls them thousands of times per run). Each shortcut must give
-the same answer as the general array path, including at the edges (NaN, inf,
-values exactly on a limit), and must still reject bad input by name.
+A single pose or reading (Python floats, the simulation's values) must give
+exactly what the same values give as one row of a batch, including at the
+edges (NaN, inf, values exactly on a limit). The one-robot twins on floats in
+:mod:`lfteach._engine` are held to their textbook functions in
+``tests/test_engine_*.py``.
 """
 
 from __future__ import annotations
@@ -94,13 +95,6 @@ def test_saturate_wheel_speeds_single_equals_batch(rng):
             pure_pursuit.saturate_wheel_speeds(bad, 0.0, 0.05, 0.3, 30.0)
         with pytest.raises(ValueError, match=r"^omega must be finite"):
             pure_pursuit.saturate_wheel_speeds(1.0, bad, 0.05, 0.3, 30.0)
-
-
-def test_unicycle_step_floats_equals_the_array_step(poses, rng):
-    u = rng.uniform([-2, -3], [2, 3], size=(len(poses), 2))
-    batch = kinematics.unicycle_step(poses, u, 0.1)
-    for x, ui, b in zip(poses, u, batch, strict=True):
-        assert kinematics.unicycle_step_floats(x.tolist(), float(ui[0]), float(ui[1]), 0.1) == tuple(b)
 
 
 @pytest.mark.parametrize(

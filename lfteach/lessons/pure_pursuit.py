@@ -21,7 +21,7 @@ import numpy as np
 
 from lfteach._validate import check_count, check_nonnegative, check_positive, check_vector
 from lfteach.angles import wrap_angle
-from lfteach.kinematics import unicycle_step_floats
+from lfteach.kinematics import unicycle_step
 from lfteach.paths import Path, builtin_path
 from lfteach.pure_pursuit import (
     bicycle_steering_angle,
@@ -231,7 +231,7 @@ def track_path(lookahead: float = 2.0, speed: float = 1.0, *, path="lane_change"
     segment, at rest. Every ``dt`` the controller looks at the true pose and
     computes a command; the wheels receive it ``latency`` seconds later (sensing,
     computing and motors are not instantaneous), rounded to whole steps. The pose
-    moves by Eq. (2) (:func:`lfteach.kinematics.unicycle_step_floats`).
+    moves by Eq. (2) (:func:`lfteach.kinematics.unicycle_step`).
 
     * ``law="curvature"`` (the course's law, erratum 3):
       :func:`lfteach.pure_pursuit.pure_pursuit_step`, ``omega = v kappa`` with
@@ -330,7 +330,7 @@ def track_path(lookahead: float = 2.0, speed: float = 1.0, *, path="lane_change"
             break
         queue.append(command)
         v, omega = queue.pop(0)
-        pose = unicycle_step_floats(pose, v, omega, dt)
+        pose = unicycle_step(pose, (v, omega), dt)
         poses.append(pose)
         vs.append(v)
         omegas.append(omega)
