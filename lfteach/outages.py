@@ -31,10 +31,18 @@ the timeout:
 Time conventions
 ----------------
 Times are in seconds. Every timeout here fires when the elapsed time reaches the
-limit, ``elapsed >= limit``, with a tolerance of ``1e-9`` s so that a clock built
-by adding ``dt`` repeatedly (``0.1 + 0.1 + ...`` is ``2.0000000000000004`` after
-20 steps) fires on the step a person would expect. The same tolerance applies to
-the edges of scripted windows.
+limit, ``elapsed >= limit``, within :data:`CLOCK_TOLERANCE` (1e-9 s) so that a
+clock built by adding ``dt`` repeatedly (``0.1 + 0.1 + ...`` is
+``2.0000000000000004`` after 20 steps) fires on the step a person would expect.
+The same tolerance applies to the edges of scripted windows and to comparing
+message stamps.
+
+Batches
+-------
+The monitors and the hold are written once, with numpy: a scalar state and
+scalar inputs give Python scalars (``"ok"``, ``None``, ``2.1``), and a state or
+inputs with a leading axis of ``B`` rows run ``B`` monitors on one clock, row
+``i`` exactly the monitor fed row ``i`` alone.
 """
 
 from __future__ import annotations
@@ -57,6 +65,7 @@ from lfteach._validate import (
 )
 
 __all__ = [
+    "CLOCK_TOLERANCE",
     "PAPER_GPS_OUTAGE_PROBABILITY",
     "PAPER_LINK_TIMEOUT",
     "BurstyOutage",
@@ -93,8 +102,11 @@ PAPER_GPS_OUTAGE_PROBABILITY = 0.005
 #: Communication timeout of the paper, §VIII, in seconds.
 PAPER_LINK_TIMEOUT = 5.0
 
-# Slack, in seconds, when comparing an elapsed time with a limit (see module doc).
-_TIME_TOL = 1e-9
+#: Seconds: two clock readings closer than this are the same instant, so a clock built
+#: by adding ``dt`` counts whole steps (a timeout of ``N * dt`` fires after exactly ``N``
+#: steps, a window edge at ``k * dt`` holds step ``k``, a stamp equal to the last one is a
+#: duplicate).
+CLOCK_TOLERANCE = 1e-9
 
 
 # --------------------------------------------------------------------------- helpers
@@ -116,10 +128,13 @@ def _check_bool_array(name: str, value) -> np.ndarray:
     return arr
 
 
-def _check_flag(name: str, value) -> bool:
+def _check_flags(name: str, value) -> np.ndarray:
+    """A flag (``bool`` or ``np.bool_``) or an array of flags, as a boolean array."""
+    if isinstance(value, np.ndarray):
+        return _check_bool_array(name, value)
     if not isinstance(value, bool | np.bool_):
         raise ValueError(f"{name} must be a bool, got {value!r}")
-    return bool(value)
+    return np.asarray(value)
 
 
 def _check_robot(robot) -> str:
@@ -137,6 +152,41 @@ def _check_clock(t, t_prev: float) -> float:
 
 def _end_probability(mean_duration: float, dt: float) -> float:
     return min(1.0, dt / mean_duration)
+
+
+def _batch_shape(name: str, shape: tuple, state, fields: tuple) -> tuple:
+    """The batch shape of a monitor step: the input's, which every state field must fit."""
+    out = shape
+    for field in fields:
+        try:
+            out = np.broadcast_shapes(out, np.shape(getattr(state, field)))
+        except ValueError:
+            raise ValueError(
+                f"state.{field} has shape {np.shape(getattr(state, field))}, which does not fit "
+                f"{name} {shape}"
+            ) from None
+    return out
+
+
+def _rows(shape: tuple, value, dtype) -> np.ndarray:
+    """A state field or an input as an array of the batch's shape (a scalar broadcasts)."""
+    return np.broadcast_to(np.asarray(value, dtype=dtype), shape)
+
+
+def _each(mask: np.ndarray):
+    """The index of every row where ``mask`` holds (``()`` for a 0-d mask that holds)."""
+    return map(tuple, np.argwhere(mask)) if mask.any() else ()
+
+
+def _item(a):
+    """A Python scalar for a 0-d result (``float``, ``bool``, ``str``), the array otherwise."""
+    return a.item() if a.ndim == 0 else a
+
+
+def _label(a):
+    """:func:`_item` for an event or a reason: one row's ``""`` (nothing happened) is None."""
+    out = _item(a)
+    return None if isinstance(out, str) and not out else out
 
 
 # ------------------------------------------------------------- independent (Eq. 30)
@@ -285,9 +335,7 @@ class BurstyOutage:
 
     def step(self, in_outage, rng):
         """:func:`bursty_outage_step` with this configuration."""
-        return bursty_outage_step(
-            in_outage, rng, self.start_probability, self.mean_duration, self.dt
-        )
+        return bursty_outage_step(in_outage, rng, self.start_probability, self.mean_duration, self.dt)
 
     def mask(self, n_steps: int, rng, *, initial=False, shape=()) -> np.ndarray:
         """:func:`outage_mask_bursty` with this configuration."""
@@ -451,9 +499,7 @@ def check_outage_windows(windows) -> np.ndarray:
     try:
         w = np.asarray(windows, dtype=float)
     except (TypeError, ValueError):
-        raise ValueError(
-            f"windows must be a sequence of (start, end) pairs, got {windows!r}"
-        ) from None
+        raise ValueError(f"windows must be a sequence of (start, end) pairs, got {windows!r}") from None
     if w.size == 0:
         return np.zeros((0, 2))
     if w.ndim != 2 or w.shape[1] != 2:
@@ -480,7 +526,7 @@ def scripted_outage_active(t, windows):
     t : float or array_like, shape (...)
         Time(s) in seconds, finite.
     windows : sequence of (start, end) pairs, shape (K, 2)
-        See :func:`check_outage_windows`. Times within 1e-9 s of an edge count as
+        See :func:`check_outage_windows`. Times within ``CLOCK_TOLERANCE`` of an edge count as
         on the edge, so ``start`` is inside and ``end`` is outside even when
         ``t`` is a sum of many ``dt``.
 
@@ -504,7 +550,7 @@ def scripted_outage_active(t, windows):
     if not np.isfinite(tt).all():
         raise ValueError(f"t must be finite, got {t!r}")
     tk = tt[..., None]
-    inside = (tk >= w[:, 0] - _TIME_TOL) & (tk < w[:, 1] - _TIME_TOL)
+    inside = (tk >= w[:, 0] - CLOCK_TOLERANCE) & (tk < w[:, 1] - CLOCK_TOLERANCE)
     return bool_or_array(inside.any(axis=-1))
 
 
@@ -556,7 +602,7 @@ def steps_to_timeout(timeout: float, dt: float) -> int:
     ``ceil(timeout / dt)``, computed so that float round-off cannot add a step:
     ``steps_to_timeout(2.0, 0.1)`` is 20 even when the timeout arrives as
     ``0.1 + 0.1 + ...``. This matches the monitors in this module, which fire
-    when ``elapsed >= timeout`` (within 1e-9 s). A timeout shorter than a step
+    when ``elapsed >= timeout`` (within ``CLOCK_TOLERANCE``). A timeout shorter than a step
     still needs one missing step.
 
     Parameters
@@ -581,7 +627,7 @@ def steps_to_timeout(timeout: float, dt: float) -> int:
     """
     timeout = check_positive("timeout", timeout)
     dt = check_positive("dt", dt)
-    return max(1, math.ceil((timeout - _TIME_TOL) / dt))
+    return max(1, math.ceil((timeout - CLOCK_TOLERANCE) / dt))
 
 
 def probability_of_run(probability: float, n_steps: int) -> float:
@@ -715,8 +761,7 @@ def expected_outage_fraction(start_probability: float, end_probability: float) -
     p_e = check_probability("end_probability", end_probability)
     if p_s + p_e == 0.0:
         raise ValueError(
-            "start_probability and end_probability must not both be 0 "
-            "(the chain never changes state)"
+            "start_probability and end_probability must not both be 0 (the chain never changes state)"
         )
     return float(p_s / (p_s + p_e))
 
@@ -803,7 +848,7 @@ def gps_monitor_step(
     valid fix.
 
     The outage becomes persistent on the first step with
-    ``t - t_last_valid >= timeout`` (within 1e-9 s), that is at
+    ``t - t_last_valid >= timeout`` (within ``CLOCK_TOLERANCE``), that is at
     ``t_last_valid + timeout``, or the first step after it. That step alone
     carries the event ``"gps_outage_persistent"`` and logs one warning on the
     ``"lfteach.outages"`` logger naming the robot and the time (the paper prints
@@ -843,8 +888,8 @@ def gps_monitor_step(
     monitor of its own, all on the clock ``t``: the state's ``t_last_valid``
     and ``persistent`` become arrays (its ``t`` stays a float), and the status
     fields are arrays: ``status`` of str, ``event`` of str with ``""`` where
-    the single path gives None, ``time_since_fix`` of float. Row ``i`` equals
-    the single path fed row ``i`` alone (tested). With ``log`` one message is
+    a single monitor gives None, ``time_since_fix`` of float. Row ``i`` equals
+    the monitor fed row ``i`` alone (tested). With ``log`` one message is
     logged per row with an event.
 
     Examples
@@ -861,95 +906,41 @@ def gps_monitor_step(
     >>> st.status.tolist(), st.event.tolist()
     (['ok', 'persistent'], ['', 'gps_outage_persistent'])
     """
-    if isinstance(fix_valid, np.ndarray) or isinstance(state.persistent, np.ndarray):
-        return _gps_monitor_batch(state, t, fix_valid, timeout, robot, log)
     t = _check_clock(t, state.t)
-    valid = _check_flag("fix_valid", fix_valid)
+    valid = _check_flags("fix_valid", fix_valid)
     timeout = check_positive("timeout", timeout)
     robot = _check_robot(robot)
+    shape = _batch_shape("fix_valid", valid.shape, state, ("t_last_valid", "persistent"))
+    valid = _rows(shape, valid, bool)
+    t_last_valid = _rows(shape, state.t_last_valid, float)
+    was = _rows(shape, state.persistent, bool)
 
-    if valid:
-        event = None
-        if state.persistent:
-            event = "gps_restored"
-            if log:
-                _log.info(
-                    "%s: GPS restored at t=%.3f s after %.3f s without a valid fix",
-                    robot,
-                    t,
-                    t - state.t_last_valid,
-                )
-        return GpsMonitorState(t, False, t), GpsStatus("ok", event, 0.0)
-
-    since = float(t - state.t_last_valid)
-    if state.persistent:
-        return GpsMonitorState(state.t_last_valid, True, t), GpsStatus("persistent", None, since)
-    if since >= timeout - _TIME_TOL:
-        if log:
+    since = t - t_last_valid
+    becomes = ~valid & ~was & (since >= timeout - CLOCK_TOLERANCE)
+    restored = valid & was
+    persistent = ~valid & (was | becomes)
+    if log:
+        for i in _each(becomes):
             _log.warning(
                 "%s: persistent GPS outage at t=%.3f s (no valid fix for %.3f s, timeout %.3f s)",
                 robot,
                 t,
-                since,
+                float(since[i]),
                 timeout,
             )
-        return (
-            GpsMonitorState(state.t_last_valid, True, t),
-            GpsStatus("persistent", "gps_outage_persistent", since),
-        )
-    return GpsMonitorState(state.t_last_valid, False, t), GpsStatus("outage", None, since)
-
-
-def _batch_shape(name: str, shape: tuple, state, fields: tuple) -> tuple:
-    """The batch shape of a monitor step: the input's, which every state field must fit."""
-    out = shape
-    for field in fields:
-        try:
-            out = np.broadcast_shapes(out, np.shape(getattr(state, field)))
-        except ValueError:
-            raise ValueError(
-                f"state.{field} has shape {np.shape(getattr(state, field))}, which does not fit "
-                f"{name} {shape}"
-            ) from None
-    return out
-
-
-def _state_rows(name: str, value, shape: tuple, dtype) -> np.ndarray:
-    """A monitor state field as an array of the batch's shape (a scalar broadcasts)."""
-    arr = np.asarray(value, dtype=dtype)
-    try:
-        return np.broadcast_to(arr, shape)
-    except ValueError:
-        raise ValueError(f"{name} has shape {arr.shape}, which does not fit the batch {shape}") from None
-
-
-def _gps_monitor_batch(state, t, fix_valid, timeout, robot, log):
-    """:func:`gps_monitor_step` for a batch of monitors on one clock (array state and flags)."""
-    t = _check_clock(t, state.t)
-    valid = _check_bool_array("fix_valid", fix_valid)
-    timeout = check_positive("timeout", timeout)
-    robot = _check_robot(robot)
-    shape = _batch_shape("fix_valid", valid.shape, state, ("t_last_valid", "persistent"))
-    valid = np.broadcast_to(valid, shape)
-    last = _state_rows("state.t_last_valid", state.t_last_valid, shape, float)
-    was = _state_rows("state.persistent", state.persistent, shape, bool)
-    elapsed = t - last
-    becomes = ~valid & ~was & (elapsed >= timeout - _TIME_TOL)
-    restored = valid & was
-    persistent = ~valid & (was | becomes)
-    if log:
-        for i in zip(*np.nonzero(becomes), strict=True):
-            _log.warning(
-                "%s: persistent GPS outage at t=%.3f s (no valid fix for %.3f s, timeout %.3f s)",
-                robot, t, float(elapsed[i]), timeout,
+        for i in _each(restored):
+            _log.info(
+                "%s: GPS restored at t=%.3f s after %.3f s without a valid fix", robot, t, float(since[i])
             )
-        for i in zip(*np.nonzero(restored), strict=True):
-            _log.info("%s: GPS restored at t=%.3f s after %.3f s without a valid fix", robot, t,
-                      float(elapsed[i]))
-    status = np.where(valid, "ok", np.where(persistent, "persistent", "outage"))
-    event = np.where(becomes, "gps_outage_persistent", np.where(restored, "gps_restored", ""))
-    new = GpsMonitorState(np.where(valid, t, last), persistent, t)
-    return new, GpsStatus(status, event, np.where(valid, 0.0, elapsed))
+    # the strings picked by small integer codes (numpy's where on string arrays is several times slower)
+    status = _GPS_STATUSES[np.where(valid, 0, np.where(persistent, 2, 1))]
+    event = _GPS_EVENTS[np.where(becomes, 1, np.where(restored, 2, 0))]
+    new = GpsMonitorState(_item(np.where(valid, t, t_last_valid)), _item(persistent), t)
+    return new, GpsStatus(_item(status), _label(event), _item(np.where(valid, 0.0, since)))
+
+
+_GPS_STATUSES = np.array(["ok", "outage", "persistent"])
+_GPS_EVENTS = np.array(["", "gps_outage_persistent", "gps_restored"])
 
 
 # ------------------------------------------------------------ link monitor (§VIII)
@@ -1030,28 +1021,23 @@ def link_monitor_init(t0: float = 0.0) -> LinkMonitorState:
     LinkMonitorState(t_last_message=0.0, last_message_stamp=-inf, dead_reckoning=False, t=0.0)
     """
     t0 = check_finite("t0", t0)
-    return LinkMonitorState(
-        t_last_message=t0, last_message_stamp=-math.inf, dead_reckoning=False, t=t0
-    )
+    return LinkMonitorState(t_last_message=t0, last_message_stamp=-math.inf, dead_reckoning=False, t=t0)
 
 
-def _message_rejection(stamp, t: float, last_stamp: float) -> tuple[float, str | None]:
-    """Return ``(stamp as float, reason)``; reason None when the message is acceptable."""
-    if stamp is None:
-        return math.nan, "no_message"
-    if isinstance(stamp, bool | np.bool_):
-        raise ValueError(f"message_stamp must be a number or None, got {stamp!r}")
-    try:
-        s = float(stamp)
-    except (TypeError, ValueError):
-        raise ValueError(f"message_stamp must be a number or None, got {stamp!r}") from None
-    if not math.isfinite(s):
-        return s, "not_finite"
-    if s > t + _TIME_TOL:
-        return s, "from_future"
-    if s <= last_stamp + _TIME_TOL:
-        return s, "duplicate" if s >= last_stamp - _TIME_TOL else "out_of_order"
-    return s, None
+def _check_stamps(message_stamp, rows: bool) -> np.ndarray:
+    """Message stamps as a float array; a single monitor's None (no message) is NaN."""
+    if message_stamp is None:
+        if rows:
+            raise ValueError(
+                "message_stamp must be an array of stamps (NaN: no message) for a batch of monitors"
+            )
+        return np.asarray(math.nan)
+    stamp = np.asarray(message_stamp)
+    if rows and stamp.dtype.kind not in "iuf":
+        raise ValueError(f"message_stamp must be an array of numbers (NaN: no message), got {stamp.dtype}")
+    if not rows and (stamp.dtype.kind not in "iuf" or stamp.ndim):
+        raise ValueError(f"message_stamp must be a number or None, got {message_stamp!r}")
+    return stamp.astype(float)
 
 
 def link_monitor_step(
@@ -1075,7 +1061,7 @@ def link_monitor_step(
     with a ``reason`` and does not reset the timer, so an estimator driven by
     accepted messages never has to predict backwards (reliability case 15).
 
-    On the first step with ``t - t_last_message >= timeout`` (within 1e-9 s)
+    On the first step with ``t - t_last_message >= timeout`` (within ``CLOCK_TOLERANCE``)
     the mode becomes ``"dead_reckoning"`` with the event ``"comm_lost"`` and
     one warning on the ``"lfteach.outages"`` logger; it stays so, silently,
     until the next accepted message, which gives mode ``"ok"`` and the event
@@ -1115,11 +1101,12 @@ def link_monitor_step(
     **Batch.** With ``message_stamp`` an array of shape (B,) (or a state whose
     fields other than ``t`` are such arrays), every row is a monitor of its
     own, all on the clock ``t``. A NaN stamp means no message came (reason
-    ``"no_message"``: an array has no None; the single path calls a NaN stamp
+    ``"no_message"``: an array has no None; a single monitor calls a NaN stamp
     ``"not_finite"``, with the same effect). The state's fields become arrays
     (``t`` stays a float) and so do the status fields: ``mode``, ``event`` and
-    ``reason`` of str, with ``""`` where the single path gives None. Row ``i``
-    equals the single path fed row ``i`` alone (tested).
+    ``reason`` of str, with ``""`` where a single monitor gives None. Row ``i``
+    equals the monitor fed row ``i`` alone (tested). With ``log`` one message is
+    logged per row with an event or an ignored message.
 
     Examples
     --------
@@ -1140,110 +1127,76 @@ def link_monitor_step(
     >>> st.accepted.tolist(), st.reason.tolist()        # two links, the second heard nothing
     ([True, False], ['', 'no_message'])
     """
-    if isinstance(message_stamp, np.ndarray) or isinstance(state.dead_reckoning, np.ndarray):
-        return _link_monitor_batch(state, t, message_stamp, timeout, robot, log)
     t = _check_clock(t, state.t)
     timeout = check_positive("timeout", timeout)
     robot = _check_robot(robot)
-    stamp, reason = _message_rejection(message_stamp, t, state.last_message_stamp)
+    fields = ("t_last_message", "last_message_stamp", "dead_reckoning")
+    rows = isinstance(message_stamp, np.ndarray) or any(
+        isinstance(getattr(state, f), np.ndarray) for f in fields
+    )
+    stamp = _check_stamps(message_stamp, rows)
+    shape = _batch_shape("message_stamp", stamp.shape, state, fields)
+    stamp = _rows(shape, stamp, float)
+    t_last_message = _rows(shape, state.t_last_message, float)
+    last_stamp = _rows(shape, state.last_message_stamp, float)
+    was = _rows(shape, state.dead_reckoning, bool)
 
-    if reason is None:
-        event = None
-        if state.dead_reckoning:
-            event = "comm_restored"
-            if log:
-                _log.info(
-                    "%s: communication restored at t=%.3f s (message stamped %.3f s)",
-                    robot,
-                    t,
-                    stamp,
-                )
-        new = LinkMonitorState(t, stamp, False, t)
-        return new, LinkStatus("ok", True, event, None, 0.0, max(0.0, t - stamp))
-
-    if reason != "no_message" and log:
-        _log.debug("%s: ignored a message stamped %r at t=%.3f s (%s)", robot, stamp, t, reason)
-    since = float(t - state.t_last_message)
-    age = float(t - state.last_message_stamp)
-    keep = (state.t_last_message, state.last_message_stamp)
-    if state.dead_reckoning:
-        return (
-            LinkMonitorState(*keep, True, t),
-            LinkStatus("dead_reckoning", False, None, reason, since, age),
-        )
-    if since >= timeout - _TIME_TOL:
-        if log:
+    # an array has no None: there a NaN stamp is "no message"; a single NaN stamp is "not_finite"
+    none = np.isnan(stamp) if rows else np.asarray(message_stamp is None)
+    finite = np.isfinite(stamp)
+    future = finite & (stamp > t + CLOCK_TOLERANCE)
+    old = finite & ~future & (stamp <= last_stamp + CLOCK_TOLERANCE)
+    duplicate = old & (stamp >= last_stamp - CLOCK_TOLERANCE)
+    accepted = finite & ~future & ~old
+    # the strings picked by small integer codes (numpy's where on string arrays is several times slower)
+    rejected = np.where(future, 3, np.where(duplicate, 4, 5))
+    why = np.where(accepted, 0, np.where(none, 1, np.where(~finite, 2, rejected)))
+    since = np.where(accepted, 0.0, t - t_last_message)
+    age = np.where(accepted, np.maximum(0.0, t - stamp), t - last_stamp)
+    lost = ~accepted & ~was & (since >= timeout - CLOCK_TOLERANCE)
+    restored = accepted & was
+    dead = ~accepted & (was | lost)
+    if log:
+        for i in _each(~accepted & ~none):
+            _log.debug(
+                "%s: ignored a message stamped %r at t=%.3f s (%s)",
+                robot,
+                float(stamp[i]),
+                t,
+                _LINK_REASONS[why[i]],
+            )
+        for i in _each(lost):
             _log.warning(
-                "%s: communication lost at t=%.3f s (no message for %.3f s, timeout %.3f s); "
-                "dead reckoning",
+                "%s: communication lost at t=%.3f s (no message for %.3f s, timeout %.3f s); dead reckoning",
                 robot,
                 t,
-                since,
+                float(since[i]),
                 timeout,
             )
-        return (
-            LinkMonitorState(*keep, True, t),
-            LinkStatus("dead_reckoning", False, "comm_lost", reason, since, age),
-        )
-    return LinkMonitorState(*keep, False, t), LinkStatus("ok", False, None, reason, since, age)
+        for i in _each(restored):
+            _log.info(
+                "%s: communication restored at t=%.3f s (message stamped %.3f s)", robot, t, float(stamp[i])
+            )
+    new = LinkMonitorState(
+        _item(np.where(accepted, t, t_last_message)),
+        _item(np.where(accepted, stamp, last_stamp)),
+        _item(dead),
+        t,
+    )
+    status = LinkStatus(
+        _item(_LINK_MODES[dead.view(np.int8)]),
+        _item(accepted),
+        _label(_LINK_EVENTS[np.where(lost, 1, np.where(restored, 2, 0))]),
+        _label(_LINK_REASONS[why]),
+        _item(since),
+        _item(age),
+    )
+    return new, status
 
 
 _LINK_REASONS = np.array(["", "no_message", "not_finite", "from_future", "duplicate", "out_of_order"])
 _LINK_MODES = np.array(["ok", "dead_reckoning"])
 _LINK_EVENTS = np.array(["", "comm_lost", "comm_restored"])
-
-
-def _link_monitor_batch(state, t, message_stamp, timeout, robot, log):
-    """:func:`link_monitor_step` for a batch of monitors on one clock (NaN stamp: no message)."""
-    t = _check_clock(t, state.t)
-    timeout = check_positive("timeout", timeout)
-    robot = _check_robot(robot)
-    if message_stamp is None:
-        raise ValueError("message_stamp must be an array of stamps (NaN: no message) for a batch of monitors")
-    stamp = np.asarray(message_stamp)
-    if stamp.dtype.kind not in "iuf":
-        raise ValueError(f"message_stamp must be an array of numbers (NaN: no message), got {stamp.dtype}")
-    stamp = stamp.astype(float)
-    shape = _batch_shape("message_stamp", stamp.shape, state,
-                         ("t_last_message", "last_message_stamp", "dead_reckoning"))
-    stamp = np.broadcast_to(stamp, shape)
-    last_t = _state_rows("state.t_last_message", state.t_last_message, shape, float)
-    last_s = _state_rows("state.last_message_stamp", state.last_message_stamp, shape, float)
-    was = _state_rows("state.dead_reckoning", state.dead_reckoning, shape, bool)
-    with np.errstate(invalid="ignore"):
-        finite = np.isfinite(stamp)
-        future = finite & (stamp > t + _TIME_TOL)
-        old = finite & ~future & (stamp <= last_s + _TIME_TOL)
-        duplicate = old & (stamp >= last_s - _TIME_TOL)
-    accepted = finite & ~future & ~old
-    # the strings picked by small integer codes (numpy's where on string arrays is several times slower)
-    code = np.where(future, 3, np.where(duplicate, 4, 5))
-    reason = _LINK_REASONS[np.where(accepted, 0, np.where(np.isnan(stamp), 1, np.where(~finite, 2, code)))]
-    since = np.where(accepted, 0.0, t - last_t)
-    with np.errstate(invalid="ignore"):
-        age = np.where(accepted, np.maximum(0.0, t - np.where(accepted, stamp, 0.0)), t - last_s)
-    lost = ~accepted & ~was & (since >= timeout - _TIME_TOL)
-    restored = accepted & was
-    dead = ~accepted & (was | lost)
-    if log:
-        for i in zip(*np.nonzero(lost), strict=True):
-            _log.warning(
-                "%s: communication lost at t=%.3f s (no message for %.3f s, timeout %.3f s); "
-                "dead reckoning", robot, t, float(since[i]), timeout,
-            )
-        for i in zip(*np.nonzero(restored), strict=True):
-            _log.info("%s: communication restored at t=%.3f s (message stamped %.3f s)", robot, t,
-                      float(stamp[i]))
-    new = LinkMonitorState(np.where(accepted, t, last_t), np.where(accepted, stamp, last_s), dead, t)
-    status = LinkStatus(
-        _LINK_MODES[dead.view(np.int8)],
-        accepted,
-        _LINK_EVENTS[np.where(lost, 1, np.where(restored, 2, 0))],
-        reason,
-        since,
-        age,
-    )
-    return new, status
 
 
 # ------------------------------------------------- encoder validity hold (§VII.3)
@@ -1308,49 +1261,7 @@ def hold_init(initial=0.0) -> HoldState:
     return HoldState(last_valid=float(v) if v.ndim == 0 else v, time_invalid=0.0)
 
 
-def _hold_step_single(state, value, valid, dt, hold_time):
-    """:func:`hold_step` for one reading and one flag, on Python floats; None if it does not apply.
-
-    Applies when ``valid`` is a bool, ``dt`` and ``hold_time`` are ordinary floats
-    in range, the clock ``state.time_invalid`` is a float, and ``value`` is a
-    float (with a float ``state.last_valid``) or one 1-D float array (with a
-    float or an array of the same shape). Anything else, including every
-    input error, takes the general path, which checks and explains.
-    """
-    if not (type(valid) is bool and type(dt) is float and 0.0 < dt < math.inf
-            and type(hold_time) is float and 0.0 <= hold_time < math.inf):
-        return None
-    last, prev_invalid = state.last_valid, state.time_invalid
-    if type(prev_invalid) is not float:
-        return None
-    if type(value) is float or type(value) is int:
-        if type(last) is not float:
-            return None
-        if valid:
-            if not math.isfinite(value):
-                return None  # the general path raises
-            out = float(value)
-            return HoldState(out, 0.0), HoldOutput(out, False, False)
-        time_invalid = prev_invalid + dt
-        return HoldState(last, time_invalid), HoldOutput(last, True, time_invalid >= hold_time - _TIME_TOL)
-    if type(value) is not np.ndarray or value.ndim != 1 or value.dtype != np.float64:
-        return None
-    if type(last) is not float and not (type(last) is np.ndarray and last.shape == value.shape):
-        return None
-    if valid:
-        if not all(map(math.isfinite, value.tolist())):
-            return None
-        out = value.copy()
-        return HoldState(out, 0.0), HoldOutput(out.copy(), False, False)
-    out = np.full(value.shape, last) if type(last) is float else np.array(last, dtype=float)
-    time_invalid = prev_invalid + dt
-    return (HoldState(out, time_invalid),
-            HoldOutput(out.copy(), True, time_invalid >= hold_time - _TIME_TOL))
-
-
-def hold_step(
-    state: HoldState, value, valid, dt: float, hold_time: float
-) -> tuple[HoldState, HoldOutput]:
+def hold_step(state: HoldState, value, valid, dt: float, hold_time: float) -> tuple[HoldState, HoldOutput]:
     """Pass a valid value through; bridge an invalid one with the last valid value.
 
     Implements §VII.3 of the paper: an invalid measurement is replaced by the
@@ -1358,7 +1269,7 @@ def hold_step(
 
     A valid value is returned and remembered. An invalid one is replaced by the
     last valid value and flagged ``held``. Once the input has been invalid for
-    ``hold_time`` seconds or more (``time_invalid >= hold_time`` within 1e-9 s,
+    ``hold_time`` seconds or more (``time_invalid >= hold_time`` within ``CLOCK_TOLERANCE``,
     so after ``steps_to_timeout(hold_time, dt)`` invalid steps) ``fault`` is
     True as well. The value returned during a fault is still the last valid
     one: it keeps anything integrating it finite, and the caller decides what
@@ -1398,41 +1309,28 @@ def hold_step(
     [10. 12.] True True
     [10. 12.] True True
     """
-    fast = _hold_step_single(state, value, valid, dt, hold_time)
-    if fast is not None:
-        return fast
     dt = check_positive("dt", dt)
     hold_time = check_nonnegative("hold_time", hold_time)
     ok = _check_bool_array("valid", valid)
     v = np.asarray(value, dtype=float)
     if ok.shape != v.shape[: ok.ndim]:
-        raise ValueError(
-            f"valid must have the leading shape of value {v.shape}, got shape {ok.shape}"
-        )
+        raise ValueError(f"valid must have the leading shape of value {v.shape}, got shape {ok.shape}")
     ok_v = ok.reshape(ok.shape + (1,) * (v.ndim - ok.ndim))
-    with np.errstate(invalid="ignore"):
-        bad_valid = ok_v & ~np.isfinite(v)
-    if bad_valid.any():
+    if (ok_v & ~np.isfinite(v)).any():
         raise ValueError("value must be finite where valid is True")
     last = np.asarray(state.last_valid, dtype=float)
     if np.broadcast_shapes(last.shape, v.shape) != v.shape:
-        raise ValueError(
-            f"state.last_valid has shape {last.shape}, which does not fit value {v.shape}"
-        )
+        raise ValueError(f"state.last_valid has shape {last.shape}, which does not fit value {v.shape}")
     prev_invalid = np.asarray(state.time_invalid, dtype=float)
     if np.broadcast_shapes(prev_invalid.shape, ok.shape) != ok.shape:
         raise ValueError(
-            f"state.time_invalid has shape {prev_invalid.shape}, "
-            f"which does not fit valid {ok.shape}"
+            f"state.time_invalid has shape {prev_invalid.shape}, which does not fit valid {ok.shape}"
         )
 
     out = np.where(ok_v, v, last)
     time_invalid = np.where(ok, 0.0, prev_invalid + dt)
     held = ~ok
-    fault = held & (time_invalid >= hold_time - _TIME_TOL)
+    fault = held & (time_invalid >= hold_time - CLOCK_TOLERANCE)
 
-    def _num(a):
-        return float(a) if a.ndim == 0 else a
-
-    new = HoldState(last_valid=_num(out), time_invalid=_num(time_invalid))
-    return new, HoldOutput(value=_num(out.copy()), held=bool_or_array(held), fault=bool_or_array(fault))
+    new = HoldState(last_valid=_item(out), time_invalid=_item(time_invalid))
+    return new, HoldOutput(value=_item(out.copy()), held=_item(held), fault=_item(fault))

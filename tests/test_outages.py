@@ -143,9 +143,7 @@ def test_bursty_mask_is_the_same_as_stepping(initial, p_start, mean):
     np.testing.assert_array_equal(mask, steps)
     assert all(type(x) is bool for x in steps)
 
-    batch = outage_mask_bursty(
-        300, *args, _rng(4), initial=np.array([initial, not initial]), shape=2
-    )
+    batch = outage_mask_bursty(300, *args, _rng(4), initial=np.array([initial, not initial]), shape=2)
     rng, s, steps = _rng(4), np.array([initial, not initial]), []
     for _ in range(300):
         s = bursty_outage_step(s, rng, p_start, mean, DT)
@@ -160,9 +158,7 @@ def test_bursty_config():
     assert cfg.outage_fraction == pytest.approx(0.005 / 0.025)
     with pytest.raises(AttributeError):
         cfg.dt = 0.2  # frozen
-    np.testing.assert_array_equal(
-        cfg.mask(500, _rng(2)), outage_mask_bursty(500, 0.1, 0.005, 5.0, _rng(2))
-    )
+    np.testing.assert_array_equal(cfg.mask(500, _rng(2)), outage_mask_bursty(500, 0.1, 0.005, 5.0, _rng(2)))
     assert cfg.step(True, _rng(2)) == bursty_outage_step(True, _rng(2), 0.005, 5.0, 0.1)
 
 
@@ -643,10 +639,10 @@ def test_bad_input_raises_value_error_naming_the_field(call, field):
 
 
 @pytest.mark.parametrize("initial, shape", [(0.0, ()), (0.0, (2,)), ([1.0, -1.0], (2,)), (3.0, (3,))])
-def test_hold_single_reading_fast_path_equals_the_general_path(initial, shape):
-    """A bool flag takes the float fast path; np.bool_ takes the array path: same results, same types."""
+def test_hold_numpy_bool_flag_is_a_bool_flag(initial, shape):
+    """A state_b of numpy's bool gives what a Python bool gives: same results, same (Python) types."""
     rng = np.random.default_rng(11)
-    fast, ref = hold_init(initial), hold_init(initial)
+    state_b, state_n = hold_init(initial), hold_init(initial)
     seen = set()
     for k in range(300):
         valid = bool(rng.random() < 0.6)
@@ -654,20 +650,25 @@ def test_hold_single_reading_fast_path_equals_the_general_path(initial, shape):
         if not valid and k % 3 == 0:
             value = value * np.nan  # an invalid reading may be garbage
         dt, hold_time = float(rng.choice([0.1, 0.05])), float(rng.choice([0.0, 0.2, 0.5]))
-        fast, out_f = hold_step(fast, value, valid, dt, hold_time)
-        ref, out_r = hold_step(ref, value, np.bool_(valid), dt, hold_time)
-        for a, b in ((fast.last_valid, ref.last_valid), (fast.time_invalid, ref.time_invalid),
-                     (out_f.value, out_r.value), (out_f.held, out_r.held), (out_f.fault, out_r.fault)):
+        state_b, out_b = hold_step(state_b, value, valid, dt, hold_time)
+        state_n, out_n = hold_step(state_n, value, np.bool_(valid), dt, hold_time)
+        for a, b in (
+            (state_b.last_valid, state_n.last_valid),
+            (state_b.time_invalid, state_n.time_invalid),
+            (out_b.value, out_n.value),
+            (out_b.held, out_n.held),
+            (out_b.fault, out_n.fault),
+        ):
             assert type(a) is type(b)
             np.testing.assert_array_equal(a, b)
         if shape:
-            assert not np.shares_memory(out_f.value, fast.last_valid)
-            assert not np.shares_memory(fast.last_valid, value)
-        seen.add((out_f.held, out_f.fault))
+            assert not np.shares_memory(out_b.value, state_b.last_valid)
+            assert not np.shares_memory(state_b.last_valid, value)
+        seen.add((out_b.held, out_b.fault))
     assert seen == {(False, False), (True, False), (True, True)}
 
 
-def test_hold_fast_path_still_rejects_a_nan_marked_valid():
+def test_hold_rejects_a_non_finite_value_under_a_python_bool_flag():
     with pytest.raises(ValueError, match="value must be finite"):
         hold_step(hold_init(0.0), math.nan, True, 0.1, 1.0)
     with pytest.raises(ValueError, match="value must be finite"):
@@ -728,7 +729,7 @@ def test_link_monitor_batch_equals_one_monitor_per_row(caplog):
     rng = np.random.default_rng(4)
     B, n = 30, 150
     received = rng.random((n, B)) > 0.1
-    for b in range(0, B, 3):       # a long silence on every third link: dead reckoning
+    for b in range(0, B, 3):  # a long silence on every third link: dead reckoning
         start = rng.integers(0, n - 60)
         received[start : start + 40, b] = False
     late = rng.random((n, B)) < 0.05  # some messages stamped a step late (duplicates, out of order)
