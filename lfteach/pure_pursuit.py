@@ -24,9 +24,6 @@ The two agree: a bicycle steered by Eq. (26) turns at ``v tan(delta) / L =
 
 from __future__ import annotations
 
-import bisect
-import functools
-import math
 from typing import NamedTuple
 
 import numpy as np
@@ -36,6 +33,7 @@ from lfteach.kinematics import body_to_wheel
 from lfteach.paths import Path
 
 __all__ = [
+    "MIN_DISTANCE",
     "LookaheadPoint",
     "PurePursuitCommand",
     "bicycle_steering_angle",
@@ -45,6 +43,9 @@ __all__ = [
     "pure_pursuit_step",
     "saturate_wheel_speeds",
 ]
+
+#: Targets closer than this (m) give no arc worth driving: kappa = 0, and no division by ~0.
+MIN_DISTANCE = 1e-3
 
 
 class LookaheadPoint(NamedTuple):
@@ -108,279 +109,43 @@ def _check_path(path) -> Path:
     return path
 
 
-def _check_single(name: str, value, size: int) -> np.ndarray:
-    arr = check_vector(name, value, size)
-    if arr.shape != (size,):
-        raise ValueError(f"{name} must have shape ({size},), got {arr.shape}")
-    return arr
+def _check_progress(progress) -> np.ndarray:
+    """One progress (a number) or one per robot (an array), finite and >= 0, as an array."""
+    if np.ndim(progress) == 0:
+        return np.asarray(check_nonnegative("progress", progress))
+    prog = np.asarray(progress, dtype=float)
+    if not (np.isfinite(prog).all() and (prog >= 0.0).all()):
+        raise ValueError(f"progress must be finite and >= 0, got {prog.tolist()!r}")
+    return prog
 
 
-def _positive(name: str, value) -> float:
-    """``check_positive`` with a fast lane for an ordinary float (the common case in a loop)."""
-    if type(value) is float and 0.0 < value < math.inf:
-        return value
-    return check_positive(name, value)
+def _scalar(x):
+    """A 0-d result as a Python ``float`` or ``bool``; an array as it is."""
+    return x.item() if np.ndim(x) == 0 else x
 
 
-def _nonnegative(name: str, value) -> float:
-    if type(value) is float and 0.0 <= value < math.inf:
-        return value
-    return check_nonnegative(name, value)
+def _project(path: Path, P: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """:meth:`Path.project` for points ``P`` (..., 2), each in its own window ``[lo, hi]`` (...).
 
-
-def _floats(name: str, value, size: int) -> list:
-    """A single point or pose as Python floats, checked as :func:`_check_single` does."""
-    if type(value) is np.ndarray and value.shape == (size,) and value.dtype == np.float64:
-        out = value.tolist()
-    elif type(value) in (list, tuple) and len(value) == size and all(type(v) is float for v in value):
-        out = list(value)
-    else:
-        return _check_single(name, value, size).tolist()
-    if not all(map(math.isfinite, out)):
-        raise ValueError(f"{name} must be finite, got {out!r}")
-    return out
-
-
-@functools.lru_cache(maxsize=32)
-def _path_table(path: Path):
-    """A path's vertices and segments as Python floats, built once per (immutable) Path.
-
-    Returns ``(xs, ys, cum, segments)`` with ``segments[i] = (x_i, y_i, dx_i, dy_i, n_i, cum_i)``:
-    start point, vector to the next vertex, its length and the arc length at its
-    start, in metres. The numbers are the ones :class:`lfteach.paths.Path` computes.
+    Every segment's closest point to each robot, the window's segments kept:
+    the closest of those, the first (smallest arc length) among equally close.
     """
-    pts = path.points
-    seg = np.diff(pts, axis=0)
-    seg_len = np.hypot(seg[:, 0], seg[:, 1])
-    cum = path.cumulative_length
-    segments = list(zip(pts[:-1, 0].tolist(), pts[:-1, 1].tolist(), seg[:, 0].tolist(),
-                        seg[:, 1].tolist(), seg_len.tolist(), cum[:-1].tolist(), strict=True))
-    return pts[:, 0].tolist(), pts[:, 1].tolist(), cum.tolist(), segments
-
-
-def _project(table, length: float, px: float, py: float, lo: float, hi: float) -> float:
-    """:meth:`Path.project` on Python floats: closest point in the window ``[lo, hi]`` (clamped)."""
-    _, _, cum, segments = table
-    lo = min(max(lo, 0.0), length)
-    hi = min(max(hi, 0.0), length)
-    n_seg = len(segments)
-    # Segments [cum[i], cum[i+1]] that overlap the window (bisect = np.searchsorted).
-    i0 = min(bisect.bisect_left(cum, lo, 1) - 1, n_seg - 1)
-    i1 = max(bisect.bisect_right(cum, hi, 0, n_seg) - 1, i0)
-    best, s_best = math.inf, lo
-    reach = math.inf  # sqrt(best): the distance to beat
-    for ax, ay, dx, dy, n, c in segments[i0 : i1 + 1]:
-        ex, ey = px - ax, py - ay
-        # Every point of this segment is at least |e| - n from the robot: if that cannot
-        # beat the best so far (with a margin far above round-off), skip the segment.
-        if ex * ex + ey * ey > (n + reach) * (n + reach) * (1.0 + 1e-6):
-            continue
-        along = (ex * dx + ey * dy) / n  # foot of the perpendicular
-        along = 0.0 if along < 0.0 else (n if along > n else along)
-        s = c + along
-        s = lo if s < lo else (hi if s > hi else s)
-        t = (s - c) / n
-        ex = ax + t * dx - px
-        ey = ay + t * dy - py
-        d2 = ex * ex + ey * ey
-        if d2 < best:  # strict: among equally close points the first (smallest s)
-            best, s_best, reach = d2, s, math.sqrt(d2)
-    return s_best
-
-
-def _lookahead(path: Path, px: float, py: float, L: float, s0: float, window: float):
-    """The search of :func:`find_lookahead` on Python floats; returns plain numbers."""
-    table = _path_table(path)
-    xs, ys, cum, segments = table
-    length = path.length
-    s_p = _project(table, length, px, py, s0, s0 + window)
-    # the projection's point (Path.point_at)
-    i = min(max(bisect.bisect_right(cum, s_p) - 1, 0), len(segments) - 1)
-    ax, ay, dx, dy, n, c = segments[i]
-    t = (s_p - c) / n
-    qx, qy = ax + t * dx, ay + t * dy
-    if math.hypot(qx - px, qy - py) >= L:
-        return qx, qy, s_p, s_p, False
-    # First vertex strictly after the projection, then the first vertex at or beyond L:
-    # distance is convex along each segment, so that vertex's segment holds the crossing.
-    k0 = bisect.bisect_right(cum, s_p)
-    k = k0
-    n_pts = len(xs)
-    while k < n_pts and math.hypot(xs[k] - px, ys[k] - py) < L:
-        k += 1
-    if k == n_pts:
-        return xs[-1], ys[-1], s_p, length, True
-    Ax, Ay, s_A = (qx, qy, s_p) if k == k0 else (xs[k - 1], ys[k - 1], cum[k - 1])
-    Dx, Dy = xs[k] - Ax, ys[k] - Ay
-    # |A + t D - P|^2 = L^2: A is inside the circle, pts[k] is not, so the larger root
-    # of  a t^2 + b t + c = 0  lies in (0, 1].
-    ex, ey = Ax - px, Ay - py
-    a = Dx * Dx + Dy * Dy
-    b = 2.0 * (Dx * ex + Dy * ey)
-    c = ex * ex + ey * ey - L * L
-    t = (-b + math.sqrt(max(b * b - 4.0 * a * c, 0.0))) / (2.0 * a)
-    t = min(max(t, 0.0), 1.0)
-    return Ax + t * Dx, Ay + t * Dy, s_p, s_A + t * math.sqrt(a), False
-
-
-@functools.lru_cache(maxsize=32)
-def _path_arrays(path: Path):
-    """The table of :func:`_path_table` as numpy arrays, for a batch of robots: (xs, ys, cum, seg)."""
-    xs, ys, cum, segments = _path_table(path)
-    return np.array(xs), np.array(ys), np.array(cum), np.array(segments).T.copy()
-
-
-@functools.lru_cache(maxsize=32)
-def _path_segment_rows(path: Path) -> np.ndarray:
-    """The six segment columns of :func:`_path_arrays`, then the midpoints' x, y and the half
-    lengths, as rows of one (9, 2 n) array, each padded with
-    as many copies of the last segment as there are segments: ``rows[:, i : i + w]`` is then the
-    window of ``w`` segments from ``i``, clamped at the end, for any ``i`` and ``w`` up to ``n``."""
-    seg = _path_arrays(path)[3]
-    ax, ay, dx, dy, n = seg[:5]
-    seg = np.concatenate([seg, [ax + dx / 2.0, ay + dy / 2.0, n / 2.0]])  # + midpoints, half lengths
-    rows = np.concatenate([seg, np.repeat(seg[:, -1:], seg.shape[1], axis=1)], axis=1)
-    rows.flags.writeable = False  # cached: shared by every call
-    return rows
-
-
-def _first_true(mask: np.ndarray) -> np.ndarray:
-    """Index of the first True along the last axis (the axis length where there is none)."""
-    return np.where(mask.any(axis=-1), mask.argmax(axis=-1), mask.shape[-1])
-
-
-@functools.lru_cache(maxsize=256)
-def _windows(path: Path, first: int, stop: int, width: int) -> np.ndarray:
-    """Rows ``first:stop`` of :func:`_path_segment_rows` as windows of ``width`` columns: a read-only
-    view ``(stop - first, columns - width + 1, width)``, cached (``sliding_window_view`` checks its
-    arguments at a cost larger than the arithmetic it serves here)."""
-    return np.lib.stride_tricks.sliding_window_view(_path_segment_rows(path)[first:stop], width, axis=1)
-
-
-def _project_batch(path, i0, width, inside, px, py, lo, hi):
-    """The window search of :func:`_project` for B robots over segments ``i0 .. i0 + width - 1``.
-
-    Returns the squared distance to the closest point of each robot's window and that point's
-    arc length (the first of equally close points, as the loop).
-    """
-    # segments i0 .. i0 + width - 1 of each row (the last one repeated past the end): whole
-    # windows of the padded columns, all six gathered by one index, (6, B, width)
-    ax, ay, dx, dy, n, c = np.take(_windows(path, 0, 6, width), i0, axis=1)  # contiguous, unlike [:, i0]
-    pxc, pyc = px[:, None], py[:, None]
-    # the same operations as _project, in place (no temporaries of shape (B, width) per step)
-    ex, ey = pxc - ax, pyc - ay
-    along = ex * dx
-    np.multiply(ey, dy, out=ey)
-    along += ey
-    along /= n
-    np.maximum(along, 0.0, out=along)
-    np.minimum(along, n, out=along)
-    s = np.add(c, along, out=along)
-    np.maximum(s, lo[:, None], out=s)
-    np.minimum(s, hi[:, None], out=s)
-    t = np.subtract(s, c, out=ex)
-    t /= n
-    ex = np.multiply(t, dx, out=dx)  # ax + t * dx - px
-    ex += ax
-    ex -= pxc
-    ey = np.multiply(t, dy, out=dy)
-    ey += ay
-    ey -= pyc
-    d2 = np.multiply(ex, ex, out=ex)
-    np.multiply(ey, ey, out=ey)
-    d2 += ey
-    d2[~inside] = np.inf
-    j = d2.argmin(axis=1)
-    rows = np.arange(px.shape[0])
-    return d2[rows, j], s[rows, j]
-
-
-#: Segments the batch projection searches first (a robot is near the start of its window).
-_BAND = 6
-
-
-def _lookahead_batch(path: Path, px, py, L: float, s0, window: float):
-    """:func:`_lookahead` for B robots at once: the same search and formulas, as arrays (B,)."""
-    xs, ys, cum, (sax, say, sdx, sdy, sn, sc) = _path_arrays(path)
-    length = path.length
-    n_seg, n_pts = sn.size, xs.size
-    B = px.shape[0]
-    # the projection on the window [lo, hi]: every overlapping segment at once (_project)
-    lo = np.minimum(np.maximum(s0, 0.0), length)
-    hi = np.minimum(np.maximum(s0 + window, 0.0), length)
-    i0 = np.minimum(np.searchsorted(cum[1:], lo, side="left"), n_seg - 1)
-    i1 = np.maximum(np.searchsorted(cum[:n_seg], hi, side="right") - 1, i0)
-    width = int((i1 - i0).max()) + 1 if B else 1
-    inside = np.arange(width) <= (i1 - i0)[:, None]
-    if width <= _BAND:
-        _, s_p = _project_batch(path, i0, width, inside, px, py, lo, hi)
-    else:
-        # The first few segments of a window hold its projection almost always (the window starts
-        # at the last one). A segment further on is left out only where it cannot be as close: no
-        # point of it is nearer than its midpoint's distance less half its length, and that bound
-        # must beat the best distance by far more than round-off. The other rows search their whole
-        # window, so every row gets the whole search's answer.
-        d2, s_p = _project_batch(path, i0, _BAND, inside[:, :_BAND], px, py, lo, hi)
-        mx, my, half = np.take(_windows(path, 6, 9, width - _BAND), i0 + _BAND, axis=1)
-        reach = np.sqrt(d2) * (1.0 + 1e-9) + 1e-9
-        ex, ey = mx - px[:, None], my - py[:, None]
-        np.multiply(ex, ex, out=ex)
-        np.multiply(ey, ey, out=ey)
-        ex += ey
-        half += reach[:, None]
-        np.multiply(half, half, out=half)
-        maybe = ((ex <= half) & inside[:, _BAND:]).any(axis=1)
-        if maybe.any():
-            r = np.flatnonzero(maybe)
-            _, s_p[r] = _project_batch(path, i0[r], width, inside[r], px[r], py[r], lo[r], hi[r])
-    # the projection's point (Path.point_at)
-    k0 = np.searchsorted(cum, s_p, side="right")  # the first vertex strictly after the projection
-    i = np.minimum(np.maximum(k0 - 1, 0), n_seg - 1)
-    t = (s_p - sc[i]) / sn[i]
-    qx, qy = sax[i] + t * sdx[i], say[i] + t * sdy[i]
-    reach = np.hypot(qx - px, qy - py)
-    off_path = reach >= L
-    # the first vertex after the projection at or beyond L, a few vertices at a time
-    k = np.full(B, n_pts)
-    todo = ~off_path
-    # A vertex whose arc length past the projection plus the robot's distance to the path is
-    # below L is inside the circle (a chord is no longer than its arc): start after those
-    # (with a margin far above round-off), as the loop would have skipped them one by one.
-    near = np.searchsorted(cum, s_p + (L - reach) - 1e-9 * (1.0 + L), side="left")
-    start = np.maximum(k0, np.minimum(near, n_pts))
-    chunk = 4
-    while todo.any():
-        r = np.flatnonzero(todo)
-        kk = start[r, None] + np.arange(chunk)
-        ok = kk < n_pts
-        kk = np.minimum(kk, n_pts - 1)
-        out = ok & (np.hypot(xs[kk] - px[r, None], ys[kk] - py[r, None]) >= L)
-        j = _first_true(out)
-        found = j < chunk
-        k[r[found]] = start[r[found]] + j[found]
-        spent = ~found & ~ok[:, -1]  # ran past the last vertex: the rest of the path is inside
-        todo[r[found | spent]] = False
-        start[r] += chunk
-        chunk *= 2
-    at_end = ~off_path & (k == n_pts)
-    kc = np.minimum(k, n_pts - 1)
-    first = k == k0
-    Ax = np.where(first, qx, xs[kc - 1])
-    Ay = np.where(first, qy, ys[kc - 1])
-    s_A = np.where(first, s_p, cum[kc - 1])
-    Dx, Dy = xs[kc] - Ax, ys[kc] - Ay
-    ex, ey = Ax - px, Ay - py
-    a = Dx * Dx + Dy * Dy
-    b = 2.0 * (Dx * ex + Dy * ey)
-    cq = ex * ex + ey * ey - L * L
-    cross = ~off_path & ~at_end
-    a_safe = np.where(cross, a, 1.0)
-    tt = (-b + np.sqrt(np.maximum(b * b - 4.0 * a_safe * cq, 0.0))) / (2.0 * a_safe)
-    tt = np.minimum(np.maximum(tt, 0.0), 1.0)
-    tx = np.where(off_path, qx, np.where(at_end, xs[-1], Ax + tt * Dx))
-    ty = np.where(off_path, qy, np.where(at_end, ys[-1], Ay + tt * Dy))
-    s_t = np.where(off_path, s_p, np.where(at_end, length, s_A + tt * np.sqrt(a_safe)))
-    return tx, ty, s_p, s_t, at_end
+    pts, cum = path.points, path.cumulative_length
+    ax, ay = pts[:-1, 0], pts[:-1, 1]  # segment starts (n,)
+    dx, dy = np.diff(pts[:, 0]), np.diff(pts[:, 1])  # segment vectors (n,)
+    n = np.hypot(dx, dy)  # segment lengths (n,)
+    c = cum[:-1]  # arc length at each segment's start (n,)
+    lo = np.clip(lo, 0.0, path.length)[..., None]
+    hi = np.clip(hi, 0.0, path.length)[..., None]
+    px, py = P[..., 0, None], P[..., 1, None]  # (..., 1): against every segment
+    along = np.clip(((px - ax) * dx + (py - ay) * dy) / n, 0.0, n)  # foot of the perpendicular
+    s = np.clip(c + along, lo, hi)
+    t = (s - c) / n
+    ex, ey = ax + t * dx - px, ay + t * dy - py
+    d2 = ex * ex + ey * ey
+    overlaps = (cum[1:] >= lo) & (c <= hi)  # the segments [cum_i, cum_i+1] in the window
+    j = np.where(overlaps, d2, np.inf).argmin(axis=-1)
+    return np.take_along_axis(s, j[..., None], axis=-1)[..., 0]
 
 
 def _to_robot_frame(pose: np.ndarray, target: np.ndarray):
@@ -392,8 +157,9 @@ def _to_robot_frame(pose: np.ndarray, target: np.ndarray):
     return c * dx + s * dy, -s * dx + c * dy
 
 
-def find_lookahead(path: Path, position, lookahead: float, progress: float = 0.0,
-                   search_window: float | None = None) -> LookaheadPoint:
+def find_lookahead(
+    path: Path, position, lookahead: float, progress: float = 0.0, search_window: float | None = None
+) -> LookaheadPoint:
     """Find the robot's progress along the path and its lookahead point.
 
     The progress is the arc length of the point of ``path`` closest to the
@@ -415,13 +181,15 @@ def find_lookahead(path: Path, position, lookahead: float, progress: float = 0.0
     ----------
     path : Path
         The path to follow.
-    position : array_like, shape (2,)
-        Robot position ``[x, y]`` in metres.
+    position : array_like, shape (2,) or (..., 2)
+        Robot position ``[x, y]`` in metres; positions ``(..., 2)`` are a batch
+        of robots on the same path, each row searched on its own.
     lookahead : float
         Lookahead distance ``L_d`` in metres, > 0.
-    progress : float, optional
-        Progress returned by the previous call (m), >= 0; 0 at the start.
-        Values past the end of the path are clamped to its length.
+    progress : float or array_like, shape (...), optional
+        Progress returned by the previous call (m), >= 0; 0 at the start; one
+        per robot for a batch (it broadcasts against the positions' leading
+        axes). Values past the end of the path are clamped to its length.
     search_window : float, optional
         How far past ``progress`` the projection is searched (m), > 0. It must
         exceed the distance the robot drives between calls. Default
@@ -430,15 +198,9 @@ def find_lookahead(path: Path, position, lookahead: float, progress: float = 0.0
     Returns
     -------
     LookaheadPoint
-        ``(target, progress, target_progress, at_end)``.
-
-    Notes
-    -----
-    The search runs on Python floats: a control loop calls this once per robot
-    and step, where numpy's per-call overhead would dominate. The path's
-    vertices are converted once per :class:`~lfteach.paths.Path` (it is
-    immutable) and cached. The tests hold it equal to the same search written
-    with numpy (``_find_lookahead_vectorised``).
+        ``(target, progress, target_progress, at_end)``: Python floats and a
+        bool for one robot; for a batch, arrays with its leading axes
+        (``target`` ``(..., 2)``).
 
     Examples
     --------
@@ -449,61 +211,61 @@ def find_lookahead(path: Path, position, lookahead: float, progress: float = 0.0
     (array([11.6, 25. ]), 5.0, 6.6)
     >>> find_lookahead(p, [44.0, 25.0], 2.0, progress=38.0)   # the last 1 m
     LookaheadPoint(target=array([45., 25.]), progress=39.0, target_progress=40.0, at_end=True)
+    >>> find_lookahead(p, [[10.0, 26.2], [44.0, 25.0]], 2.0, progress=[0.0, 38.0]).at_end
+    array([False,  True])
     """
     path = _check_path(path)
-    px, py = _floats("position", position, 2)
-    L = _positive("lookahead", lookahead)
-    s0 = min(_nonnegative("progress", progress), path.length)
-    window = 3.0 * L if search_window is None else _positive("search_window", search_window)
-    tx, ty, s_p, s_t, at_end = _lookahead(path, px, py, L, s0, window)
-    return LookaheadPoint(np.array([tx, ty]), s_p, s_t, at_end)
-
-
-def _find_lookahead_vectorised(path: Path, position, lookahead: float, progress: float = 0.0,
-                               search_window: float | None = None) -> LookaheadPoint:
-    """:func:`find_lookahead` written with numpy over the whole window and path.
-
-    The same search, as array operations (:meth:`Path.project`,
-    :meth:`Path.point_at`, distances to every vertex ahead). It is the
-    reference the loop in :func:`_lookahead` is tested against; the loop is
-    several times faster for one robot because it stops at the first vertex
-    outside the lookahead circle and pays no per-call numpy overhead.
-    """
-    path = _check_path(path)
-    P = _check_single("position", position, 2)
+    P = check_vector("position", position, 2)
     L = check_positive("lookahead", lookahead)
-    s0 = min(check_nonnegative("progress", progress), path.length)
+    s0 = np.minimum(_check_progress(progress), path.length)
     window = 3.0 * L if search_window is None else check_positive("search_window", search_window)
+    try:
+        shape = np.broadcast_shapes(P.shape[:-1], s0.shape)
+    except ValueError:
+        raise ValueError(
+            f"position must have shape (..., 2) with progress (...), got {P.shape} and {s0.shape}"
+        ) from None
+    P = np.broadcast_to(P, (*shape, 2))
+    pts, cum = path.points, path.cumulative_length
+    N = len(pts)
+    px, py = P[..., 0], P[..., 1]
 
-    s_p = path.project(P, s0, s0 + window)
+    # 1. progress: the closest point of the window [s0, s0 + window]
+    s_p = _project(path, P, s0, s0 + window)
     q = path.point_at(s_p)
-    pts = path.points
-    cum = path.cumulative_length
-    # First vertex strictly after the projection.
-    k0 = int(np.searchsorted(cum, s_p, side="right"))
-    if float(np.hypot(*(q - P))) >= L:
-        return LookaheadPoint(q, s_p, s_p, False)
-    # Distance from the robot is convex along each segment, so the first vertex
-    # at or beyond L tells which segment holds the first crossing of the circle.
-    dist = np.hypot(pts[k0:, 0] - P[0], pts[k0:, 1] - P[1])
-    outside = np.flatnonzero(dist >= L)
-    if outside.size == 0:
-        return LookaheadPoint(pts[-1].copy(), s_p, path.length, True)
-    k = k0 + int(outside[0])
-    A, s_A = (q, s_p) if k == k0 else (pts[k - 1], float(cum[k - 1]))
-    D = pts[k] - A
-    # |A + t D - P|^2 = L^2: A is inside the circle, pts[k] is not, so the larger
-    # root of  a t^2 + b t + c = 0  lies in (0, 1].
-    a = float(D @ D)
-    b = 2.0 * float(D @ (A - P))
-    c = float((A - P) @ (A - P)) - L * L
-    t = (-b + math.sqrt(b * b - 4.0 * a * c)) / (2.0 * a)
-    t = min(max(t, 0.0), 1.0)
-    target = A + t * D
-    return LookaheadPoint(target, s_p, s_A + t * math.sqrt(a), False)
+    off_path = np.hypot(q[..., 0] - px, q[..., 1] - py) >= L  # the target is the projection
+
+    # 2. the first vertex after the projection at or beyond L: distance is convex along each
+    # segment, so the segment that ends there holds the first crossing of the circle
+    k0 = np.searchsorted(cum, s_p, side="right")  # first vertex strictly after the projection
+    dist = np.hypot(pts[:, 0] - px[..., None], pts[:, 1] - py[..., None])  # (..., N)
+    outside = (np.arange(N) >= k0[..., None]) & (dist >= L)
+    k = np.where(outside.any(axis=-1), outside.argmax(axis=-1), N)
+    at_end = ~off_path & (k == N)  # the rest of the path is inside the circle
+    crossing = ~off_path & ~at_end
+
+    # 3. the crossing on the segment from A (the projection, or the vertex before k) to vertex k:
+    # |A + t D - P|^2 = L^2; A is inside the circle and vertex k is not, so the larger root of
+    # a t^2 + b t + c = 0 lies in (0, 1]
+    k = np.minimum(k, N - 1)
+    first = k == k0
+    Ax = np.where(first, q[..., 0], pts[k - 1, 0])
+    Ay = np.where(first, q[..., 1], pts[k - 1, 1])
+    s_A = np.where(first, s_p, cum[k - 1])
+    Dx, Dy = pts[k, 0] - Ax, pts[k, 1] - Ay
+    ex, ey = Ax - px, Ay - py
+    a = np.where(crossing, Dx * Dx + Dy * Dy, 1.0)  # no crossing to solve elsewhere (a may be 0)
+    b = 2.0 * (Dx * ex + Dy * ey)
+    c = ex * ex + ey * ey - L * L
+    t = np.clip((-b + np.sqrt(np.maximum(b * b - 4.0 * a * c, 0.0))) / (2.0 * a), 0.0, 1.0)
+
+    tx = np.where(off_path, q[..., 0], np.where(at_end, pts[-1, 0], Ax + t * Dx))
+    ty = np.where(off_path, q[..., 1], np.where(at_end, pts[-1, 1], Ay + t * Dy))
+    s_t = np.where(off_path, s_p, np.where(at_end, path.length, s_A + t * np.sqrt(a)))
+    return LookaheadPoint(np.stack([tx, ty], axis=-1), _scalar(s_p), _scalar(s_t), _scalar(at_end))
 
 
-def pure_pursuit_curvature(pose, target, *, min_distance: float = 1e-3):
+def pure_pursuit_curvature(pose, target, *, min_distance: float = MIN_DISTANCE):
     """Curvature of the arc from ``pose`` through ``target``: the pure pursuit law.
 
     The arc leaves the robot tangent to its heading. With the target at
@@ -644,8 +406,7 @@ def bicycle_yaw_rate(v, delta, wheelbase: float):
     return omega
 
 
-def saturate_wheel_speeds(v, omega, wheel_radius: float, wheel_base: float,
-                          max_wheel_speed: float):
+def saturate_wheel_speeds(v, omega, wheel_radius: float, wheel_base: float, max_wheel_speed: float):
     """Scale ``v`` and ``omega`` together so neither wheel exceeds ``max_wheel_speed``.
 
     The wheel speeds come from :func:`lfteach.kinematics.body_to_wheel`. If the
@@ -678,16 +439,6 @@ def saturate_wheel_speeds(v, omega, wheel_radius: float, wheel_base: float,
     >>> round(v, 4), round(w / v, 4), max(body_to_wheel(v, w, 0.05, 0.3))
     (0.8571, 5.0, 30.0)
     """
-    if type(v) is float and type(omega) is float:      # one command: plain floats, same rule
-        if not math.isfinite(v):
-            raise ValueError(f"v must be finite, got {v!r}")
-        if not math.isfinite(omega):
-            raise ValueError(f"omega must be finite, got {omega!r}")
-        wmax = check_positive("max_wheel_speed", max_wheel_speed)
-        wl, wr = body_to_wheel(v, omega, wheel_radius, wheel_base)
-        fastest = max(abs(wl), abs(wr))
-        scale = wmax / fastest if fastest > wmax else 1.0
-        return v * scale, omega * scale
     vv = np.asarray(v, dtype=float)
     ww = np.asarray(omega, dtype=float)
     if not np.isfinite(vv).all():
@@ -697,17 +448,26 @@ def saturate_wheel_speeds(v, omega, wheel_radius: float, wheel_base: float,
     wmax = check_positive("max_wheel_speed", max_wheel_speed)
     wl, wr = body_to_wheel(vv, ww, wheel_radius, wheel_base)
     fastest = np.maximum(np.abs(wl), np.abs(wr))
-    scale = np.where(fastest > wmax, wmax / np.where(fastest > wmax, fastest, 1.0), 1.0)
+    scale = wmax / np.maximum(fastest, wmax)  # 1 where no wheel is too fast
     v_out, w_out = vv * scale, ww * scale
     if v_out.ndim == 0 and w_out.ndim == 0:
         return float(v_out), float(w_out)
     return v_out, w_out
 
 
-def pure_pursuit_step(path: Path, pose, progress: float, *, lookahead: float, speed: float,
-                      wheel_radius: float, wheel_base: float, max_wheel_speed: float,
-                      goal_tolerance: float = 0.1,
-                      search_window: float | None = None) -> PurePursuitCommand:
+def pure_pursuit_step(
+    path: Path,
+    pose,
+    progress: float,
+    *,
+    lookahead: float,
+    speed: float,
+    wheel_radius: float,
+    wheel_base: float,
+    max_wheel_speed: float,
+    goal_tolerance: float = 0.1,
+    search_window: float | None = None,
+) -> PurePursuitCommand:
     """One pure pursuit control step: body velocity command to follow ``path``.
 
     1. :func:`find_lookahead` gives the new progress and the target;
@@ -740,7 +500,8 @@ def pure_pursuit_step(path: Path, pose, progress: float, *, lookahead: float, sp
         Poses ``(B, 3)`` with progresses ``(B,)`` run ``B`` robots on the same
         path at once (a Monte Carlo batch): every field of the command is then
         an array with the batch axis first, and row ``i`` equals the step of
-        robot ``i`` alone (tested).
+        robot ``i`` alone (tested). More leading axes work alike: poses
+        ``(..., 3)`` with progresses ``(...)``.
     progress : float or array_like, shape (B,)
         Progress from the previous step (m), >= 0; 0 at the start. An array
         of one progress per robot selects the batch.
@@ -776,92 +537,33 @@ def pure_pursuit_step(path: Path, pose, progress: float, *, lookahead: float, sp
     >>> cmds.kappa.round(4)                       # a batch: one robot left of the path, one right
     array([-0.5,  0.5])
     """
-    if not isinstance(progress, float | int) and np.ndim(progress) == 1:
-        return _pure_pursuit_batch(path, pose, progress, lookahead, speed, wheel_radius, wheel_base,
-                                   max_wheel_speed, goal_tolerance, search_window)
-    path = _check_path(path)
-    px, py, th = _floats("pose", pose, 3)
-    L = _positive("lookahead", lookahead)
-    v_cruise = _nonnegative("speed", speed)
-    r = _positive("wheel_radius", wheel_radius)
-    b = _positive("wheel_base", wheel_base)
-    wmax = _positive("max_wheel_speed", max_wheel_speed)
-    tol = _positive("goal_tolerance", goal_tolerance)
-    s0 = min(_nonnegative("progress", progress), path.length)
-    window = 3.0 * L if search_window is None else _positive("search_window", search_window)
-
-    # One robot, so everything below is on Python floats: the same formulas as
-    # find_lookahead, pure_pursuit_curvature and saturate_wheel_speeds (tested equal).
-    tx, ty, s_p, _, at_end = _lookahead(path, px, py, L, s0, window)
-    c, s = math.cos(th), math.sin(th)
-    dx, dy = tx - px, ty - py
-    x_r, y_r = c * dx + s * dy, -s * dx + c * dy  # target in the robot's frame
-    d = math.hypot(x_r, y_r)
-    if x_r < 0.0 and d >= 1e-3:
-        # Target behind: the arc through it widens as it moves straight behind
-        # (kappa -> 0, the robot would drive away). Turn as for alpha = +/-90 deg
-        # instead, the tightest pure pursuit arc at this distance; left on a tie.
-        kappa = -2.0 / d if y_r < 0.0 else 2.0 / d
-    else:
-        d2 = x_r**2 + y_r**2
-        kappa = 0.0 if d2 < 1e-3 * 1e-3 else 2.0 * y_r / d2  # Eq. (26), erratum 3
-    xs, ys = _path_table(path)[:2]
-    d_end = math.hypot(xs[-1] - px, ys[-1] - py)
-    done = at_end and d_end <= tol
-    if done:
-        v = omega = 0.0
-    else:
-        v = v_cruise * min(1.0, d_end / L) if at_end else v_cruise
-        omega = v * kappa
-        # saturate_wheel_speeds: scale v and omega together if a wheel is too fast
-        half_track = omega * b / 2.0
-        fastest = max(abs((v - half_track) / r), abs((v + half_track) / r))
-        if fastest > wmax:
-            scale = wmax / fastest
-            v, omega = v * scale, omega * scale
-    return PurePursuitCommand(v, omega, kappa, np.array([tx, ty]), s_p, at_end, done)
-
-
-def _pure_pursuit_batch(path, pose, progress, lookahead, speed, wheel_radius, wheel_base,
-                        max_wheel_speed, goal_tolerance, search_window) -> PurePursuitCommand:
-    """:func:`pure_pursuit_step` for poses (B, 3): the same formulas, as arrays."""
     path = _check_path(path)
     x = check_vector("pose", pose, 3)
-    B = x.shape[0]
-    prog = np.asarray(progress, dtype=float)
-    if x.ndim != 2 or prog.shape != (B,):
+    prog = _check_progress(progress)
+    if prog.ndim == 0 and x.shape != (3,):
+        raise ValueError(f"pose must have shape (3,), got {x.shape}")
+    if x.shape != (*prog.shape, 3):
         raise ValueError(f"pose must have shape (B, 3) with progress (B,), got {x.shape} and {prog.shape}")
-    if not (np.isfinite(prog).all() and (prog >= 0.0).all()):
-        raise ValueError(f"progress must be finite and >= 0, got {prog.tolist()!r}")
     L = check_positive("lookahead", lookahead)
     v_cruise = check_nonnegative("speed", speed)
-    r = check_positive("wheel_radius", wheel_radius)
-    b = check_positive("wheel_base", wheel_base)
-    wmax = check_positive("max_wheel_speed", max_wheel_speed)
     tol = check_positive("goal_tolerance", goal_tolerance)
-    window = 3.0 * L if search_window is None else check_positive("search_window", search_window)
-    s0 = np.minimum(np.broadcast_to(prog, (B,)), path.length)
-    px, py, th = (np.ascontiguousarray(x[:, i]) for i in range(3))  # rows of a (B, 3): strided views
-    tx, ty, s_p, _, at_end = _lookahead_batch(path, px, py, L, s0, window)
-    c, s = np.cos(th), np.sin(th)
-    dx, dy = tx - px, ty - py
-    x_r, y_r = c * dx + s * dy, -s * dx + c * dy
+    # (wheel_radius, wheel_base and max_wheel_speed: checked by saturate_wheel_speeds)
+
+    la = find_lookahead(path, x[..., :2], L, prog, search_window)
+    target, at_end = la.target, np.asarray(la.at_end)
+    # the arc through the target (Eq. 26, erratum 3); a target behind: the arc at alpha = +/-90 deg
+    x_r, y_r = _to_robot_frame(x, target)
     d = np.hypot(x_r, y_r)
-    behind = (x_r < 0.0) & (d >= 1e-3)
-    d2 = x_r**2 + y_r**2
-    near = d2 < 1e-3 * 1e-3
-    with np.errstate(divide="ignore", invalid="ignore"):  # the rows where d is 0 are replaced
-        ahead = np.where(near, 0.0, 2.0 * y_r / np.where(near, 1.0, d2))  # Eq. (26), erratum 3
-        kappa = np.where(behind, np.where(y_r < 0.0, -2.0 / d, 2.0 / d), ahead)
-    xs, ys = _path_table(path)[:2]
-    d_end = np.hypot(xs[-1] - px, ys[-1] - py)
+    behind = (x_r < 0.0) & (d >= MIN_DISTANCE)
+    turn_round = np.where(y_r < 0.0, -2.0, 2.0) / np.where(behind, d, 1.0)  # left on a tie
+    kappa = np.where(behind, turn_round, pure_pursuit_curvature(x, target))
+    # the final approach: glide in, stop within goal_tolerance of the end
+    end = path.points[-1]
+    d_end = np.hypot(end[0] - x[..., 0], end[1] - x[..., 1])
     done = at_end & (d_end <= tol)
     v = np.where(at_end, v_cruise * np.minimum(1.0, d_end / L), v_cruise)
-    omega = v * kappa
-    half_track = omega * b / 2.0
-    fastest = np.maximum(np.abs((v - half_track) / r), np.abs((v + half_track) / r))
-    scale = np.where(fastest > wmax, wmax / np.where(fastest > wmax, fastest, 1.0), 1.0)
-    fast = fastest > wmax
-    v = np.where(done, 0.0, np.where(fast, v * scale, v))
-    omega = np.where(done, 0.0, np.where(fast, omega * scale, omega))
-    return PurePursuitCommand(v, omega, kappa, np.stack([tx, ty], axis=-1), s_p, at_end, done)
+    v, omega = saturate_wheel_speeds(v, v * kappa, wheel_radius, wheel_base, max_wheel_speed)
+    v, omega = np.where(done, 0.0, v), np.where(done, 0.0, omega)
+    return PurePursuitCommand(
+        _scalar(v), _scalar(omega), _scalar(kappa), target, la.progress, la.at_end, _scalar(done)
+    )

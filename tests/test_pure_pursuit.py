@@ -421,32 +421,54 @@ def test_step_accepts_a_csv_style_path_with_a_single_segment():
     assert cmd.at_end and math.isclose(cmd.v, 3.0 / 5.0)
 
 
-# ------------------------------------------- the float fast path equals the array path
+# ------------------------------------------- the search equals one written with Path's own methods
+
+
+def reference_lookahead(path, position, lookahead, progress=0.0, search_window=None):
+    """find_lookahead written with the public Path API for one robot: Path.project on the window,
+    Path.point_at, and the distance to every vertex ahead."""
+    P = np.asarray(position, dtype=float)
+    L = lookahead
+    s0 = min(progress, path.length)
+    window = 3.0 * L if search_window is None else search_window
+    s_p = path.project(P, s0, s0 + window)
+    q = path.point_at(s_p)
+    pts, cum = path.points, path.cumulative_length
+    k0 = int(np.searchsorted(cum, s_p, side="right"))  # first vertex strictly after the projection
+    if float(np.hypot(*(q - P))) >= L:
+        return q, s_p, s_p, False
+    outside = np.flatnonzero(np.hypot(pts[k0:, 0] - P[0], pts[k0:, 1] - P[1]) >= L)
+    if outside.size == 0:
+        return pts[-1].copy(), s_p, path.length, True
+    k = k0 + int(outside[0])
+    A, s_A = (q, s_p) if k == k0 else (pts[k - 1], float(cum[k - 1]))
+    D = pts[k] - A
+    a, b, c = float(D @ D), 2.0 * float(D @ (A - P)), float((A - P) @ (A - P)) - L * L
+    t = min(max((-b + math.sqrt(b * b - 4.0 * a * c)) / (2.0 * a), 0.0), 1.0)
+    return A + t * D, s_p, s_A + t * math.sqrt(a), False
 
 
 def reference_step(path, pose, progress, *, lookahead, speed, wheel_radius, wheel_base,
                    max_wheel_speed, goal_tolerance=0.1, search_window=None):
-    """pure_pursuit_step composed from the numpy functions, as it was written before the fast path."""
-    from lfteach.pure_pursuit import _find_lookahead_vectorised
-
+    """pure_pursuit_step composed for one robot from reference_lookahead and the public functions."""
     x = np.asarray(pose, dtype=float)
-    la = _find_lookahead_vectorised(path, x[:2], lookahead, progress, search_window)
+    target, prog, _, at_end = reference_lookahead(path, x[:2], lookahead, progress, search_window)
     c, s = np.cos(x[2]), np.sin(x[2])
-    dx, dy = la.target - x[:2]
+    dx, dy = target - x[:2]
     x_r, y_r = c * dx + s * dy, -s * dx + c * dy
     d = math.hypot(x_r, y_r)
     if x_r < 0.0 and d >= 1e-3:
         kappa = -2.0 / d if y_r < 0.0 else 2.0 / d
     else:
-        kappa = pure_pursuit_curvature(x, la.target)
+        kappa = pure_pursuit_curvature(x, target)
     d_end = float(np.hypot(*(path.points[-1] - x[:2])))
-    done = la.at_end and d_end <= goal_tolerance
+    done = at_end and d_end <= goal_tolerance
     if done:
         v = omega = 0.0
     else:
-        v = speed * min(1.0, d_end / lookahead) if la.at_end else speed
+        v = speed * min(1.0, d_end / lookahead) if at_end else speed
         v, omega = saturate_wheel_speeds(v, v * kappa, wheel_radius, wheel_base, max_wheel_speed)
-    return v, omega, kappa, la.target, la.progress, la.at_end, done
+    return v, omega, kappa, target, prog, at_end, done
 
 
 def random_situations(rng, path, n):
@@ -470,24 +492,50 @@ PATHS = {
 
 
 @pytest.mark.parametrize("name", PATHS)
-def test_find_lookahead_loop_equals_the_vectorised_search(name):
-    from lfteach.pure_pursuit import _find_lookahead_vectorised
-
+def test_find_lookahead_equals_the_search_with_path_project(name):
     path = PATHS[name]
     rng = np.random.default_rng(len(name))
     xy, progress = random_situations(rng, path, 300)
     branches = set()
     for P, s0, L in zip(xy, progress, rng.uniform(0.3, 5.0, len(xy)), strict=True):
         window = None if rng.random() < 0.5 else float(rng.uniform(0.5, 10.0))
-        fast = find_lookahead(path, P, L, s0, window)
-        ref = _find_lookahead_vectorised(path, P, L, s0, window)
-        assert fast.at_end == ref.at_end
-        assert fast.progress == pytest.approx(ref.progress, abs=1e-12)
-        assert fast.target_progress == pytest.approx(ref.target_progress, abs=1e-9)
-        np.testing.assert_allclose(fast.target, ref.target, rtol=0, atol=1e-9)
-        assert type(fast.progress) is float and type(fast.target_progress) is float
-        branches.add("end" if fast.at_end else ("off" if fast.progress == fast.target_progress else "arc"))
+        la = find_lookahead(path, P, L, s0, window)
+        target, prog, target_prog, at_end = reference_lookahead(path, P, L, s0, window)
+        assert la.at_end == at_end
+        assert la.progress == pytest.approx(prog, abs=1e-12)
+        assert la.target_progress == pytest.approx(target_prog, abs=1e-9)
+        np.testing.assert_allclose(la.target, target, rtol=0, atol=1e-9)
+        assert type(la.progress) is float and type(la.target_progress) is float
+        assert type(la.at_end) is bool and la.target.shape == (2,)
+        branches.add("end" if la.at_end else ("off" if la.progress == la.target_progress else "arc"))
     assert branches == {"end", "off", "arc"}  # every branch of the search was compared
+
+
+@pytest.mark.parametrize("name", PATHS)
+def test_find_lookahead_broadcasts_row_by_row(name):
+    # positions (B, 2) with one progress per row, and (4, 5, 2) with one progress for all:
+    # each row is the call on that row alone
+    path = PATHS[name]
+    rng = np.random.default_rng(7 + len(name))
+    xy, progress = random_situations(rng, path, 120)
+    L, window = float(rng.uniform(0.5, 4.0)), float(rng.uniform(1.0, 8.0))
+    batch = find_lookahead(path, xy, L, progress, window)
+    assert batch.target.shape == (120, 2) and batch.progress.shape == batch.at_end.shape == (120,)
+    for i in range(120):
+        one = find_lookahead(path, xy[i], L, float(progress[i]), window)
+        np.testing.assert_allclose(batch.target[i], one.target, rtol=0, atol=1e-12)
+        assert batch.progress[i] == pytest.approx(one.progress, abs=1e-12)
+        assert batch.target_progress[i] == pytest.approx(one.target_progress, abs=1e-12)
+        assert batch.at_end[i] == one.at_end
+    grid = find_lookahead(path, xy[:20].reshape(4, 5, 2), L, 3.0)
+    assert grid.target.shape == (4, 5, 2) and grid.progress.shape == (4, 5)
+    one = find_lookahead(path, xy[13], L, 3.0)
+    np.testing.assert_allclose(grid.target[2, 3], one.target, rtol=0, atol=1e-12)
+    assert (grid.progress[2, 3], grid.at_end[2, 3]) == (pytest.approx(one.progress, abs=1e-12), one.at_end)
+    with pytest.raises(ValueError, match=r"^progress"):
+        find_lookahead(path, xy[:3], L, np.array([0.0, -1.0, 0.0]))
+    with pytest.raises(ValueError, match=r"^position"):
+        find_lookahead(path, xy[:3], L, np.zeros(4))
 
 
 @pytest.mark.parametrize("name", PATHS)
@@ -504,6 +552,7 @@ def test_pure_pursuit_step_equals_the_array_composition(name):
         pose = np.array([*P, th])
         cmd = pure_pursuit_step(path, pose, s0, **kw)
         v, omega, kappa, target, prog, at_end, done = reference_step(path, pose, s0, **kw)
+        assert type(cmd.at_end) is bool and type(cmd.done) is bool
         assert (cmd.at_end, cmd.done) == (at_end, done)
         np.testing.assert_allclose([cmd.v, cmd.omega, cmd.kappa, cmd.progress], [v, omega, kappa, prog],
                                    rtol=1e-12, atol=1e-12)
@@ -517,21 +566,9 @@ def test_pure_pursuit_step_equals_the_array_composition(name):
 
 
 @pytest.mark.parametrize("make", [figure_eight, lane_change, straight])
-def test_batch_step_equals_one_step_per_robot(make, monkeypatch):
+def test_batch_step_equals_one_step_per_robot(make):
     # poses near the path, far off it, facing backwards, near the end; progress anywhere
     path = make()
-    # the batch searches the first segments of each window, then the whole window only for the
-    # robots whose answer might lie further on: count both, so both are held to the loop
-    import lfteach.pure_pursuit as pp
-
-    searched = {"band": 0, "whole": 0}
-    project = pp._project_batch
-
-    def counting(path_, i0, width, *args):
-        searched["band" if width == pp._BAND else "whole"] += len(i0)
-        return project(path_, i0, width, *args)
-
-    monkeypatch.setattr(pp, "_project_batch", counting)
     rng = np.random.default_rng(21)
     B = 300
     s = rng.uniform(0.0, path.length, B)
@@ -559,10 +596,6 @@ def test_batch_step_equals_one_step_per_robot(make, monkeypatch):
         seen.add(("saturated", abs(one.v) < 1.4 and not one.at_end))
     # every branch met at least once
     assert {("at_end", True), ("done", True), ("behind", True), ("saturated", True)} <= seen
-    if make is straight:   # a handful of segments: every window fits in the first search
-        assert searched == {"band": 0, "whole": B}
-    else:
-        assert searched["band"] == B and 0 < searched["whole"] < B, searched
 
 
 def test_batch_step_refuses_bad_input_by_name():
