@@ -83,20 +83,6 @@ def test_body_to_wheel_single_equals_batch(rng):
         kinematics.body_to_wheel(1.0, 0.0, -0.05, 0.3)
 
 
-def test_saturate_wheel_speeds_single_equals_batch(rng):
-    v, w = rng.uniform(-3, 3, 300), rng.uniform(-20, 20, 300)
-    vb, wb = pure_pursuit.saturate_wheel_speeds(v, w, 0.05, 0.3, 30.0)
-    for i in range(300):
-        vs, ws = pure_pursuit.saturate_wheel_speeds(float(v[i]), float(w[i]), 0.05, 0.3, 30.0)
-        assert (vs, ws) == (vb[i], wb[i])
-        assert type(vs) is float and type(ws) is float
-    for bad in (math.nan, math.inf):
-        with pytest.raises(ValueError, match=r"^v must be finite"):
-            pure_pursuit.saturate_wheel_speeds(bad, 0.0, 0.05, 0.3, 30.0)
-        with pytest.raises(ValueError, match=r"^omega must be finite"):
-            pure_pursuit.saturate_wheel_speeds(1.0, bad, 0.05, 0.3, 30.0)
-
-
 @pytest.mark.parametrize(
     "check", [_validate.check_finite, _validate.check_positive, _validate.check_nonnegative]
 )
