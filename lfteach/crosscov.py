@@ -52,18 +52,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from lfteach.ekf import _inv3
-
 __all__ = ["limit_cross", "predict_cross", "update_cross"]
 
 #: The largest share of the predecessor's position covariance that the follower's error may explain.
 CROSS_LIMIT = 0.99
-
-
-def _mT(A: np.ndarray) -> np.ndarray:
-    # contiguous for a batch: numpy's stacked matmul is twice as slow on a transposed view
-    A = np.swapaxes(A, -1, -2)
-    return A if A.ndim == 2 else np.ascontiguousarray(A)
 
 
 def predict_cross(F, cross: Sequence, transitions: Sequence) -> list:
@@ -101,9 +93,9 @@ def predict_cross(F, cross: Sequence, transitions: Sequence) -> list:
             T = np.zeros(np.broadcast_shapes(F.shape, np.shape(S)))
         else:
             M, N = tr
-            T = F @ np.asarray(S, dtype=float) @ _mT(np.asarray(M, dtype=float))
+            T = F @ np.asarray(S, dtype=float) @ np.asarray(M, dtype=float).mT
             if N is not None and prev is not None:
-                T = T + prev @ _mT(np.asarray(N, dtype=float))
+                T = T + prev @ np.asarray(N, dtype=float).mT
         out.append(T)
         prev = T
     return out
@@ -147,7 +139,7 @@ def update_cross(A, KJ, T: Sequence, predecessor_cross: Sequence, predecessor_P)
             for Tj, Xj in zip(T, X, strict=True)]
 
 
-def limit_cross(C, P, P_pred) -> np.ndarray:
+def limit_cross(C, P, P_predecessor) -> np.ndarray:
     """``C`` scaled down, where needed, so the follower's error explains at most ``CROSS_LIMIT`` of the
     predecessor's position error.
 
@@ -155,30 +147,30 @@ def limit_cross(C, P, P_pred) -> np.ndarray:
     ----------
     C : array_like, shape (..., n, n)
         ``E[e_k e_{k-1}^T]``.
-    P, P_pred : array_like, shape (..., n, n)
+    P, P_predecessor : array_like, shape (..., n, n)
         The follower's and the predecessor's covariances.
 
     Returns
     -------
     ndarray, shape (..., n, n)
         ``g C`` with ``g = min(1, sqrt(CROSS_LIMIT / lambda))``, ``lambda`` the largest generalised
-        eigenvalue of ``(C^T P^-1 C)[:2, :2]`` against ``P_pred[:2, :2]``.
+        eigenvalue of ``(C^T P^-1 C)[:2, :2]`` against ``P_predecessor[:2, :2]``.
 
     Examples
     --------
-    >>> C = np.eye(3) * 0.2                   # claims more than P = P_pred = 0.1 I allows
+    >>> C = np.eye(3) * 0.2                   # claims more than P = P_predecessor = 0.1 I allows
     >>> float(limit_cross(C, np.eye(3) * 0.1, np.eye(3) * 0.1)[0, 0]) < 0.1
     True
     """
     C = np.asarray(C, dtype=float)
     P = np.asarray(P, dtype=float)
-    L = np.asarray(P_pred, dtype=float)[..., :2, :2]
+    L = np.asarray(P_predecessor, dtype=float)[..., :2, :2]
     with np.errstate(invalid="ignore", divide="ignore"):
         try:
-            Pinv_C = _inv3(P) @ C if P.ndim > 2 and P.shape[-1] == 3 else np.linalg.solve(P, C)
+            Pinv_C = np.linalg.solve(P, C)
         except np.linalg.LinAlgError:
             return C
-        Y = (_mT(C) @ Pinv_C)[..., :2, :2]
+        Y = (C.mT @ Pinv_C)[..., :2, :2]
         a = L[..., 0, 0] * L[..., 1, 1] - L[..., 0, 1] * L[..., 0, 1]
         b = Y[..., 0, 0] * L[..., 1, 1] + Y[..., 1, 1] * L[..., 0, 0] - 2.0 * Y[..., 0, 1] * L[..., 0, 1]
         c = Y[..., 0, 0] * Y[..., 1, 1] - Y[..., 0, 1] * Y[..., 0, 1]
