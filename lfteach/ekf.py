@@ -31,20 +31,17 @@ Robustness, so NaN or inf never reaches the state:
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
-from types import MappingProxyType
+from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
 import numpy as np
 
-from lfteach._validate import check_covariance, check_probability
+from lfteach._validate import check_probability
 from lfteach.angles import wrap_angle
 
 __all__ = [
     "Belief",
     "ConsiderResult",
-    "EKFConfig",
     "SingularInnovationError",
     "UpdateResult",
     "chi2_gate_threshold",
@@ -54,6 +51,7 @@ __all__ = [
     "predict",
     "update",
 ]
+
 
 
 class Belief(NamedTuple):
@@ -121,136 +119,34 @@ class ConsiderResult(NamedTuple):
     A: np.ndarray
 
 
-def _read_only(a: np.ndarray) -> np.ndarray:
-    a = np.array(a, dtype=float)
-    a.flags.writeable = False
-    return a
+class SingularInnovationError(ValueError):
+    """The innovation covariance ``S = H P H^T + R`` (Eq. 10) cannot be inverted in floating point.
 
-
-@dataclass(frozen=True, eq=False)
-class EKFConfig:
-    """The numbers that define one robot's filter, checked once when it is built.
-
-    Attributes
-    ----------
-    P0 : array_like, shape (n, n)
-        Initial covariance: finite, symmetric, positive definite.
-    Q : array_like, shape (n, n)
-        Process noise per step (on top of any input noise): finite, symmetric,
-        positive semi-definite.
-    R : mapping of str to array_like (m, m)
-        Measurement noise per sensor name (``"gps"``, ``"camera"``, ...): each
-        finite, symmetric, positive definite.
-    gate_probability : float, optional
-        Chi-square gate for updates, in (0, 1), or None for no gate.
-
-    Examples
-    --------
-    >>> cfg = EKFConfig(P0=np.eye(3), Q=np.diag([1e-4, 1e-4, 1e-5]), R={"gps": np.eye(2) * 0.25})
-    >>> cfg.n, sorted(cfg.R)
-    (3, ['gps'])
-    >>> EKFConfig(P0=-np.eye(3), Q=np.zeros((3, 3)))
-    Traceback (most recent call last):
-    ...
-    ValueError: P0 must be positive definite (smallest eigenvalue -1)
+    With a positive definite ``R`` this only happens under extreme tuning (``H P
+    H^T`` so large that ``R`` is lost in its round-off). A ``ValueError``, so code
+    that catches that keeps working; the simulation catches this class to skip
+    such a reading instead of ending the run.
     """
 
-    P0: np.ndarray
-    Q: np.ndarray
-    R: Mapping[str, np.ndarray] = field(default_factory=dict)
-    gate_probability: float | None = None
 
-    def __post_init__(self):
-        P0 = _read_only(check_covariance("P0", self.P0))
-        n = P0.shape[-1]
-        Q = _read_only(check_covariance("Q", self.Q, n, positive_definite=False))
-        if not isinstance(self.R, Mapping):
-            raise ValueError(f"R must map sensor names to matrices, got {type(self.R).__name__}")
-        R = {str(k): _read_only(check_covariance(f"R[{k!r}]", v)) for k, v in self.R.items()}
-        if self.gate_probability is not None:
-            p = check_probability("gate_probability", self.gate_probability)
-            if not 0.0 < p < 1.0:
-                raise ValueError(f"gate_probability must be in (0, 1), got {p!r}")
-            object.__setattr__(self, "gate_probability", p)
-        object.__setattr__(self, "P0", P0)
-        object.__setattr__(self, "Q", Q)
-        object.__setattr__(self, "R", MappingProxyType(R))
-
-    @property
-    def n(self) -> int:
-        """Size of the state."""
-        return int(self.P0.shape[-1])
+_SINGULAR_S = "update: S = H P H^T + R is singular; R must be positive definite"
 
 
-def _T(A: np.ndarray) -> np.ndarray:
-    return A.mT
+def _inverse(S: np.ndarray) -> np.ndarray:
+    """``S^-1`` for Eq. (11); :class:`SingularInnovationError` if ``S`` cannot be inverted."""
+    try:
+        return np.linalg.inv(S)
+    except np.linalg.LinAlgError:
+        raise SingularInnovationError(_SINGULAR_S) from None
 
 
-def _Tc(A: np.ndarray) -> np.ndarray:
-    """``A.mT`` as a right-hand operand of ``@``: a contiguous copy for a batch.
-
-    numpy's stacked matmul is about twice as slow on a transposed (strided)
-    operand as on a contiguous one; the copy costs less than the difference
-    and changes no number.
-    """
-    return A.mT if A.ndim == 2 else np.ascontiguousarray(A.mT)
-
-
-def _mv(A: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Matrix times vector for one ``(n, m) @ (m,)`` or a batch ``(..., n, m) @ (..., m)``."""
-    if v.ndim == 1 and A.ndim == 2:
-        return A @ v
-    return (A @ v[..., None])[..., 0]
-
-
-def _inv(S: np.ndarray) -> np.ndarray:
-    """Inverse of the innovation covariance; a single 2x2 (every sensor here) by its formula."""
-    if S.shape == (2, 2):
-        a, b, c, d = S.ravel().tolist()
-        det = a * d - b * c
-        if det == 0.0:
-            raise np.linalg.LinAlgError("singular matrix")
-        return np.array([[d, -b], [-c, a]]) / det
-    if S.shape[-2:] == (2, 2):  # a batch of 2x2: the same formula on arrays (LAPACK's loop is slower)
-        a, b, c, d = S[..., 0, 0], S[..., 0, 1], S[..., 1, 0], S[..., 1, 1]
-        det = a * d - b * c
-        if (det == 0.0).any():
-            raise np.linalg.LinAlgError("singular matrix")
-        out = np.empty_like(S)
-        out[..., 0, 0] = d / det
-        out[..., 0, 1] = -b / det
-        out[..., 1, 0] = -c / det
-        out[..., 1, 1] = a / det
-        return out
-    return np.linalg.inv(S)
-
-
-_all_true = np.logical_and.reduce  # the C reduction, without ndarray.all's Python wrapper
-
-
-def _inv3(P: np.ndarray) -> np.ndarray:
-    """Inverse of a stack ``(..., 3, 3)`` of symmetric matrices, by cofactors (LAPACK's loop over tiny
-    matrices is slower); ``LinAlgError`` if one is singular."""
-    p00, p01, p02 = P[..., 0, 0], P[..., 0, 1], P[..., 0, 2]
-    p11, p12, p22 = P[..., 1, 1], P[..., 1, 2], P[..., 2, 2]
-    a00, a01, a02 = p11 * p22 - p12 * p12, p02 * p12 - p01 * p22, p01 * p12 - p02 * p11
-    a11, a12, a22 = p00 * p22 - p02 * p02, p01 * p02 - p00 * p12, p00 * p11 - p01 * p01
-    det = p00 * a00 + p01 * a01 + p02 * a02
-    if not _all_true(det != 0.0, axis=None):
-        raise np.linalg.LinAlgError("singular matrix")
-    out = np.stack([a00, a01, a02, a01, a11, a12, a02, a12, a22], axis=-1) / det[..., None]
-    return out.reshape(P.shape)
+def _scalar(a):
+    """A 0-d result as a Python number (one filter's NIS prints ``2.5``, not ``np.float64(2.5)``)."""
+    return np.asarray(a).item() if np.ndim(a) == 0 else a
 
 
 def _all_finite(a: np.ndarray) -> bool:
-    return bool(_all_true(np.isfinite(a), axis=None))
-
-
-@functools.lru_cache(maxsize=16)
-def _eye(n: int) -> np.ndarray:
-    eye = np.eye(n)
-    eye.flags.writeable = False
-    return eye
+    return bool(np.isfinite(a).all())
 
 
 def predict(
@@ -312,8 +208,8 @@ def predict(
     F = F_jacobian(x, *args)
     x_new = f(x, *args)
     with np.errstate(invalid="ignore", over="ignore"):  # checked below, with a clear message
-        P_new = F @ P @ _Tc(F) + Q
-        P_new = 0.5 * (P_new + _T(P_new))
+        P_new = F @ P @ F.mT + Q  # (4)
+        P_new = 0.5 * (P_new + P_new.mT)
     # Checking the result is enough: a non-finite prior, input or Q shows up here.
     if not (_all_finite(x_new) and _all_finite(P_new)):
         if not (_all_finite(x) and _all_finite(P)):
@@ -360,10 +256,9 @@ def joseph_update(P, K, H, R) -> np.ndarray:
     """
     P = np.asarray(P, dtype=float)
     K = np.asarray(K, dtype=float)
-    I_KH = _eye(P.shape[-1]) - K @ np.asarray(H, dtype=float)
-    P_new = I_KH @ P @ _Tc(I_KH) + K @ np.asarray(R, dtype=float) @ _Tc(K)
-    P_new = 0.5 * (P_new + _T(P_new))
-    return P_new
+    I_KH = np.eye(P.shape[-1]) - K @ np.asarray(H, dtype=float)
+    P_new = I_KH @ P @ I_KH.mT + K @ np.asarray(R, dtype=float) @ K.mT  # (13), Joseph form
+    return 0.5 * (P_new + P_new.mT)
 
 
 @functools.lru_cache(maxsize=256)
@@ -466,96 +361,6 @@ def _check_update_inputs(x: np.ndarray, P: np.ndarray, R: np.ndarray) -> None:
         raise ValueError("update: R must be finite")
 
 
-class SingularInnovationError(ValueError):
-    """The innovation covariance ``S = H P H^T + R`` (Eq. 10) cannot be inverted in floating point.
-
-    With a positive definite ``R`` this only happens under extreme tuning (``H P
-    H^T`` so large that ``R`` is lost in its round-off). A ``ValueError``, so code
-    that catches that keeps working; the simulation catches this class to skip
-    such a reading instead of ending the run.
-    """
-
-
-_SINGULAR_S = "update: S = H P H^T + R is singular; R must be positive definite"
-
-
-def _entries(A: np.ndarray, rows: int, cols: int) -> list:
-    """A stack ``(..., rows, cols)`` as nested lists of its entries, each a contiguous ``(...)`` array.
-
-    One matrix for the whole batch (``A.ndim == 2``) gives Python floats, which
-    broadcast against the batch's entries in the arithmetic below.
-    """
-    if A.ndim == 2:
-        return A.tolist()
-    flat = A.reshape(-1, rows * cols).T.copy().reshape(rows * cols, *A.shape[:-2])
-    return [[flat[i * cols + j] for j in range(cols)] for i in range(rows)]
-
-
-def _stacked(entries: list, shape: tuple) -> np.ndarray:
-    """The inverse of :func:`_entries`: ``(*batch, *shape)`` from a flat list of ``(*batch)`` arrays."""
-    out = np.stack(entries)
-    return np.moveaxis(out.reshape(*shape, *out.shape[1:]), tuple(range(len(shape))),
-                       tuple(range(-len(shape), 0)))
-
-
-def _update_3x2(x, P, H, R, y, valid, angular_states):
-    """Eqs. (10)-(13) for a batch of 3-state filters and a 2-component measurement, entry by entry.
-
-    The same algebra as the general path of :func:`update`, the same Joseph form
-    (erratum 5) and the same treatment of a missing component (``valid``
-    False: its row of ``H`` and its innovation zeroed, unit variance), written
-    out on one ``(...)`` array per matrix entry. numpy's stacked ``@`` on
-    ``(B, 3, 3)`` runs a generic loop over tiny matrices; the ~250 element-wise
-    operations on contiguous rows here cost less. Tested equal to the general
-    path (to round-off) in ``tests/test_ekf.py``.
-    """
-    p, h, r = _entries(P, 3, 3), _entries(H, 2, 3), _entries(R, 2, 2)
-    y0, y1 = np.moveaxis(y, -1, 0)
-    if valid is None:
-        dof = np.full(x.shape[:-1], 2)
-    else:
-        v0, v1 = np.moveaxis(valid, -1, 0)
-        y0, y1 = np.where(v0, y0, 0.0), np.where(v1, y1, 0.0)
-        h = [[hj * v0 for hj in h[0]], [hj * v1 for hj in h[1]]]
-        both = v0 & v1
-        r = [[np.where(v0, r[0][0], 1.0), np.where(both, r[0][1], 0.0)],
-             [np.where(both, r[1][0], 0.0), np.where(v1, r[1][1], 1.0)]]
-        dof = v0.astype(np.int64) + v1
-    (h00, h01, h02), (h10, h11, h12) = h
-    # C = P H^T (3 x 2); S = H C + R (10)
-    c = [(pi[0] * h00 + pi[1] * h01 + pi[2] * h02, pi[0] * h10 + pi[1] * h11 + pi[2] * h12) for pi in p]
-    s00 = h00 * c[0][0] + h01 * c[1][0] + h02 * c[2][0] + r[0][0]
-    s01 = h00 * c[0][1] + h01 * c[1][1] + h02 * c[2][1] + r[0][1]
-    s10 = h10 * c[0][0] + h11 * c[1][0] + h12 * c[2][0] + r[1][0]
-    s11 = h10 * c[0][1] + h11 * c[1][1] + h12 * c[2][1] + r[1][1]
-    det = s00 * s11 - s01 * s10
-    if not _all_true(det != 0.0, axis=None):
-        raise SingularInnovationError(_SINGULAR_S)
-    i00, i01, i10, i11 = s11 / det, -s01 / det, -s10 / det, s00 / det
-    # K = C S^-1 (11); x = x + K y (12); NIS = y^T S^-1 y
-    k = [(ci[0] * i00 + ci[1] * i10, ci[0] * i01 + ci[1] * i11) for ci in c]
-    xs = np.moveaxis(x, -1, 0)
-    x_new = [xs[i] + k[i][0] * y0 + k[i][1] * y1 for i in range(3)]
-    for i in angular_states:
-        x_new[i] = wrap_angle(x_new[i])
-    nis = (y0 * i00 + y1 * i10) * y0 + (y0 * i01 + y1 * i11) * y1
-    # (13), Joseph form: A P A^T + K R K^T with A = I - K H
-    a = [[(1.0 if i == j else 0.0) - k[i][0] * h[0][j] - k[i][1] * h[1][j] for j in range(3)]
-         for i in range(3)]
-    ap = [[a[i][0] * p[0][j] + a[i][1] * p[1][j] + a[i][2] * p[2][j] for j in range(3)] for i in range(3)]
-    kr = [(ki[0] * r[0][0] + ki[1] * r[1][0], ki[0] * r[0][1] + ki[1] * r[1][1]) for ki in k]
-    upper = {}
-    for i in range(3):
-        for j in range(i, 3):
-            upper[i, j] = (ap[i][0] * a[j][0] + ap[i][1] * a[j][1] + ap[i][2] * a[j][2]
-                           + kr[i][0] * k[j][0] + kr[i][1] * k[j][1])
-    # every off-diagonal entry computed once and mirrored: exactly symmetric
-    batch = x.shape[:-1]
-    P_new = np.stack([upper[min(i, j), max(i, j)] for i in range(3) for j in range(3)], axis=-1)
-    return (np.stack(x_new, axis=-1), P_new.reshape(*batch, 3, 3), _stacked([y0, y1], (2,)),
-            _stacked([s00, s01, s10, s11], (2, 2)), _stacked([kk for ki in k for kk in ki], (3, 2)), nis, dof)
-
-
 def update(
     x,
     P,
@@ -643,38 +448,24 @@ def update(
         # on the result, below; no warning from inside numpy in the meantime.
         z_pred = np.asarray(h(x, *args), dtype=float)
         H = np.asarray(H_jacobian(x, *args), dtype=float)
+        # A dropped component: zero innovation, zero row of H, unit variance uncorrelated with the rest.
         valid = np.isfinite(z)
-        all_valid = bool(_all_true(valid, axis=None))
-        if not all_valid:
-            z = np.where(valid, z, z_pred)  # a dropped component gets a zero innovation
-        y = residual(z, z_pred) if residual is not None else z - z_pred
-        if m == 2 and x.ndim >= 2 and P.shape == (*x.shape, 3) and x.shape[-1] == 3:
-            x_new, P_new, y, S, K, nis, dof = _update_3x2(x, P, H, R, y, None if all_valid else valid,
-                                                          angular_states)
-            return _finish_update(x, P, R, x_new, P_new, y, S, K, nis, dof, gate_probability)
-        if not all_valid:
-            y = np.where(valid, y, 0.0)
-            H = H * valid[..., :, None]
-            keep = valid[..., :, None] & valid[..., None, :]
-            R = np.where(keep, R, 0.0) + np.where(~valid, 1.0, 0.0)[..., None] * np.eye(m)
-            dof = valid.sum(axis=-1)
-        else:
-            dof = m if z.ndim == 1 else np.full(z.shape[:-1], m)
+        z = np.where(valid, z, z_pred)
+        y = residual(z, z_pred) if residual is not None else z - z_pred  # (9)
+        y = np.where(valid, y, 0.0)
+        H = H * valid[..., :, None]
+        keep = valid[..., :, None] & valid[..., None, :]
+        R = np.where(keep, R, 0.0) + np.where(valid, 0.0, 1.0)[..., None] * np.eye(m)
+        dof = valid.sum(axis=-1)
 
-        PHt = P @ _Tc(H)
+        PHt = P @ H.mT
         S = H @ PHt + R  # (10)
-        try:
-            S_inv = _inv(S)
-        except np.linalg.LinAlgError:
-            raise SingularInnovationError(_SINGULAR_S) from None
+        S_inv = _inverse(S)
         K = PHt @ S_inv  # (11)
-        x_new = x + _mv(K, y)  # (12)
-        if y.ndim == 1:
-            nis = y @ S_inv @ y
-        else:
-            nis = (y[..., None, :] @ S_inv @ y[..., :, None])[..., 0, 0]
+        x_new = x + (K @ y[..., None])[..., 0]  # (12)
         for i in angular_states:
             x_new[..., i] = wrap_angle(x_new[..., i])
+        nis = (y[..., None, :] @ S_inv @ y[..., :, None])[..., 0, 0]
         P_new = joseph_update(P, K, H, R)  # (13), Joseph form
     return _finish_update(x, P, R, x_new, P_new, y, S, K, nis, dof, gate_probability)
 
@@ -769,19 +560,18 @@ def consider_update(
     J = np.asarray(J_jacobian(x, *args), dtype=float)
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
         try:
-            # C^T P^-1, (..., k, n)
-            G = _Tc(C) @ _inv3(P) if n == 3 and P.ndim > 2 else _T(np.linalg.solve(P, C))
+            G = np.linalg.solve(P, C).mT  # C^T P^-1 (P is symmetric), (..., k, n)
         except np.linalg.LinAlgError:
             raise ValueError("consider_update: P must be positive definite") from None
         H_eff = H + J @ G
-        R_eff = np.asarray(R, dtype=float) + J @ (P_c - G @ C) @ _Tc(J)
+        R_eff = np.asarray(R, dtype=float) + J @ (P_c - G @ C) @ J.mT
     u = update(x, P, z, h, lambda *_: H_eff, R_eff, args=args, residual=residual,
                gate_probability=gate_probability, angular_states=angular_states)
-    A = _eye(n) - u.K @ H
+    accepted = np.asarray(u.accepted)[..., None, None]
+    A = np.eye(n) - u.K @ H
     C_new = A @ C - u.K @ J @ P_c
-    acc = np.asarray(u.accepted)
-    A = np.where(acc[..., None, None], A, _eye(n))
-    C_new = np.where(acc[..., None, None], C_new, C)
+    A = np.where(accepted, A, np.eye(n))
+    C_new = np.where(accepted, C_new, C)
     return ConsiderResult(u, C_new, A)
 
 
@@ -790,18 +580,10 @@ def _finish_update(x, P, R, x_new, P_new, y, S, K, nis, dof, gate_probability) -
     accepted = (dof >= 1) & (nis < np.inf)  # an overflowed NIS (a 1e300 reading) is never fused
     if gate_probability is not None:
         accepted = accepted & (nis <= _gate_thresholds(gate_probability, dof))
-    if x.ndim == 1:
-        accepted = bool(accepted) and _all_finite(x_new) and _all_finite(P_new)
-        if not accepted:
-            _check_update_inputs(x, P, R)
-            x_new, P_new = x.copy(), P.copy()
-        return UpdateResult(x_new, P_new, y, S, K, float(nis), int(dof), accepted)
-    n = x.shape[-1]
-    finite = _all_true(np.isfinite(x_new), axis=-1) & _all_true(
-        np.isfinite(P_new.reshape(*P_new.shape[:-2], n * n)), axis=-1)
+    finite = np.isfinite(x_new).all(axis=-1) & np.isfinite(P_new).all(axis=(-2, -1))
     if not finite.all():
         _check_update_inputs(x, P, R)
     accepted = accepted & finite
     x_new = np.where(accepted[..., None], x_new, x)
     P_new = np.where(accepted[..., None, None], P_new, P)
-    return UpdateResult(x_new, P_new, y, S, K, nis, dof, accepted)
+    return UpdateResult(x_new, P_new, y, S, K, _scalar(nis), _scalar(dof), _scalar(accepted))

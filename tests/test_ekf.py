@@ -326,8 +326,8 @@ def test_predict_refuses_to_produce_nan():
 
 
 def test_camera_batch_equals_samples_one_at_a_time(rng):
-    """The batch path of a 3-state, 2-component update (written out entry by entry) gives each
-    row's own numbers: range and bearing with a per-row R, bearings across +-pi, missing
+    """A batch of 3-state, 2-component updates gives each row's own numbers: range and bearing
+    with a per-row R, bearings across +-pi, missing
     components, a gated outlier and a degenerate geometry, in a 2-D batch."""
     from lfteach.sensors import camera_jacobian, camera_model, camera_residual
 
@@ -364,10 +364,30 @@ def test_camera_batch_equals_samples_one_at_a_time(rng):
     np.testing.assert_array_equal(flat["x"][3], xs[3])
 
 
-@pytest.mark.parametrize("n", [3, 4])   # the 3-state lane and the general path
-def test_a_singular_S_raises_its_own_error_class_which_is_a_value_error(n):
-    x, P = np.zeros(n), np.diag([0.0, 0.0] + [1.0] * (n - 2))
+@pytest.mark.parametrize("n", [3, 4])
+@pytest.mark.parametrize("batch", [(), (5,)])   # one filter, and a batch with one singular S among them
+def test_a_singular_S_raises_its_own_error_class_which_is_a_value_error(n, batch):
+    P = np.diag([0.0, 0.0] + [1.0] * (n - 2))
+    if batch:
+        P = np.broadcast_to(np.eye(n), (*batch, n, n)).copy()
+        P[2, :2, :2] = 0.0
+    x, z = np.zeros((*batch, n)), np.full((*batch, 2), 0.1)
     H = np.eye(2, n)
     with pytest.raises(ekf.SingularInnovationError, match="singular") as info:
-        ekf.update(x, P, np.array([0.1, 0.2]), lambda s: s[:2], lambda s: H, np.zeros((2, 2)))
+        ekf.update(x, P, z, lambda s: s[..., :2], lambda s: np.broadcast_to(H, (*batch, 2, n)),
+                   np.zeros((2, 2)))
     assert isinstance(info.value, ValueError)
+
+
+def test_one_filter_gets_python_numbers_and_a_batch_gets_arrays(rng):
+    x, P = np.array([1.0, 2.0, 0.3]), random_spd(rng, 3)
+    for z in ([1.5, 2.5], [np.nan, 2.5], [np.nan, np.nan], [40.0, 2.0]):
+        r = ekf.update(x, P, z, gps_model, gps_jacobian, np.eye(2), gate_probability=0.99)
+        assert type(r.nis) is float and type(r.dof) is int and type(r.accepted) is bool
+        assert r.x.shape == (3,) and r.P.shape == (3, 3)
+    rb = ekf.update(np.stack([x, x]), np.stack([P, P]), [[1.5, 2.5], [np.nan, np.nan]], gps_model,
+                    gps_jacobian, np.eye(2))
+    assert rb.nis.shape == rb.dof.shape == rb.accepted.shape == (2,)
+    assert rb.accepted.tolist() == [True, False] and rb.dof.tolist() == [2, 0]
+    assert type(ekf.consider_update(x, P, np.zeros((3, 2)), [1.5, 2.5], gps_model, gps_jacobian,
+                                    lambda s: np.zeros((2, 2)), np.eye(2), np.eye(2)).update.nis) is float

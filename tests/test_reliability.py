@@ -137,15 +137,6 @@ def test_case13_predecessor_behind_stays_bounded(rng):
 @pytest.mark.parametrize(
     "build,field",
     [
-        (lambda: ekf.EKFConfig(P0=np.eye(2)[:1], Q=np.eye(3)), "P0 must be a square"),
-        (lambda: ekf.EKFConfig(P0=np.eye(3), Q=np.eye(2)), "Q must be 3x3"),
-        (lambda: ekf.EKFConfig(P0=[[1, 2, 0], [0, 1, 0], [0, 0, 1]], Q=np.eye(3)), "P0 must be symmetric"),
-        (lambda: ekf.EKFConfig(P0=np.diag([1, 1, 0]), Q=np.eye(3)), "P0 must be positive definite"),
-        (lambda: ekf.EKFConfig(P0=np.eye(3), Q=-np.eye(3)), "Q must be positive semi-definite"),
-        (lambda: ekf.EKFConfig(P0=np.eye(3), Q=np.full((3, 3), np.nan)), "Q must be finite"),
-        (lambda: ekf.EKFConfig(P0=np.eye(3), Q=np.eye(3), R={"gps": np.zeros((2, 2))}),
-         r"R\['gps'\] must be positive definite"),
-        (lambda: ekf.EKFConfig(P0=np.eye(3), Q=np.eye(3), gate_probability=1.0), "gate_probability"),
         (lambda: DifferentialDrive(wheel_radius=-0.05), "wheel_radius"),
         (lambda: DifferentialDrive(wheel_base=np.nan), "wheel_base"),
         (lambda: DifferentialDrive(max_wheel_speed=0), "max_wheel_speed"),
@@ -158,14 +149,6 @@ def test_case13_predecessor_behind_stays_bounded(rng):
 def test_case17_config_validation_names_the_field(build, field):
     with pytest.raises(ValueError, match=field):
         build()
-
-
-def test_config_arrays_are_read_only():
-    cfg = ekf.EKFConfig(P0=np.eye(3), Q=np.eye(3) * 1e-3, R={"gps": np.eye(2)})
-    with pytest.raises(ValueError):
-        cfg.P0[0, 0] = 5.0
-    with pytest.raises(TypeError):
-        cfg.R["camera"] = np.eye(2)
 
 
 # ----------------------------------------------------------------- cases 14-15 in the whole simulation
