@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from lfteach import _validate, kinematics, pure_pursuit, sensors
+from lfteach import _validate, kinematics, sensors
 
 EDGE = [
     0.0,
