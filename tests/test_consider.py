@@ -180,7 +180,7 @@ def test_the_float_kernel_equals_the_numpy_consider_update():
         assert k.update.nis == pytest.approx(ref.update.nis, rel=1e-9)
         if seed % 4 == 0:   # no correlation: the folded-noise camera kernel of erratum 6
             f = kernels.camera_update(tuple(x), kernels.cov_tuple(P), tuple(z), tuple(c), R_pair,
-                                      leader_P=(Pl[0, 0], Pl[0, 1], Pl[1, 1]),
+                                      predecessor_P=(Pl[0, 0], Pl[0, 1], Pl[1, 1]),
                                       gate=ekf.chi2_gate_threshold(0.999, 2))
             np.testing.assert_allclose(k.update.P, f.P, atol=1e-12)
 

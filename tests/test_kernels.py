@@ -357,13 +357,12 @@ def test_kernels_equal_filterpy_ekf_over_a_few_steps(rng):
 # ------------------------------------------------------- inputs and helpers
 
 
-def test_conversions_round_trip_and_check():
+def test_conversions_check_and_give_python_floats():
     P = np.array([[0.3, 0.1, 0.0], [0.1, 0.2, 0.01], [0.0, 0.01, 0.05]])
     t = kernels.cov_tuple(P)
     assert t == tuple(P.ravel()) and all(type(v) is float for v in t)
-    xa, Pa = kernels.to_arrays(kernels.pose_tuple([1.0, 2.0, 3.0]), t)
-    np.testing.assert_array_equal(xa, [1.0, 2.0, 3.0])
-    np.testing.assert_array_equal(Pa, P)
+    x = kernels.pose_tuple(np.array([1.0, 2.0, 3.0]))
+    assert x == (1.0, 2.0, 3.0) and all(type(v) is float for v in x)
     with pytest.raises(ValueError, match="P must be symmetric"):
         kernels.cov_tuple([[1.0, 0.5, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
     with pytest.raises(ValueError, match="P must be 3x3"):
@@ -372,8 +371,6 @@ def test_conversions_round_trip_and_check():
         kernels.pose_tuple([1.0, 2.0])
     with pytest.raises(ValueError, match="x must be finite"):
         kernels.pose_tuple([1.0, NAN, 0.0])
-    with pytest.raises(ValueError, match="P must hold 9"):
-        kernels.to_arrays((0.0, 0.0, 0.0), (1.0,) * 6)
 
 
 def test_numpy_inputs_give_python_floats_out():
@@ -430,10 +427,10 @@ ENC = functools.partial(kernels.encoder_predict, X, P1)  # (omega_l, omega_r, dt
         (lambda: kernels.camera_update(X, P1, (1.0, 0.1), (3.0, 3.0), (0.0, 0.1)), "R must be two"),
         (lambda: kernels.camera_update(X, P1, (1.0, 0.1), (3.0, 3.0), (0.1, 0.1, 0.1)), "R must be the pair"),
         (lambda: kernels.camera_update(X, P1, (1.0, 0.1), (3.0, 3.0), (0.1, 0.1), (1.0, 2.0, 1.0)),
-         "leader_P must be"),
+         "predecessor_P must be"),
         (lambda: kernels.camera_update(X, P1, (1.0, 0.1), (3.0, 3.0), (0.1, 0.1), (NAN, 0.0, 1.0)),
-         "leader_P must be"),
-        (lambda: kernels.camera_update(X, P1, (1.0, 0.1), (3.0,), (0.1, 0.1)), "leader_xy must hold 2"),
+         "predecessor_P must be"),
+        (lambda: kernels.camera_update(X, P1, (1.0, 0.1), (3.0,), (0.1, 0.1)), "predecessor_xy must hold 2"),
     ],
 )
 def test_bad_input_raises_a_value_error_naming_the_field(call, match):

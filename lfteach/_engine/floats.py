@@ -31,8 +31,7 @@ Data layout: a pose ``x`` is a tuple ``(x, y, theta)`` (m, m, rad); a covariance
 symmetric by contract and the kernels read only their upper triangle; every
 ``P`` a kernel returns is exactly symmetric (each off-diagonal entry is computed
 once and mirrored, which is what symmetrising does). :func:`pose_tuple` and
-:func:`cov_tuple` convert (and check) numpy arrays; :func:`to_arrays` converts
-back.
+:func:`cov_tuple` convert (and check) numpy arrays.
 
 The behaviour of :mod:`lfteach.ekf` is kept: a rejected update returns the
 prior *objects* unchanged with ``accepted`` False; a non-finite measurement
@@ -61,16 +60,21 @@ __all__ = [
     "KernelUpdate",
     "camera_consider_update",
     "camera_update",
+    "considered",
     "cov_tuple",
     "cross_limit",
     "cross_predict",
     "cross_update",
     "encoder_predict",
     "error_transition",
+    "gain_times_j",
+    "gps_joseph",
     "gps_update",
+    "joseph2",
     "mm3",
+    "mm3t",
+    "pht_and_s",
     "pose_tuple",
-    "to_arrays",
     "unicycle_predict",
     "update2",
 ]
@@ -83,10 +87,12 @@ _cos = math.cos
 _sin = math.sin
 _sqrt = math.sqrt
 _atan2 = math.atan2
-_add = operator.add  # for floats, and for the rows of lfteach.batchkernels
+_add = operator.add  # for floats, and for the rows of lfteach._engine.rows
 
 #: A predicted camera range below this (m) is no geometry: H holds 1/d and 1/d^2.
 MIN_CAMERA_RANGE = 1e-9
+#: Relative round-off allowed in the PSD test of a 2x2 covariance: ``pxy^2 <= pxx pyy (1 + PSD_SLACK)``.
+PSD_SLACK = 1e-9
 
 
 
@@ -175,43 +181,13 @@ def cov_tuple(P) -> tuple:
     return tuple((0.5 * (arr + arr.T)).ravel().tolist())
 
 
-def to_arrays(x, P) -> tuple[np.ndarray, np.ndarray]:
-    """Kernel tuples back to numpy: the pose ``(3,)`` and the covariance ``(3, 3)``.
-
-    Parameters
-    ----------
-    x : sequence of 3 floats
-        Pose ``(x, y, theta)``.
-    P : sequence of 9 floats
-        Row-major covariance.
-
-    Returns
-    -------
-    x : ndarray, shape (3,)
-    P : ndarray, shape (3, 3)
-
-    Examples
-    --------
-    >>> x, P = to_arrays((1.0, 2.0, 0.5), (1.0, 0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 3.0))
-    >>> x.shape, float(P[1, 1])
-    ((3,), 2.0)
-    """
-    xa = np.array(x, dtype=float)
-    Pa = np.array(P, dtype=float)
-    if xa.shape != (3,):
-        raise ValueError(f"x must hold 3 numbers, got shape {xa.shape}")
-    if Pa.shape != (9,):
-        raise ValueError(f"P must hold 9 numbers (row-major 3x3), got shape {Pa.shape}")
-    return xa, Pa.reshape(3, 3)
-
-
 # ------------------------------------------------------------------ diagnosis
 # Called only when something went wrong, to say which input is to blame.
 
 
 def _check_sizes(**named) -> None:
-    sizes = {"x": 3, "P": 9, "Q": 9, "Q0": 9, "y": 2, "z": 2, "H": 6, "R": 3, "leader_xy": 2,
-             "leader_P": 3, "C": 9}
+    sizes = {"x": 3, "P": 9, "Q": 9, "Q0": 9, "y": 2, "z": 2, "H": 6, "R": 3, "predecessor_xy": 2,
+             "predecessor_P": 3, "C": 9}
     for name, value in named.items():
         try:
             n = len(value)
@@ -453,10 +429,10 @@ def encoder_predict(x, P, omega_l: float, omega_r: float, dt: float, wheel_radiu
 # --------------------------------------------------------------------- update
 
 
-def _pht_and_s(p00, p01, p02, p11, p12, p22, h00, h01, h02, h10, h11, h12, r00, r01, r11):
+def pht_and_s(p00, p01, p02, p11, p12, p22, h00, h01, h02, h10, h11, h12, r00, r01, r11):
     """``P H^T`` column by column (``a = P H[0]^T``, ``b = P H[1]^T``) and Eq. (10), ``S = H P H^T + R``
     (its entries 00, 01, 11), multiplied out. Pure arithmetic: floats, or the rows of
-    :mod:`lfteach.batchkernels`."""
+    :mod:`lfteach._engine.rows`."""
     a0 = p00 * h00 + p01 * h01 + p02 * h02
     a1 = p01 * h00 + p11 * h01 + p12 * h02
     a2 = p02 * h00 + p12 * h01 + p22 * h02
@@ -469,11 +445,11 @@ def _pht_and_s(p00, p01, p02, p11, p12, p22, h00, h01, h02, h10, h11, h12, r00, 
     return a0, a1, a2, b0, b1, b2, S00, S01, S11
 
 
-def _joseph2(p00, p01, p02, p11, p12, p22, h00, h01, h02, h10, h11, h12, r00, r01, r11,
+def joseph2(p00, p01, p02, p11, p12, p22, h00, h01, h02, h10, h11, h12, r00, r01, r11,
              k00, k01, k10, k11, k20, k21):
     """Eq. (13) in Joseph form for a two-component update, multiplied out: the upper triangle of
     ``(I - K H) P (I - K H)^T + K R K^T`` (erratum 5). Pure arithmetic, so it serves the floats of
-    :func:`update2` and the rows of :func:`lfteach.batchkernels.update2` alike."""
+    :func:`update2` and the rows of :func:`lfteach._engine.rows.update2` alike."""
     # A = I - K H ...
     A00, A01, A02 = 1.0 - (k00 * h00 + k01 * h10), -(k00 * h01 + k01 * h11), -(k00 * h02 + k01 * h12)
     A10, A11, A12 = -(k10 * h00 + k11 * h10), 1.0 - (k10 * h01 + k11 * h11), -(k10 * h02 + k11 * h12)
@@ -576,7 +552,7 @@ def update2(x, P, y, H, R, gate: float = _INF) -> KernelUpdate:
         _check_R(R, r00, r01, r11)
         _check_gate("gate", gate)
         # P H^T and (10) S = H P H^T + R
-        a0, a1, a2, b0, b1, b2, S00, S01, S11 = _pht_and_s(p00, p01, p02, p11, p12, p22,
+        a0, a1, a2, b0, b1, b2, S00, S01, S11 = pht_and_s(p00, p01, p02, p11, p12, p22,
                                                            h00, h01, h02, h10, h11, h12, r00, r01, r11)
         det = S00 * S11 - S01 * S01
         if not det > 0.0:
@@ -597,7 +573,7 @@ def update2(x, P, y, H, R, gate: float = _INF) -> KernelUpdate:
         # (12)
         x_new = (px + k00 * y0 + k01 * y1, py + k10 * y0 + k11 * y1, wrap_angle(th + k20 * y0 + k21 * y1))
         # (13) Joseph form
-        n00, n01, n02, n11, n12, n22 = _joseph2(p00, p01, p02, p11, p12, p22, h00, h01, h02, h10, h11, h12,
+        n00, n01, n02, n11, n12, n22 = joseph2(p00, p01, p02, p11, p12, p22, h00, h01, h02, h10, h11, h12,
                                                 r00, r01, r11, k00, k01, k10, k11, k20, k21)
         if not _isfinite(x_new[0] + x_new[1] + x_new[2] + n00 + n01 + n02 + n11 + n12 + n22):
             if not all(map(_isfinite, (*x_new, n00, n01, n02, n11, n12, n22))):
@@ -639,10 +615,10 @@ def _update_axis(x, P, px, py, th, p00, p01, p02, p11, p12, p22, i: int, z_i: fl
     return KernelUpdate(x_new, (n00, n01, n02, n01, n11, n12, n02, n12, n22), nis, True, 1, K)
 
 
-def _gps_joseph(p00, p01, p02, p11, p12, p22, r00, r01, r11, k00, k01, k10, k11, k20, k21):
+def gps_joseph(p00, p01, p02, p11, p12, p22, r00, r01, r11, k00, k01, k10, k11, k20, k21):
     """Eq. (13) in Joseph form for a GPS fix, ``H = [[1, 0, 0], [0, 1, 0]]``: the upper triangle of
     ``(I - K H) P (I - K H)^T + K R K^T`` with ``H``'s zeros and ones multiplied out. Pure
-    arithmetic: floats, or the rows of :mod:`lfteach.batchkernels`."""
+    arithmetic: floats, or the rows of :mod:`lfteach._engine.rows`."""
     # A = I - K H = [[1-k00, -k01, 0], [-k10, 1-k11, 0], [-k20, -k21, 1]]
     A00, A11 = 1.0 - k00, 1.0 - k11
     # M = A P
@@ -750,7 +726,7 @@ def gps_update(x, P, z, R, gate: float = _INF, gate1: float = _INF) -> KernelUpd
         # (12)
         x_new = (px + k00 * y0 + k01 * y1, py + k10 * y0 + k11 * y1, wrap_angle(th + k20 * y0 + k21 * y1))
         # (13) Joseph form
-        n00, n01, n02, n11, n12, n22 = _gps_joseph(p00, p01, p02, p11, p12, p22, r00, r01, r11,
+        n00, n01, n02, n11, n12, n22 = gps_joseph(p00, p01, p02, p11, p12, p22, r00, r01, r11,
                                                    k00, k01, k10, k11, k20, k21)
         if not _isfinite(x_new[0] + x_new[1] + x_new[2] + n00 + n01 + n02 + n11 + n12 + n22):
             if not all(map(_isfinite, (*x_new, n00, n01, n02, n11, n12, n22))):
@@ -762,21 +738,21 @@ def gps_update(x, P, z, R, gate: float = _INF, gate1: float = _INF) -> KernelUpd
         raise
 
 
-def _camera_geometry(x, P, z, leader_xy, R):
+def _camera_geometry(x, P, z, predecessor_xy, R):
     """Eqs. (14)-(21) at the prior: the wrapped residual, H, and the geometry, or the rejection."""
     try:
         px, py, th = x
         z0, z1 = z
-        lx, ly = leader_xy
+        lx, ly = predecessor_xy
         sd2, sa2 = R
     except (TypeError, ValueError):
-        _check_sizes(x=x, z=z, leader_xy=leader_xy)
+        _check_sizes(x=x, z=z, predecessor_xy=predecessor_xy)
         raise ValueError(f"R must be the pair (sigma_d^2, sigma_alpha^2), got {R!r}") from None
     try:
         px, py, th = _f(px), _f(py), _f(th)
         z0, z1, lx, ly, sd2, sa2 = _f(z0), _f(z1), _f(lx), _f(ly), _f(sd2), _f(sa2)
     except (TypeError, ValueError):
-        _check_numbers(x=x, z=z, leader_xy=leader_xy, R=R)
+        _check_numbers(x=x, z=z, predecessor_xy=predecessor_xy, R=R)
         raise
     if not (0.0 < sd2 < _INF and 0.0 < sa2 < _INF):
         raise ValueError(f"R must be two finite variances > 0, got {R!r}")
@@ -795,7 +771,7 @@ def _camera_geometry(x, P, z, leader_xy, R):
     return y, H, dx, dy, d, q, sd2, sa2
 
 
-def camera_update(x, P, z, leader_xy, R, leader_P=None, gate: float = _INF) -> KernelUpdate:
+def camera_update(x, P, z, predecessor_xy, R, predecessor_P=None, gate: float = _INF) -> KernelUpdate:
     """EKF update with the camera's range and bearing to the robot ahead.
 
     Implements Eqs. (14)-(21) with the corrected Eq. (18) (erratum 1), the wrapped bearing
@@ -822,14 +798,14 @@ def camera_update(x, P, z, leader_xy, R, leader_P=None, gate: float = _INF) -> K
     z : tuple of 2 floats
         Reading ``(d, alpha)`` in m and rad. If either is not finite the
         reading is skipped: ``(x, P, nan, False, 0)``.
-    leader_xy : tuple of 2 floats
+    predecessor_xy : tuple of 2 floats
         Position of the robot ahead (its estimate), m.
     R : tuple of 2 floats
         ``(sigma_d^2, sigma_alpha^2)``, m^2 and rad^2, both > 0.
-    leader_P : tuple of 3 floats, optional
-        ``(pxx, pxy, pyy)``: covariance of ``leader_xy``, m^2, symmetric PSD
-        (for a leader whose kernel covariance is ``PL``: ``(PL[0], PL[1], PL[4])``).
-        None treats the leader's position as exact.
+    predecessor_P : tuple of 3 floats, optional
+        ``(pxx, pxy, pyy)``: covariance of ``predecessor_xy``, m^2, symmetric PSD
+        (for a predecessor whose kernel covariance is ``PL``: ``(PL[0], PL[1], PL[4])``).
+        None treats the predecessor's position as exact.
     gate : float, optional
         Chi-square threshold for 2 degrees of freedom; ``math.inf`` for none.
 
@@ -837,7 +813,7 @@ def camera_update(x, P, z, leader_xy, R, leader_P=None, gate: float = _INF) -> K
     -------
     KernelUpdate
         Skipped, ``(x, P, nan, False, 0)``, when the predicted range is below
-        1e-9 m or not finite (no geometry to linearise at).
+        ``MIN_CAMERA_RANGE`` or not finite (no geometry to linearise at).
 
     Examples
     --------
@@ -848,21 +824,21 @@ def camera_update(x, P, z, leader_xy, R, leader_P=None, gate: float = _INF) -> K
     >>> camera_update((3.0, 4.0, 0.0), I3, (5.2, 0.93), (3.0, 4.0), (0.01, 0.001)).accepted
     False
     """
-    g = _camera_geometry(x, P, z, leader_xy, R)
+    g = _camera_geometry(x, P, z, predecessor_xy, R)
     if type(g) is KernelUpdate:
         return g
     y, H, dx, dy, d, q, sd2, sa2 = g
     r00, r01, r11 = sd2, 0.0, sa2
-    if leader_P is not None:
+    if predecessor_P is not None:
         try:
-            lxx, lxy, lyy = leader_P
+            lxx, lxy, lyy = predecessor_P
             lxx, lxy, lyy = _f(lxx), _f(lxy), _f(lyy)
         except (TypeError, ValueError):
-            _check_sizes(leader_P=leader_P)
-            _check_numbers(leader_P=leader_P)
+            _check_sizes(predecessor_P=predecessor_P)
+            _check_numbers(predecessor_P=predecessor_P)
             raise
-        if not (0.0 <= lxx < _INF and 0.0 <= lyy < _INF and lxy * lxy <= lxx * lyy * (1.0 + 1e-9)):
-            raise ValueError(f"leader_P must be a finite PSD (pxx, pxy, pyy), got {leader_P!r}")
+        if not (0.0 <= lxx < _INF and 0.0 <= lyy < _INF and lxy * lxy <= lxx * lyy * (1.0 + PSD_SLACK)):
+            raise ValueError(f"predecessor_P must be a finite PSD (pxx, pxy, pyy), got {predecessor_P!r}")
         # erratum 6: R += J P_l J^T with J = -H[:, :2] = [[dx/d, dy/d], [-dy/q, dx/q]]
         j00, j01, j10, j11 = dx / d, dy / d, -dy / q, dx / q
         u0, u1 = j00 * lxx + j01 * lxy, j00 * lxy + j01 * lyy  # row 0 of J P_l
@@ -923,13 +899,14 @@ def _inv_sym3(p00, p01, p02, p11, p12, p22):
     return a00 / det, a01 / det, a02 / det, a11 / det, a12 / det, a22 / det
 
 
-def camera_consider_update(x, P, z, leader_xy, R, leader_P, C, gate: float = _INF) -> ConsiderUpdate:
+def camera_consider_update(x, P, z, predecessor_xy, R, predecessor_P, C,
+                           gate: float = _INF) -> ConsiderUpdate:
     """The camera update with the predecessor's pose *considered* (:func:`lfteach.ekf.consider_update`).
 
     Implements Eqs. (14)-(21) (errata 1, 4 and 6) with the cross-covariance ``C`` between the
     follower's error and the predecessor's kept, so an error the two estimates share is not
     counted as fresh noise at every step. ``C = 0`` gives :func:`camera_update` with
-    ``leader_P`` folded into ``R``.
+    ``predecessor_P`` folded into ``R``.
 
     The predecessor's pose error ``e_l`` splits into the part the follower's error explains,
     ``G e_f`` with ``G = C^T P^-1``, and an independent rest with covariance ``P_l - G C``. With
@@ -943,9 +920,9 @@ def camera_consider_update(x, P, z, leader_xy, R, leader_P, C, gate: float = _IN
     ----------
     x, P : tuples of 3 and 9 floats
         The follower's prior pose and covariance.
-    z, leader_xy, R, gate
+    z, predecessor_xy, R, gate
         As :func:`camera_update`.
-    leader_P : tuple of 9 floats
+    predecessor_P : tuple of 9 floats
         The predecessor's whole pose covariance, row-major.
     C : tuple of 9 floats
         ``E[e_f e_l^T]``, row-major 3x3.
@@ -955,19 +932,20 @@ def camera_consider_update(x, P, z, leader_xy, R, leader_P, C, gate: float = _IN
     ConsiderUpdate
         ``(update, C, A)``.
     """
-    g = _camera_geometry(x, P, z, leader_xy, R)
+    g = _camera_geometry(x, P, z, predecessor_xy, R)
     if type(g) is KernelUpdate:
         return ConsiderUpdate(g, C, _I9)
     y, H, *_, sd2, sa2 = g
     try:
         p00, p01, p02, _, p11, p12, _, _, p22 = map(_f, P)
-        l00, l01, _, _, l11, _, _, _, _ = map(_f, leader_P)
+        l00, l01, _, _, l11, _, _, _, _ = map(_f, predecessor_P)
         c00, c01, _, c10, c11, _, c20, c21, _ = map(_f, C)
     except (TypeError, ValueError):
         _check_sizes(P=P, C=C)
-        if len(leader_P) != 9:
-            raise ValueError(f"leader_P must hold 9 floats (row-major 3x3), got {len(leader_P)}") from None
-        _check_numbers(P=P, leader_P=leader_P, C=C)
+        if len(predecessor_P) != 9:
+            raise ValueError(f"predecessor_P must hold 9 floats (row-major 3x3), "
+                             f"got {len(predecessor_P)}") from None
+        _check_numbers(P=P, predecessor_P=predecessor_P, C=C)
         raise
     inv = _inv_sym3(p00, p01, p02, p11, p12, p22)  # P^-1
     if inv is None:
@@ -980,22 +958,22 @@ def camera_consider_update(x, P, z, leader_xy, R, leader_P, C, gate: float = _IN
     g10 = c01 * a00 + c11 * a01 + c21 * a02
     g11 = c01 * a01 + c11 * a11 + c21 * a12
     g12 = c01 * a02 + c11 * a12 + c21 * a22
-    He, R_eff = _considered(H, (g00, g01, g02, g10, g11, g12), (c00, c01, c10, c11, c20, c21), l00, l01, l11,
+    He, R_eff = considered(H, (g00, g01, g02, g10, g11, g12), (c00, c01, c10, c11, c20, c21), l00, l01, l11,
                             sd2, sa2)
     u = update2(x, P, y, He, R_eff, gate)
     if not u.accepted:
         return ConsiderUpdate(u, C, _I9)
     A = error_transition(u.K, H)
-    KJ = _gain_times_j(u.K, H)
-    return ConsiderUpdate(u, cross_update(A, KJ, (C,), (), leader_P)[0], A, KJ)
+    KJ = gain_times_j(u.K, H)
+    return ConsiderUpdate(u, cross_update(A, KJ, (C,), (), predecessor_P)[0], A, KJ)
 
 
-def _considered(H, G, C, l00, l01, l11, sd2, sa2):
+def considered(H, G, C, l00, l01, l11, sd2, sa2):
     """The consider update's effective ``H`` and ``R`` (:func:`camera_consider_update`), multiplied out.
 
     ``G`` holds rows 0 and 1 of ``C^T P^-1`` and ``C`` columns 0 and 1 of the cross-covariance (the
     camera's ``J`` has no heading column). Pure arithmetic: floats, or the rows of
-    :mod:`lfteach.batchkernels`.
+    :mod:`lfteach._engine.rows`.
     """
     g00, g01, g02, g10, g11, g12 = G
     c00, c01, c10, c11, c20, c21 = C
@@ -1014,7 +992,7 @@ def _considered(H, G, C, l00, l01, l11, sd2, sa2):
     return He, (sd2 + u0 * j00 + u1 * j01, u0 * j10 + u1 * j11, sa2 + w0 * j10 + w1 * j11)
 
 
-def _gain_times_j(K, H):
+def gain_times_j(K, H):
     """``K J`` for the camera (3x3, row-major, last column zero), ``J = [-H[:, :2], 0]``."""
     k00, k01, k10, k11, k20, k21 = K
     j00, j01, j10, j11 = -H[0], -H[1], -H[3], -H[4]
@@ -1037,7 +1015,7 @@ def mm3(a, b) -> tuple:
     )
 
 
-def _mm3t(a, b) -> tuple:
+def mm3t(a, b) -> tuple:
     """``a @ b^T`` for two row-major 3x3 tuples."""
     return mm3(a, (b[0], b[3], b[6], b[1], b[4], b[7], b[2], b[5], b[8]))
 
@@ -1057,9 +1035,9 @@ def cross_predict(F, cross, transitions) -> tuple:
             T = _Z9
         else:
             M, N = tr
-            T = _mm3t(mm3(F, S), M)
+            T = mm3t(mm3(F, S), M)
             if N is not None and prev is not None:
-                T = tuple(map(_add, T, _mm3t(prev, N)))
+                T = tuple(map(_add, T, mm3t(prev, N)))
         out.append(T)
         prev = T
     return tuple(out)
@@ -1093,7 +1071,7 @@ def _ab_minus_cd(a, b, c, d) -> tuple:
     )
 
 
-def cross_limit(C, P, leader_P) -> tuple:
+def cross_limit(C, P, predecessor_P) -> tuple:
     """:func:`lfteach.crosscov.limit_cross` on row-major 3x3 tuples (one robot, design a)."""
     p00, p01, p02, _, p11, p12, _, _, p22 = P
     inv = _inv_sym3(p00, p01, p02, p11, p12, p22)
@@ -1111,7 +1089,7 @@ def cross_limit(C, P, leader_P) -> tuple:
     y00 = c00 * u0 + c10 * u1 + c20 * u2
     y01 = c00 * v0 + c10 * v1 + c20 * v2
     y11 = c01 * v0 + c11 * v1 + c21 * v2
-    l00, l01, l11 = leader_P[0], leader_P[1], leader_P[4]
+    l00, l01, l11 = predecessor_P[0], predecessor_P[1], predecessor_P[4]
     # the largest lambda with det(Y - lambda L) = 0
     a = l00 * l11 - l01 * l01
     b = y00 * l11 + y11 * l00 - 2.0 * y01 * l01

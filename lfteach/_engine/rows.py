@@ -1,6 +1,6 @@
-"""The float kernels of :mod:`lfteach.kernels` for a batch of runs: the same lines, one number per run.
+"""The float kernels of :mod:`lfteach._engine.floats` for a batch of runs: the same lines, one number per run.
 
-:mod:`lfteach.kernels` writes the 3-state EKF of one robot out entry by entry,
+:mod:`lfteach._engine.floats` writes the 3-state EKF of one robot out entry by entry,
 on Python floats, because numpy's fixed cost per call dominates on 3x3
 matrices. A Monte Carlo batch (:mod:`lfteach.montecarlo`) has the opposite
 problem: a thousand runs, the same tiny matrices in each. numpy's stacked
@@ -13,15 +13,16 @@ This module takes the kernels' layout and gives each *entry* a row of numbers,
 one per run: a pose is a tuple ``(x, y, theta)`` of ``(B,)`` arrays, a
 covariance a tuple of 9 ``(B,)`` arrays, row-major, exactly as the kernels hold
 9 floats. The arithmetic is the kernels' own, line for line, so every run of
-a batch computes the same numbers as :mod:`lfteach.simulate` does for it alone
-(``tests/test_batchkernels.py`` holds each function equal to its float kernel
-row by row, and ``tests/test_montecarlo.py`` a whole run to ``simulate``).
-The kernels that are arithmetic only (:func:`lfteach.kernels.mm3`,
-:func:`lfteach.kernels.error_transition`, :func:`lfteach.kernels.cross_predict`,
-:func:`lfteach.kernels.cross_update`) take such tuples as they are and are not
+a batch computes the same numbers as :mod:`lfteach._engine.floats` does for it
+alone (``tests/test_batchkernels.py`` holds each function, row by row, equal to
+its textbook counterpart in :mod:`lfteach.ekf` and :mod:`lfteach.crosscov`, and
+``tests/test_montecarlo.py`` a whole batch to single runs).
+The kernels that are arithmetic only (:func:`lfteach._engine.floats.mm3`,
+:func:`lfteach._engine.floats.error_transition`, :func:`lfteach._engine.floats.cross_predict`,
+:func:`lfteach._engine.floats.cross_update`) take such tuples as they are and are not
 repeated here, and neither are the kernels' arithmetic blocks: ``P H^T`` and
 ``S``, the two Joseph forms, the consider update's effective ``H`` and ``R``
-and ``K J`` are the same functions of :mod:`lfteach.kernels` for floats and for
+and ``K J`` are the same functions of :mod:`lfteach._engine.floats` for floats and for
 rows. What is written here is what must differ:
 
 * the sines, cosines, square roots and arctangents are numpy's (``np.arctan2``
@@ -43,14 +44,14 @@ import numpy as np
 from lfteach._engine.floats import (
     CROSS_LIMIT,
     MIN_CAMERA_RANGE,
-    _considered,
-    _gain_times_j,
-    _gps_joseph,
-    _joseph2,
-    _mm3t,
-    _pht_and_s,
+    considered,
     cross_update,
     error_transition,
+    gain_times_j,
+    gps_joseph,
+    joseph2,
+    mm3t,
+    pht_and_s,
 )
 from lfteach.angles import wrap_angle
 
@@ -61,7 +62,6 @@ __all__ = [
     "choice",
     "cross_limit",
     "encoder_predict",
-    "from_rows",
     "gps_update",
     "motion_cross_predict",
     "rows",
@@ -72,7 +72,7 @@ _I9 = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
 
 
 class RowUpdate(NamedTuple):
-    """An update of every run: :class:`lfteach.kernels.KernelUpdate` with one number per run.
+    """An update of every run: :class:`lfteach._engine.floats.KernelUpdate` with one number per run.
 
     Attributes
     ----------
@@ -103,19 +103,6 @@ def rows(a: np.ndarray) -> tuple:
     return tuple(a.reshape(B, -1).T.copy())
 
 
-def from_rows(entries, shape: tuple) -> np.ndarray:
-    """The inverse of :func:`rows`: ``(B, *shape)`` from a tuple of ``(B,)`` arrays (or numbers).
-
-    >>> from_rows((np.array([0.0, 3.0]), np.array([1.0, 4.0]), 2.0), (3,)).tolist()
-    [[0.0, 1.0, 2.0], [3.0, 4.0, 2.0]]
-    """
-    B = max(np.shape(e)[0] for e in entries if np.ndim(e))
-    out = np.empty((len(entries), B))
-    for i, e in enumerate(entries):
-        out[i] = e
-    return out.T.reshape(B, *shape)
-
-
 def choice(mask: np.ndarray):
     """``mask`` as :func:`where` takes it fastest: True if all of it is, False if none is, else itself.
 
@@ -144,7 +131,7 @@ def where(mask, new: tuple, old: tuple) -> tuple:
 # --------------------------------------------------------------------- prediction
 def encoder_predict(x, P, omega_l, omega_r, dt: float, wheel_radius: float, wheel_base: float,
                     encoder_var, Q0):
-    """:func:`lfteach.kernels.encoder_predict` for every run (one encoder variance for both wheels).
+    """:func:`lfteach._engine.floats.encoder_predict` for every run (one encoder variance for both wheels).
 
     Parameters
     ----------
@@ -180,14 +167,14 @@ def encoder_predict(x, P, omega_l, omega_r, dt: float, wheel_radius: float, whee
     h = dt * (r / b)
     sum_var = var_l + var_r
     cg, sg = c * g, s * g
-    # V M V^T + Q0 (kernels.encoder_predict)
+    # V M V^T + Q0 (floats.encoder_predict)
     q00 = cg * cg * sum_var + q00
     q01 = cg * sg * sum_var + q01
     q02 = cg * h * (var_r - var_l) + q02
     q11 = sg * sg * sum_var + q11
     q12 = sg * h * (var_r - var_l) + q12
     q22 = h * h * sum_var + q22
-    # Eq. (2) and F P F^T + Q (kernels.unicycle_predict)
+    # Eq. (2) and F P F^T + Q (floats.unicycle_predict)
     x_new = (px + v * c * dt, py + v * s * dt, wrap_angle(th + omega * dt))
     vdt = v * dt
     a = -vdt * s
@@ -216,16 +203,17 @@ def _finish(x, P, x_new, n, nis, ok, K) -> RowUpdate:
 
 
 def _joseph(x, P, y0, y1, h, r, k):
-    """Eqs. (12)-(13) of :func:`lfteach.kernels.update2`: the mean, and the Joseph form's upper triangle."""
+    """Eqs. (12)-(13) of :func:`lfteach._engine.floats.update2`: the mean, and the Joseph form's upper
+    triangle."""
     px, py, th = x
     p00, p01, p02, _, p11, p12, _, _, p22 = P
     k00, k01, k10, k11, k20, k21 = k
     x_new = (px + k00 * y0 + k01 * y1, py + k10 * y0 + k11 * y1, wrap_angle(th + k20 * y0 + k21 * y1))
-    return x_new, _joseph2(p00, p01, p02, p11, p12, p22, *h, *r, *k)
+    return x_new, joseph2(p00, p01, p02, p11, p12, p22, *h, *r, *k)
 
 
 def update2(x, P, y, H, R, gate: float = np.inf, fuse=None) -> RowUpdate:
-    """:func:`lfteach.kernels.update2` for every run: Eqs. (9)-(13), Joseph form (erratum 5).
+    """:func:`lfteach._engine.floats.update2` for every run: Eqs. (9)-(13), Joseph form (erratum 5).
 
     ``fuse`` (B,) bool, optional: the runs that have a reading; the others keep their prior
     with a NaN NIS, as do runs whose ``y`` is not finite.
@@ -234,7 +222,7 @@ def update2(x, P, y, H, R, gate: float = np.inf, fuse=None) -> RowUpdate:
     y0, y1 = y
     r00, r01, r11 = R
     with np.errstate(all="ignore"):
-        a0, a1, a2, b0, b1, b2, S00, S01, S11 = _pht_and_s(p00, p01, p02, p11, p12, p22, *H, r00, r01, r11)
+        a0, a1, a2, b0, b1, b2, S00, S01, S11 = pht_and_s(p00, p01, p02, p11, p12, p22, *H, r00, r01, r11)
         det = S00 * S11 - S01 * S01
         i00, i01, i11 = S11 / det, -S01 / det, S00 / det
         nis = y0 * (i00 * y0 + i01 * y1) + y1 * (i01 * y0 + i11 * y1)
@@ -251,7 +239,7 @@ def update2(x, P, y, H, R, gate: float = np.inf, fuse=None) -> RowUpdate:
 
 
 def gps_update(x, P, z, R, gate: float = np.inf, fuse=None) -> RowUpdate:
-    """:func:`lfteach.kernels.gps_update` for every run, for whole fixes (``fuse``: the runs with one).
+    """:func:`lfteach._engine.floats.gps_update` for every run, for whole fixes (``fuse``: the runs with one).
 
     ``H = [[1, 0, 0], [0, 1, 0]]`` multiplied out, Joseph form; a run without a fix
     keeps its prior with a NaN NIS. (The batch never fuses a fix with one axis
@@ -271,7 +259,7 @@ def gps_update(x, P, z, R, gate: float = np.inf, fuse=None) -> RowUpdate:
         k10, k11 = p01 * i00 + p11 * i01, p01 * i01 + p11 * i11
         k20, k21 = p02 * i00 + p12 * i01, p02 * i01 + p12 * i11
         x_new = (px + k00 * y0 + k01 * y1, py + k10 * y0 + k11 * y1, wrap_angle(th + k20 * y0 + k21 * y1))
-        n = _gps_joseph(p00, p01, p02, p11, p12, p22, r00, r01, r11, k00, k01, k10, k11, k20, k21)
+        n = gps_joseph(p00, p01, p02, p11, p12, p22, r00, r01, r11, k00, k01, k10, k11, k20, k21)
         good = det > 0.0
         if fuse is not None:
             good = good & fuse
@@ -281,22 +269,22 @@ def gps_update(x, P, z, R, gate: float = np.inf, fuse=None) -> RowUpdate:
 
 
 def _inv_sym3(p00, p01, p02, p11, p12, p22):
-    """:func:`lfteach.kernels._inv_sym3` for every run, and where ``P`` is positive definite."""
+    """:func:`lfteach._engine.floats._inv_sym3` for every run, and where ``P`` is positive definite."""
     a00, a01, a02 = p11 * p22 - p12 * p12, p02 * p12 - p01 * p22, p01 * p12 - p02 * p11
     a11, a12, a22 = p00 * p22 - p02 * p02, p01 * p02 - p00 * p12, p00 * p11 - p01 * p01
     det = p00 * a00 + p01 * a01 + p02 * a02
     return (a00 / det, a01 / det, a02 / det, a11 / det, a12 / det, a22 / det), det > 0.0
 
 
-def _camera_geometry(x, z, leader_xy):
-    """:func:`lfteach.kernels._camera_geometry` for every run: Eqs. (14)-(21), errata 1 and 4.
+def _camera_geometry(x, z, predecessor_xy):
+    """:func:`lfteach._engine.floats._camera_geometry` for every run: Eqs. (14)-(21), errata 1 and 4.
 
     Returns the wrapped residual, ``H``, ``dx``, ``dy``, ``d``, ``q`` and where there is a
     geometry to linearise at and a finite reading (elsewhere the kernel skips the reading).
     """
     px, py, th = x
     z0, z1 = z
-    lx, ly = leader_xy
+    lx, ly = predecessor_xy
     dx, dy = lx - px, ly - py
     q = dx * dx + dy * dy
     d = np.sqrt(q)
@@ -307,19 +295,20 @@ def _camera_geometry(x, z, leader_xy):
     return y, H, dx, dy, d, q, ok
 
 
-def camera_update(x, P, z, leader_xy, R, leader_P=None, gate: float = np.inf, fuse=None) -> RowUpdate:
-    """:func:`lfteach.kernels.camera_update` for every run: the predecessor's covariance folded into
+def camera_update(x, P, z, predecessor_xy, R, predecessor_P=None, gate: float = np.inf,
+                  fuse=None) -> RowUpdate:
+    """:func:`lfteach._engine.floats.camera_update` for every run: the predecessor's covariance folded into
     ``R`` (erratum 6), no cross-covariance (``estimator.cross_covariance = "ignored"``).
 
-    ``leader_P``: the pair's position covariances ``(pxx, pxy, pyy)`` as rows, or None;
+    ``predecessor_P``: the pair's position covariances ``(pxx, pxy, pyy)`` as rows, or None;
     ``fuse``: the runs that fuse a reading. The rest as :func:`camera_consider_update`.
     """
     sd2, sa2 = R
     with np.errstate(all="ignore"):
-        y, H, dx, dy, d, q, ok = _camera_geometry(x, z, leader_xy)
+        y, H, dx, dy, d, q, ok = _camera_geometry(x, z, predecessor_xy)
         r00, r01, r11 = sd2, 0.0, sa2
-        if leader_P is not None:
-            lxx, lxy, lyy = leader_P
+        if predecessor_P is not None:
+            lxx, lxy, lyy = predecessor_P
             j00, j01, j10, j11 = dx / d, dy / d, -dy / q, dx / q
             u0, u1 = j00 * lxx + j01 * lxy, j00 * lxy + j01 * lyy
             w0, w1 = j10 * lxx + j11 * lxy, j10 * lxy + j11 * lyy
@@ -341,9 +330,9 @@ def _inverse_times_columns(inv, c00, c01, c10, c11, c20, c21):
              c01 * a02 + c11 * a12 + c21 * a22))
 
 
-def camera_consider_update(x, P, z, leader_xy, R, leader_P, C, gate: float = np.inf, fuse=None, *,
+def camera_consider_update(x, P, z, predecessor_xy, R, predecessor_P, C, gate: float = np.inf, fuse=None, *,
                            masked: bool = True, shared=None):
-    """:func:`lfteach.kernels.camera_consider_update` for every run.
+    """:func:`lfteach._engine.floats.camera_consider_update` for every run.
 
     Parameters
     ----------
@@ -351,11 +340,11 @@ def camera_consider_update(x, P, z, leader_xy, R, leader_P, C, gate: float = np.
         The followers' priors.
     z : pair of arrays (B,)
         The readings ``(d, alpha)``.
-    leader_xy : pair of arrays (B,)
+    predecessor_xy : pair of arrays (B,)
         The predecessors' broadcast positions.
     R : pair of floats
         ``(sigma_d^2, sigma_alpha^2)``.
-    leader_P, C : tuples of 9 arrays (B,)
+    predecessor_P, C : tuples of 9 arrays (B,)
         The predecessors' covariances and the cross-covariances ``E[e_f e_l^T]``.
     gate : float
         Chi-square threshold for 2 degrees of freedom.
@@ -365,7 +354,7 @@ def camera_consider_update(x, P, z, leader_xy, R, leader_P, C, gate: float = np.
         False: return ``C'``, ``A`` and ``K J`` as computed in every run, meaningful only where
         accepted (for a caller that selects the accepted runs itself).
     shared : tuple, optional
-        What ``cross_limit(C, P, leader_P, products=True)`` returned beside this ``C``: ``P^-1``
+        What ``cross_limit(C, P, predecessor_P, products=True)`` returned beside this ``C``: ``P^-1``
         and ``P^-1 C`` are then not computed again.
 
     Returns
@@ -376,15 +365,15 @@ def camera_consider_update(x, P, z, leader_xy, R, leader_P, C, gate: float = np.
     """
     sd2, sa2 = R
     p00, p01, p02, _, p11, p12, _, _, p22 = P
-    l00, l01, _, _, l11, _, _, _, _ = leader_P
+    l00, l01, _, _, l11, _, _, _, _ = predecessor_P
     c00, c01, _, c10, c11, _, c20, c21, _ = C
     with np.errstate(all="ignore"):
-        y, H, *_, geometry = _camera_geometry(x, z, leader_xy)
+        y, H, *_, geometry = _camera_geometry(x, z, predecessor_xy)
         inv, pd, cols = shared if shared is not None else (*_inv_sym3(p00, p01, p02, p11, p12, p22), None)
         # G = C^T P^-1, rows 0 and 1 (J has no heading column)
         if cols is None:
             cols = _inverse_times_columns(inv, c00, c01, c10, c11, c20, c21)
-        He, R_eff = _considered(H, (*cols[0], *cols[1]), (c00, c01, c10, c11, c20, c21), l00, l01, l11,
+        He, R_eff = considered(H, (*cols[0], *cols[1]), (c00, c01, c10, c11, c20, c21), l00, l01, l11,
                                 sd2, sa2)
     ok = geometry & pd
     if fuse is not None:
@@ -393,8 +382,8 @@ def camera_consider_update(x, P, z, leader_xy, R, leader_P, C, gate: float = np.
     acc = u.accepted
     with np.errstate(all="ignore"):
         A = error_transition(u.K, H)
-        KJ = _gain_times_j(u.K, H)
-        C_new = cross_update(A, KJ, (C,), (), leader_P)[0]
+        KJ = gain_times_j(u.K, H)
+        C_new = cross_update(A, KJ, (C,), (), predecessor_P)[0]
     if not masked:
         return u, C_new, A, KJ
     acc = choice(acc)
@@ -402,8 +391,8 @@ def camera_consider_update(x, P, z, leader_xy, R, leader_P, C, gate: float = np.
 
 
 def motion_cross_predict(a, b, cross, transitions) -> tuple:
-    """:func:`lfteach.kernels.cross_predict` for a follower whose error transition this step is still its
-    motion Jacobian ``F = (1, 0, a, 0, 1, b, 0, 0, 1)`` (no GPS update before its camera).
+    """:func:`lfteach._engine.floats.cross_predict` for a follower whose error transition this step is
+    still its motion Jacobian ``F = (1, 0, a, 0, 1, b, 0, 0, 1)`` (no GPS update before its camera).
 
     ``F S`` is ``S`` with ``a`` and ``b`` times its last row added to its first two rows: the
     products with ``F``'s zeros and ones are left out, which changes no finite number.
@@ -414,16 +403,16 @@ def motion_cross_predict(a, b, cross, transitions) -> tuple:
     for S, (M, N) in zip(cross, transitions, strict=True):
         s0, s1, s2, s3, s4, s5, s6, s7, s8 = S
         FS = (s0 + a * s6, s1 + a * s7, s2 + a * s8, s3 + b * s6, s4 + b * s7, s5 + b * s8, s6, s7, s8)
-        T = _mm3t(FS, M)
+        T = mm3t(FS, M)
         if prev is not None:
-            T = tuple(t + u for t, u in zip(T, _mm3t(prev, N), strict=True))
+            T = tuple(t + u for t, u in zip(T, mm3t(prev, N), strict=True))
         out.append(T)
         prev = T
     return tuple(out)
 
 
-def cross_limit(C, P, leader_P, *, products: bool = False):
-    """:func:`lfteach.kernels.cross_limit` for every run: ``C`` scaled down where it claims too much.
+def cross_limit(C, P, predecessor_P, *, products: bool = False):
+    """:func:`lfteach._engine.floats.cross_limit` for every run: ``C`` scaled down where it claims too much.
 
     ``products=True`` returns ``(C, shared)`` instead, ``shared`` being what the limit computed
     that :func:`camera_consider_update` would compute again: ``P^-1`` (and where ``P`` is positive
@@ -431,7 +420,7 @@ def cross_limit(C, P, leader_P, *, products: bool = False):
     """
     p00, p01, p02, _, p11, p12, _, _, p22 = P
     c00, c01, _, c10, c11, _, c20, c21, _ = C
-    l00, l01, l11 = leader_P[0], leader_P[1], leader_P[4]
+    l00, l01, l11 = predecessor_P[0], predecessor_P[1], predecessor_P[4]
     with np.errstate(all="ignore"):
         inv, pd = _inv_sym3(p00, p01, p02, p11, p12, p22)
         # columns 0, 1 of P^-1 C, then Y = (C^T P^-1 C)[:2, :2]

@@ -68,7 +68,7 @@ class PoseEKF:
         return u.nis, u.accepted
 
     def camera(self, z, lead_xy, R, lead_P_xy, gate, fuse):
-        u = kernels.camera_update(self.x, self.P, z.tolist(), lead_xy, R, leader_P=lead_P_xy, gate=gate)
+        u = kernels.camera_update(self.x, self.P, z.tolist(), lead_xy, R, predecessor_P=lead_P_xy, gate=gate)
         if u.accepted:
             self.x, self.P = u.x, u.P
         return u.nis, u.accepted
