@@ -20,7 +20,6 @@ velocities, ``[x, y, theta, v, omega]``, modelled as a random walk;
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -122,37 +121,6 @@ def unicycle_derivative(x, u) -> np.ndarray:
     th = x[..., 2]
     v = u[..., 0]
     return np.stack(np.broadcast_arrays(v * np.cos(th), v * np.sin(th), u[..., 1]), axis=-1)
-
-
-def unicycle_step_floats(x, v: float, omega: float, dt: float) -> tuple[float, float, float]:
-    """:func:`unicycle_step` for one robot on Python floats (no arrays, no checks).
-
-    Implements Eq. (2) for a single pose. Its home is now the engine (the single
-    run's twin of :func:`unicycle_step`); this name stays only until the single
-    run imports it from there, and then goes. It does not validate: give it
-    finite floats and ``dt > 0``.
-
-    Parameters
-    ----------
-    x : sequence of 3 float
-        Pose ``[x, y, theta]`` in m, m, rad.
-    v, omega : float
-        Speed (m/s) and turn rate (rad/s) held over the step.
-    dt : float
-        Step length, s.
-
-    Returns
-    -------
-    tuple of 3 float
-        The next pose, heading wrapped to [-pi, pi).
-
-    Examples
-    --------
-    >>> unicycle_step_floats((0.0, 0.0, 0.0), 1.0, 0.5, 0.1)
-    (0.1, 0.0, 0.05)
-    """
-    px, py, th = x
-    return px + v * math.cos(th) * dt, py + v * math.sin(th) * dt, wrap_angle(th + omega * dt)
 
 
 def unicycle_step(x, u, dt: float) -> np.ndarray:

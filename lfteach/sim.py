@@ -81,6 +81,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from lfteach._engine.single import Single
+from lfteach._engine.textbook import Textbook
 from lfteach.angles import wrap_angle
 from lfteach.crosscov import limit_cross, predict_cross, update_cross
 from lfteach.ekf import SingularInnovationError, chi2_gate_threshold, consider_update
@@ -700,6 +701,21 @@ class _AugmentedEKF(_TextbookEKF):
 
     def velocity(self):
         return float(self.x[3]), float(self.x[4])
+
+
+class Reference(Textbook, Single):
+    """The backend of the readable reference: one run on the textbook's own functions.
+
+    Every sensor reader, monitor, controller (:class:`lfteach._engine.textbook.Textbook`)
+    and the pose filter (:class:`_TextbookPoseEKF`, on :mod:`lfteach.ekf` and
+    :mod:`lfteach.crosscov`) is the one the notebooks teach; only the bookkeeping
+    of one run (floats, events, logs) is :class:`lfteach._engine.single.Single`'s.
+    ``Run(scenario, seed, [()], Reference()).run().result()`` is the run
+    :func:`simulate` gives, computed the slow, plain way; the tests hold the two
+    equal (``tests/test_system.py``).
+    """
+
+    pose_filter = _TextbookPoseEKF
 
 
 def robot_streams(seed: int, spawn_key: tuple[int, ...], n_robots: int) -> list[dict]:

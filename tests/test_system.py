@@ -3,8 +3,9 @@
 :mod:`lfteach.sim` describes a step once, as named phases over an array
 backend. Three runs execute that description: the engine's single run (floats,
 ``lfteach._engine.single``), a Monte Carlo batch (rows, ``lfteach._engine.batch``)
-and the readable reference, whose filter is written with the textbook functions
-of :mod:`lfteach.ekf` and :mod:`lfteach.crosscov` (``sim._TextbookPoseEKF``).
+and the readable reference (``sim.Reference``), whose sensors, monitors and
+controllers are the textbook functions themselves and whose filter is written
+with :mod:`lfteach.ekf` and :mod:`lfteach.crosscov` (``sim._TextbookPoseEKF``).
 These tests hold the engine to the reference, and show that a change to a phase
 reaches both a single run and a batch.
 """
@@ -18,7 +19,6 @@ from hypothesis import strategies as st
 from strategies import PATH_DIR, examples, valid_scenario_dicts
 
 from lfteach import load_scenario, montecarlo, sim, simulate
-from lfteach._engine.single import Single
 from lfteach.scenario import scenario_from_dict
 
 SERIES = ("truth", "estimate", "filtered", "covariance", "commands", "gps", "encoders", "camera", "gps_nis",
@@ -34,8 +34,8 @@ FUZZ_ROUND_OFF = 1e-6
 
 
 def reference(scenario, seed):
-    """The run of the readable reference: the same step, every filter on the textbook functions."""
-    return sim.Run(scenario, seed, [()], Single(), pose_filter=sim._TextbookPoseEKF).run().result()
+    """The run of the readable reference: the same step, everything on the textbook functions."""
+    return sim.Run(scenario, seed, [()], sim.Reference()).run().result()
 
 
 def assert_same_run(a, b, tol):
@@ -62,7 +62,7 @@ def test_the_reference_differs_where_the_filter_does():
         def gps(self, z, fuse, R, gate, gate1):
             return super().gps(z, fuse, tuple(v / 4 for v in R), gate, gate1)
 
-    other = sim.Run(sc, 0, [()], Single(), pose_filter=Overconfident).run().result()
+    other = sim.Run(sc, 0, [()], sim.Reference(), pose_filter=Overconfident).run().result()
     with pytest.raises(AssertionError):
         assert_same_run(simulate(sc, 0), other, ROUND_OFF)
 

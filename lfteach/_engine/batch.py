@@ -15,6 +15,7 @@ import mmap
 
 import numpy as np
 
+from lfteach._engine import pursuit
 from lfteach._engine import rows as rk
 from lfteach._engine.floats import cross_predict, cross_update, error_transition, mm3
 from lfteach._engine.single import PoseEKF
@@ -151,6 +152,8 @@ class Batch(Textbook):
     cos, sin, hypot, atan2, isfinite = np.cos, np.sin, np.hypot, np.arctan2, np.isfinite
     maximum = staticmethod(np.maximum)
     progress_every = 1
+    #: the textbook's functions broadcast over the runs as they are; pure pursuit's search has a rows twin
+    pure_pursuit_step = staticmethod(pursuit.pure_pursuit_step_rows)
 
     def __init__(self, n_runs: int):
         self.B = n_runs

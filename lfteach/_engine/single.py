@@ -15,9 +15,8 @@ import math
 
 import numpy as np
 
+from lfteach._engine import control, monitors, pursuit, robot
 from lfteach._engine import floats as kernels
-from lfteach._engine.textbook import Textbook
-from lfteach.kinematics import unicycle_step_floats
 from lfteach.result import Event
 
 _I9 = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
@@ -126,7 +125,7 @@ class PoseEKF:
         return self.r * (wl + wr) / 2.0, self.r * (wr - wl) / self.b
 
 
-class Single(Textbook):  # interim: the twins on floats replace these
+class Single:
     """One run: values are Python floats and bools, noise comes from the robot's Generators."""
 
     single = True
@@ -136,6 +135,22 @@ class Single(Textbook):  # interim: the twins on floats replace these
     maximum = staticmethod(max)
     #: ``progress`` is called every this many steps.
     progress_every = 100
+
+    # ---- the textbook's sensors, monitors and controllers (lfteach._engine.textbook), on floats
+    read_encoders = staticmethod(robot.read_encoders)
+    encoder_reading_valid = staticmethod(robot.encoder_reading_valid)
+    read_gps = staticmethod(robot.read_gps)
+    gps_fix_valid = staticmethod(robot.gps_fix_valid)
+    read_camera = staticmethod(robot.read_camera)
+    camera_reading_valid = staticmethod(robot.camera_reading_valid)
+    hold_step = staticmethod(monitors.hold_step)
+    gps_monitor_step = staticmethod(monitors.gps_monitor_step)
+    link_monitor_step = staticmethod(monitors.link_monitor_step)
+    lowpass_pose_step = staticmethod(control.lowpass_pose_step)
+    pure_pursuit_step = staticmethod(pursuit.pure_pursuit_step)
+    distance_keeping_step = staticmethod(control.distance_keeping_step)
+    saturate_wheel_speeds = staticmethod(pursuit.saturate_wheel_speeds)
+    body_to_wheel = staticmethod(robot.body_to_wheel)
 
     def __init__(self):
         self.events: list[Event] = []
@@ -188,7 +203,7 @@ class Single(Textbook):  # interim: the twins on floats replace these
 
     @staticmethod
     def drive(truth, v, w, dt):
-        return unicycle_step_floats(truth, v, w, dt)
+        return robot.unicycle_step_floats(truth, v, w, dt)
 
     @staticmethod
     def pair(a, b):
