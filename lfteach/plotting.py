@@ -39,7 +39,7 @@ from matplotlib.patches import Patch
 
 from lfteach._io import atomic_file
 from lfteach._validate import check_nonnegative, check_positive
-from lfteach.outages import outage_runs
+from lfteach.outages import CLOCK_TOLERANCE, outage_runs
 from lfteach.result import SimResult
 
 __all__ = [
@@ -73,7 +73,8 @@ GPS_OUTAGE_COLOR = "#ff7f0e"
 LINK_LOSS_COLOR = "#7b3fb5"
 
 _SPAN_ALPHA = 0.22
-_TIME_TOL = 1e-9
+#: Two jitter scores within this (m) are a tie; the earlier window wins.
+_TIE_M = 1e-9
 
 
 def robot_color(index: int) -> str:
@@ -240,10 +241,10 @@ def lowpass_zoom_window(result: SimResult, robot="leader", width: float = 6.0, s
     total = np.concatenate(([0.0], np.cumsum(jitter)))
     score = total[n_win + 1:] - total[:N - n_win]           # score[k]: steps k .. k + n_win
 
-    early = res.t < skip - _TIME_TOL
+    early = res.t < skip - CLOCK_TOLERANCE
     disturbed = early | res.gps_outage_mask(i) | res.link_loss_mask(i)
     for _, end in res.intervals(res.gps_outage_mask(i) | res.link_loss_mask(i)):
-        disturbed |= (res.t >= end - _TIME_TOL) & (res.t < end + skip - _TIME_TOL)
+        disturbed |= (res.t >= end - CLOCK_TOLERANCE) & (res.t < end + skip - CLOCK_TOLERANCE)
     for bad in (disturbed, early):
         n_bad = np.concatenate(([0], np.cumsum(bad)))
         clean = (n_bad[n_win + 1:] - n_bad[:N - n_win]) == 0     # window k holds no bad step
@@ -253,8 +254,8 @@ def lowpass_zoom_window(result: SimResult, robot="leader", width: float = 6.0, s
         clean = np.zeros(N - n_win, dtype=bool)
         clean[-1] = True
     best = score[clean].max()
-    # the earliest window within 1e-9 m of the best: rounding noise on a calm straight line is no jitter
-    k = int(np.flatnonzero(clean & (score >= best - 1e-9))[0])
+    # the earliest window within _TIE_M of the best: rounding noise on a calm straight line is no jitter
+    k = int(np.flatnonzero(clean & (score >= best - _TIE_M))[0])
     return float(res.t[k]), float(res.t[k + n_win])
 
 
@@ -265,7 +266,7 @@ def _check_window(window, result: SimResult) -> tuple[float, float]:
         raise ValueError(f"window must be a pair (t0, t1) of times in s, got {window!r}") from None
     if not (math.isfinite(t0) and math.isfinite(t1) and t0 < t1):
         raise ValueError(f"window must have finite t0 < t1, got {window!r}")
-    inside = (result.t >= t0 - _TIME_TOL) & (result.t <= t1 + _TIME_TOL)
+    inside = (result.t >= t0 - CLOCK_TOLERANCE) & (result.t <= t1 + CLOCK_TOLERANCE)
     if inside.sum() < 2:
         raise ValueError(
             f"window must hold at least two samples of the run (0..{result.duration:g} s), got {window!r}"
@@ -308,7 +309,7 @@ def plot_lowpass_zoom(result: SimResult, robot="leader", window=None, ax=None):
     name = res.robots[i]
     t0, t1 = _check_window(lowpass_zoom_window(res, i) if window is None else window, res)
     fig, ax = _figure_axes(ax, (6.0, 6.0))
-    sel = (res.t >= t0 - _TIME_TOL) & (res.t <= t1 + _TIME_TOL)
+    sel = (res.t >= t0 - CLOCK_TOLERANCE) & (res.t <= t1 + CLOCK_TOLERANCE)
     truth, est, filt = res.truth[sel, i, :2], res.estimate[sel, i, :2], res.filtered[sel, i, :2]
     c = robot_color(i)
     ax.plot(truth[:, 0], truth[:, 1], color=c, lw=2.0, label="true", gid=f"{name}:truth")

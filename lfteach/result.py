@@ -41,7 +41,7 @@ loss, the run's :meth:`SimResult.metrics` as a JSON-able dict, and a compact
 pickle. Plots live in :mod:`lfteach.plotting`; this module needs only NumPy.
 
 Time windows here are half-open, ``start <= t < end``, and their edges are
-compared with a tolerance of 1e-9 s (as in :mod:`lfteach.outages`), so a clock
+compared with :data:`lfteach.outages.CLOCK_TOLERANCE` (1e-9 s), so a clock
 built by adding ``dt`` repeatedly still lands on the step a person would expect.
 """
 
@@ -60,7 +60,7 @@ import numpy as np
 from lfteach._io import atomic_file
 from lfteach._validate import check_count, check_covariance, check_nonnegative, check_positive
 from lfteach.angles import angle_diff
-from lfteach.outages import outage_runs
+from lfteach.outages import CLOCK_TOLERANCE, outage_runs
 
 __all__ = [
     "EVENT_KINDS",
@@ -97,7 +97,6 @@ FORMAT_VERSION = 1
 
 _GPS_CODES = (GPS_NONE, GPS_OK, GPS_OUTAGE, GPS_PERSISTENT)
 _LINK_CODES = (LINK_NONE, LINK_OK, LINK_DEAD_RECKONING)
-_TIME_TOL = 1e-9
 
 # field name -> trailing shape after (N, R); "M" marks the path's own length
 _SERIES = {
@@ -414,7 +413,7 @@ class SimResult:
                 t_e = float(t_e)
             except (TypeError, ValueError):
                 raise ValueError(f"events[{i}].t must be a number, got {t_e!r}") from None
-            if not (math.isfinite(t_e) and -_TIME_TOL <= t_e <= t_max + _TIME_TOL):
+            if not (math.isfinite(t_e) and -CLOCK_TOLERANCE <= t_e <= t_max + CLOCK_TOLERANCE):
                 raise ValueError(f"events[{i}].t must be in [0, {t_max}] s, got {t_e!r}")
             if robot not in robots:
                 raise ValueError(f"events[{i}].robot must be one of {robots}, got {robot!r}")
@@ -548,7 +547,7 @@ class SimResult:
 
         The windows are the entries of ``scenario["faults"]`` with this
         ``kind`` and ``robot``; a step is inside when ``start <= t < end``
-        (edges within 1e-9 s count as on the edge).
+        (edges within ``CLOCK_TOLERANCE`` count as on the edge).
 
         Parameters
         ----------
@@ -564,7 +563,7 @@ class SimResult:
         mask = np.zeros(self.n_steps, dtype=bool)
         for f in faults:
             if f["kind"] == kind and f["robot"] == name:
-                mask |= (self.t >= f["start"] - _TIME_TOL) & (self.t < f["end"] - _TIME_TOL)
+                mask |= (self.t >= f["start"] - CLOCK_TOLERANCE) & (self.t < f["end"] - CLOCK_TOLERANCE)
         return mask
 
     def link_loss_mask(self, robot) -> np.ndarray:
@@ -620,9 +619,9 @@ class SimResult:
         if i == 0:
             return np.zeros(self.n_steps, dtype=bool)
         loss = self.link_loss_mask(i)
-        keep = (self.t >= settle - _TIME_TOL) & ~loss
+        keep = (self.t >= settle - CLOCK_TOLERANCE) & ~loss
         for _, end in self.intervals(loss):
-            keep &= ~((self.t >= end - _TIME_TOL) & (self.t < end + recovery - _TIME_TOL))
+            keep &= ~((self.t >= end - CLOCK_TOLERANCE) & (self.t < end + recovery - CLOCK_TOLERANCE))
         return keep
 
     def metrics(self, settle_time: float = 10.0, recovery_time: float = 10.0) -> dict:

@@ -95,6 +95,7 @@ from lfteach.kinematics import (
     wheel_to_body,
 )
 from lfteach.outages import (
+    CLOCK_TOLERANCE,
     gps_monitor_init,
     hold_init,
     link_monitor_init,
@@ -845,13 +846,13 @@ def _scripted(sc: Scenario, t: np.ndarray) -> tuple[dict, list]:
     """The scripted faults as per-step masks ``{(kind, robot): (N,) bool}``, and their events."""
     masks, events = {}, []
     for f in sc.faults:
-        if f.start > t[-1] + 1e-9:  # after the end of this run: nothing happens
+        if f.start > t[-1] + CLOCK_TOLERANCE:  # after the end of this run: nothing happens
             continue
         m = masks.setdefault((f.kind, f.robot), np.zeros(t.size, dtype=bool))
         m |= f.active(t)
         what = f"{f.kind} scripted from {f.start:g} s to {f.end:g} s"
         events.append(Event(float(f.start), f.robot, "fault_start", what))
-        if f.end <= t[-1] + 1e-9:
+        if f.end <= t[-1] + CLOCK_TOLERANCE:
             events.append(Event(float(f.end), f.robot, "fault_end", what))
     return masks, events
 
