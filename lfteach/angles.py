@@ -9,14 +9,11 @@ angles are wrapped to the half-open interval ``[-pi, pi)``.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 __all__ = ["angle_diff", "wrap_angle"]
 
 _TWO_PI = 2.0 * np.pi
-_all_true = np.logical_and.reduce
 
 
 def wrap_angle(angle):
@@ -44,24 +41,14 @@ def wrap_angle(angle):
     >>> wrap_angle([0.5, -7.0]).round(4)
     array([ 0.5   , -0.7168])
     """
-    if isinstance(angle, (float, int, np.floating, np.integer)) or np.ndim(angle) == 0:
-        # One angle: plain float arithmetic (Python's % is already non-negative).
-        a = float(angle)
-        if not math.isfinite(a):
-            return math.nan
-        out = (a + math.pi) % _TWO_PI - math.pi
-        # a tiny negative a + pi rounds up to exactly 2 pi; fold that edge back
-        return out - _TWO_PI if out >= math.pi else out
     a = np.asarray(angle, dtype=float)
-    if not _all_true(np.isfinite(a), axis=None):
-        a = np.where(np.isfinite(a), a, np.nan)  # NaN passes through fmod quietly
-    # np.mod(a + pi, 2 pi) - pi, computed as numpy computes np.mod for floats (fmod, then
-    # + 2 pi where negative), so the same bits, in a third of the time
+    a = np.where(np.isfinite(a), a, np.nan)  # no angle to wrap; NaN passes through fmod quietly
+    # (a + pi) mod 2 pi, then back by pi: fmod keeps the sign of a + pi, so add 2 pi where negative
     out = np.fmod(a + np.pi, _TWO_PI)
-    np.add(out, _TWO_PI, out=out, where=out < 0.0)
-    out -= np.pi
-    out[out >= np.pi] -= _TWO_PI
-    return out
+    out = np.where(out < 0.0, out + _TWO_PI, out) - np.pi
+    # a tiny negative a + pi rounds up to exactly 2 pi; fold that edge back
+    out = np.where(out >= np.pi, out - _TWO_PI, out)
+    return out.item() if out.ndim == 0 else out
 
 
 def angle_diff(a, b):

@@ -492,7 +492,7 @@ def steer_follower(run, r: _Robot, pose, t: float, filtered: bool):
     x, y, th = ops.split(pose)
     dx, dy = px - x, py - y
     d = ops.hypot(dx, dy)
-    bearing = ops.where(d > SAME_POINT, wrap_angle(ops.atan2(dy, dx) - th), 0.0)
+    bearing = ops.where(d > SAME_POINT, ops.wrap_angle(ops.atan2(dy, dx) - th), 0.0)
     r.pid, terms = ops.distance_keeping_step(run.pid_cfg, r.pid, fol.desired_distance, d, msg.v, run.dt)
     return ops.saturate_wheel_speeds(terms.u, fol.heading_gain * bearing, rob.wheel_radius, rob.wheel_base,
                                      rob.max_wheel_speed)

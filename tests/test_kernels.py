@@ -436,3 +436,18 @@ ENC = functools.partial(kernels.encoder_predict, X, P1)  # (omega_l, omega_r, dt
 def test_bad_input_raises_a_value_error_naming_the_field(call, match):
     with pytest.raises(ValueError, match=match):
         call()
+
+
+def test_wrap_angle_on_floats_is_the_textbook_wrap_bit_for_bit(rng):
+    """The engine's one-angle wrap against the textbook's, across the cut, huge angles and the edges."""
+    pi = math.pi
+    edges = [0.0, -0.0, pi, -pi, 2 * pi, -2 * pi, 3 * pi, -3 * pi, math.nextafter(pi, 0.0),
+             math.nextafter(-pi, 0.0), math.nextafter(-pi, -4.0), -1e-17, 1e-17, 1e6, -1e6, 1e300, -1e300]
+    angles = edges + (rng.standard_normal(2000) * 10.0 ** rng.integers(-3, 8, 2000)).tolist()
+    array = wrap_angle(np.array(angles))
+    for a, b in zip(angles, array.tolist(), strict=True):
+        one = kernels.wrap_angle(a)
+        assert type(one) is float and one == b == wrap_angle(a), a
+        assert -pi <= one < pi
+    for bad in (math.nan, math.inf, -math.inf):
+        assert math.isnan(kernels.wrap_angle(bad)) and math.isnan(wrap_angle(bad))

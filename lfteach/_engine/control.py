@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from lfteach.angles import wrap_angle
+from lfteach._engine.floats import wrap_angle
 from lfteach.pid import HOLD_SLACK, PIDConfig, PIDState, PIDTerms
 
 __all__ = ["distance_keeping_step", "lowpass_pose_step", "pid_step"]

@@ -52,7 +52,6 @@ from typing import NamedTuple
 import numpy as np
 
 from lfteach._validate import check_covariance, check_finite, check_vector
-from lfteach.angles import wrap_angle
 from lfteach.crosscov import CROSS_LIMIT  # one number, beside the textbook's limit_cross
 
 __all__ = [
@@ -77,6 +76,7 @@ __all__ = [
     "pose_tuple",
     "unicycle_predict",
     "update2",
+    "wrap_angle",
 ]
 
 _INF = math.inf
@@ -93,6 +93,22 @@ _add = operator.add  # for floats, and for the rows of lfteach._engine.rows
 MIN_CAMERA_RANGE = 1e-9
 #: Relative round-off allowed in the PSD test of a 2x2 covariance: ``pxy^2 <= pxx pyy (1 + PSD_SLACK)``.
 PSD_SLACK = 1e-9
+_PI = math.pi
+_TWO_PI = 2.0 * math.pi
+
+
+def wrap_angle(angle: float) -> float:
+    """:func:`lfteach.angles.wrap_angle` for one angle, on Python floats: ``[-pi, pi)``, NaN for NaN/inf.
+
+    Python's ``%`` is numpy's ``fmod`` plus ``2 pi`` where negative, so the same
+    bits as the textbook's (held equal in ``tests/test_kernels.py``).
+    """
+    a = float(angle)
+    if not -_INF < a < _INF:
+        return _NAN
+    out = (a + _PI) % _TWO_PI - _PI
+    # a tiny negative a + pi rounds up to exactly 2 pi; fold that edge back
+    return out - _TWO_PI if out >= _PI else out
 
 
 

@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from lfteach.angles import wrap_angle
+from lfteach._engine.floats import wrap_angle
 from lfteach.sensors import ABSURD_POSITION_M
 
 __all__ = [

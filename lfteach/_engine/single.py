@@ -137,6 +137,7 @@ class Single:
     progress_every = 100
 
     # ---- the textbook's sensors, monitors and controllers (lfteach._engine.textbook), on floats
+    wrap_angle = staticmethod(kernels.wrap_angle)
     read_encoders = staticmethod(robot.read_encoders)
     encoder_reading_valid = staticmethod(robot.encoder_reading_valid)
     read_gps = staticmethod(robot.read_gps)

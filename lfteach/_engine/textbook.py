@@ -17,12 +17,13 @@ runs on either kind of values:
 
 from __future__ import annotations
 
-from lfteach import kinematics, lowpass, outages, pid, pure_pursuit, sensors
+from lfteach import angles, kinematics, lowpass, outages, pid, pure_pursuit, sensors
 
 
 class Textbook:
     """The sensors, monitors, filters and controllers of a step, as the textbook writes them."""
 
+    wrap_angle = staticmethod(angles.wrap_angle)
     read_encoders = staticmethod(sensors.read_encoders)
     encoder_reading_valid = staticmethod(sensors.encoder_reading_valid)
     read_gps = staticmethod(sensors.read_gps)
