@@ -363,10 +363,7 @@ def encoder_process_noise(
     """
     sigma = check_nonnegative("encoder_noise_std", encoder_noise_std)
     V = encoder_input_jacobian(x, dt, wheel_radius, wheel_base)
-    Vt = np.swapaxes(V, -1, -2)
-    if Vt.ndim > 2:  # numpy's stacked matmul is faster on a contiguous right operand
-        Vt = np.ascontiguousarray(Vt)
-    return sigma**2 * (V @ Vt)
+    return sigma**2 * (V @ V.mT)
 
 
 def encoder_model(x, wheel_radius: float, wheel_base: float) -> np.ndarray:
@@ -670,10 +667,7 @@ def camera_effective_noise(x, leader_xy, R_cam, P_leader_xy) -> np.ndarray:
     """
     J = camera_jacobian_leader(x, leader_xy)
     P_l = np.asarray(P_leader_xy, dtype=float)
-    Jt = np.swapaxes(J, -1, -2)
-    if J.ndim > 2:  # numpy's stacked matmul is faster on contiguous operands (same numbers)
-        P_l, Jt = np.ascontiguousarray(P_l), np.ascontiguousarray(Jt)
-    return np.asarray(R_cam, dtype=float) + J @ P_l @ Jt
+    return np.asarray(R_cam, dtype=float) + J @ P_l @ J.mT
 
 
 def camera_residual(z, z_pred) -> np.ndarray:
