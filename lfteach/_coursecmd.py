@@ -53,19 +53,19 @@ def run_course(args) -> int:
     """Run ``lfteach course ...``; bad input raises the CLI's one-line usage error (exit code 2)."""
     import importlib.util
 
-    from lfteach.cli import _UsageError
+    from lfteach.cli import UsageError
 
     if importlib.util.find_spec("nbgrader") is None:
-        raise _UsageError("course export: nbgrader is not installed (pip install 'lfteach[instructor]')")
+        raise UsageError("course export: nbgrader is not installed (pip install 'lfteach[instructor]')")
     from lfteach.grading import export_nbgrader
 
     try:
         course = export_nbgrader(args.nbgrader, source=args.source, force=args.force)
     except ValueError as exc:
-        raise _UsageError(f"course export: {exc}") from None
+        raise UsageError(f"course export: {exc}") from None
     except OSError as exc:
         reason = exc.strerror or exc
-        raise _UsageError(f"course export: --nbgrader {args.nbgrader}: cannot write ({reason})") from None
+        raise UsageError(f"course export: --nbgrader {args.nbgrader}: cannot write ({reason})") from None
     points = sum(a.points for a in course)
     print(
         f"lfteach course export: {len(course)} assignments ({course[0].name} ... {course[-1].name}), "

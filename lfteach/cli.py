@@ -34,13 +34,13 @@ __all__ = ["consistency_table", "main"]
 PROGRESS_MIN_STEPS = 3000
 
 
-class _UsageError(Exception):
+class UsageError(Exception):
     """Bad command-line input: reported as one line, exit code 2."""
 
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # argparse prints usage + message; we want one line
-        raise _UsageError(f"{self.prog}: {message} (see {self.prog} --help)")
+        raise UsageError(f"{self.prog}: {message} (see {self.prog} --help)")
 
 
 def _seed(text: str) -> int:
@@ -242,11 +242,11 @@ def _out_folder(name: str) -> Path:
     """The --out folder, created if missing and checked writable before any work starts."""
     out = Path(name)
     if out.exists() and not out.is_dir():
-        raise _UsageError(f"--out {out}: not a folder")
+        raise UsageError(f"--out {out}: not a folder")
     try:
         check_writable_folder(out)
     except OSError as exc:
-        raise _UsageError(f"--out {out}: cannot write into the folder ({exc.strerror or exc})") from None
+        raise UsageError(f"--out {out}: cannot write into the folder ({exc.strerror or exc})") from None
     return out
 
 
@@ -282,9 +282,9 @@ def _run(args) -> int:
 
             written += save_figures(result, out)
     except OSError as exc:
-        raise _UsageError(f"--out {out}: cannot write ({exc.strerror or exc})") from None
+        raise UsageError(f"--out {out}: cannot write ({exc.strerror or exc})") from None
     except ValueError as exc:  # SimResult.save names the file it could not write
-        raise _UsageError(f"--out {out}: {exc}") from None
+        raise UsageError(f"--out {out}: {exc}") from None
     print(
         f"lfteach run: {scenario.source}, seed {result.seed}, {result.duration:g} s, "
         f"{len(result.robots)} robots"
@@ -345,7 +345,7 @@ def _montecarlo(args) -> int:
 
     scenario = load_scenario(args.scenario)
     if scenario.estimator.encoder_design != "input":
-        raise _UsageError(
+        raise UsageError(
             f"montecarlo: {scenario.source}: [estimator] encoder_design must be \"input\" for a batch, "
             f"got {scenario.estimator.encoder_design!r} (run design b with `lfteach run`)"
         )
@@ -385,7 +385,7 @@ def _montecarlo(args) -> int:
                 plt.close(fig)
             written.append(out / "nees_nis.png")
     except OSError as exc:
-        raise _UsageError(f"--out {out}: cannot write ({exc.strerror or exc})") from None
+        raise UsageError(f"--out {out}: cannot write ({exc.strerror or exc})") from None
     print(
         f"lfteach montecarlo: {scenario.source}, seed {result.seed}, {result.n_runs} runs of "
         f"{float(result.t[-1]):g} s, {len(result.robots)} robots"
@@ -405,7 +405,7 @@ def _scenario(args) -> int:
     try:
         write_text_atomic(args.out, text)
     except OSError as exc:
-        raise _UsageError(f"--out {args.out}: cannot write ({exc.strerror or exc})") from None
+        raise UsageError(f"--out {args.out}: cannot write ({exc.strerror or exc})") from None
     print(f"wrote {args.out}")
     return 0
 
@@ -420,10 +420,10 @@ def _lab(args) -> int:
     try:
         report = prepare_course(folder, update=args.update)
     except (ValueError, FileNotFoundError) as exc:
-        raise _UsageError(f"lab: --dir {folder}: {exc}") from None
+        raise UsageError(f"lab: --dir {folder}: {exc}") from None
     except OSError as exc:
         why = exc.strerror or exc
-        raise _UsageError(f"lab: --dir {folder}: cannot write the course there ({why})") from None
+        raise UsageError(f"lab: --dir {folder}: cannot write the course there ({why})") from None
     for line in report.lines():
         print(f"lfteach lab: {line}")
     extra = [a for a in args.jupyter_args if a != "--"]
@@ -444,7 +444,7 @@ def _site(args) -> int:
         for number in args.notebooks or ():
             lesson(number)  # before anything is written
     except ValueError as exc:
-        raise _UsageError(f"site: --notebooks: {exc}") from None
+        raise UsageError(f"site: --notebooks: {exc}") from None
     out = _out_folder(args.out)
     try:
         index = build_site(
@@ -454,9 +454,9 @@ def _site(args) -> int:
             progress=lambda line: print(f"lfteach site: wrote {line}", file=sys.stderr),
         )
     except (SiteError, ValueError) as exc:
-        raise _UsageError(f"site: {exc}") from None
+        raise UsageError(f"site: {exc}") from None
     except OSError as exc:
-        raise _UsageError(f"--out {out}: cannot write ({exc.strerror or exc})") from None
+        raise UsageError(f"--out {out}: cannot write ({exc.strerror or exc})") from None
     print(f"wrote {index} (open it in a browser)")
     return 0
 
@@ -480,7 +480,7 @@ def main(argv: list[str] | None = None) -> int:
         commands = {"run": _run, "montecarlo": _montecarlo, "scenario": _scenario, "lab": _lab, "site": _site,
                     "course": run_course}
         return commands[args.command](args)
-    except (_UsageError, ScenarioError) as exc:
+    except (UsageError, ScenarioError) as exc:
         message = " ".join(str(exc).split())  # one line, whatever the message
         if not message.startswith("lfteach"):
             message = f"lfteach: {message}"
