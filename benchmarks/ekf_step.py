@@ -1,8 +1,10 @@
 """EKF step benchmark: lfteach's predict + GPS update against filterpy's ExtendedKalmanFilter.
 
 All filters run the same problem in the same process: the unicycle model of
-Eq. (2) with its Jacobian, and a GPS fix every step, with the same model
-functions (lfteach's), so the ratio measures the filters, not the models.
+Eq. (2) with its Jacobian, and a GPS fix every step. filterpy gets the models
+written out here for one pose (``_fx``, ``_F``, ``_hx``, ``_H``, checked equal
+to lfteach's in ``main``), so the reference's speed does not move when lfteach's
+textbook functions change theirs: the ratio measures the filters.
 filterpy's EKF predicts linearly (``F @ x``), so it gets the nonlinear model
 through its documented hook, ``predict_x``.
 
@@ -19,6 +21,7 @@ Record the results, with the machine, in benchmarks/README.md.
 from __future__ import annotations
 
 import argparse
+import math
 import platform
 import timeit
 
@@ -65,18 +68,43 @@ def run_kernels(zs: np.ndarray) -> np.ndarray:
     return np.array(x)
 
 
+def _fx(x: np.ndarray) -> np.ndarray:
+    """Eq. (2) for one pose, the heading wrapped to [-pi, pi): the reference's own model."""
+    v, omega = U.tolist()
+    px, py, th = x.tolist()
+    th = (th + omega * DT + math.pi) % (2.0 * math.pi) - math.pi
+    return np.array([px + v * math.cos(x[2]) * DT, py + v * math.sin(x[2]) * DT, th])
+
+
+def _F(x: np.ndarray) -> np.ndarray:
+    """The Jacobian of :func:`_fx`."""
+    vdt, th = float(U[0]) * DT, float(x[2])
+    return np.array([[1.0, 0.0, -vdt * math.sin(th)], [0.0, 1.0, vdt * math.cos(th)], [0.0, 0.0, 1.0]])
+
+
+_H = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+
+
+def _hx(x: np.ndarray) -> np.ndarray:
+    return x[:2]
+
+
+def _Hj(x: np.ndarray) -> np.ndarray:
+    return _H
+
+
 class _UnicycleEKF(ExtendedKalmanFilter):
     def predict_x(self, u=0):
-        self.x = unicycle_step(self.x, U, DT)
+        self.x = _fx(self.x)
 
 
 def run_filterpy(zs: np.ndarray) -> np.ndarray:
     f = _UnicycleEKF(dim_x=3, dim_z=2)
     f.x, f.P, f.Q, f.R = X0.copy(), P0.copy(), Q.copy(), R.copy()
     for z in zs:
-        f.F = unicycle_jacobian_x(f.x, U, DT)
+        f.F = _F(f.x)
         f.predict()
-        f.update(z, gps_jacobian, gps_model)
+        f.update(z, _Hj, _hx)
     return f.x
 
 
@@ -108,6 +136,12 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=7)
     args = ap.parse_args()
     zs = make_fixes(args.steps)
+    # the reference's models are lfteach's
+    rng = np.random.default_rng(1)
+    for x in rng.uniform(-10.0, 10.0, (50, 3)):
+        assert np.allclose(_fx(x), unicycle_step(x, U, DT), rtol=0, atol=1e-12)
+        assert np.allclose(_F(x), unicycle_jacobian_x(x, U, DT), rtol=0, atol=1e-12)
+        assert np.array_equal(_hx(x), gps_model(x)) and np.array_equal(_Hj(x), gps_jacobian(x))
     # same answer first: the benchmark compares implementations of one filter
     ref = run_filterpy(zs)
     for name, fn in (("lfteach", run_lfteach), ("kernels", run_kernels)):

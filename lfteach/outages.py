@@ -66,6 +66,7 @@ from lfteach._validate import (
 
 __all__ = [
     "CLOCK_TOLERANCE",
+    "LOG_MESSAGES",
     "PAPER_GPS_OUTAGE_PROBABILITY",
     "PAPER_LINK_TIMEOUT",
     "BurstyOutage",
@@ -107,6 +108,17 @@ PAPER_LINK_TIMEOUT = 5.0
 #: steps, a window edge at ``k * dt`` holds step ``k``, a stamp equal to the last one is a
 #: duplicate).
 CLOCK_TOLERANCE = 1e-9
+#: The monitors' log messages (logger ``lfteach.outages``), %-style with the robot's name first;
+#: the engine's monitors log the same.
+LOG_MESSAGES = {
+    "gps_outage_persistent": (
+        "%s: persistent GPS outage at t=%.3f s (no valid fix for %.3f s, timeout %.3f s)"
+    ),
+    "gps_restored": "%s: GPS restored at t=%.3f s after %.3f s without a valid fix",
+    "message_ignored": "%s: ignored a message stamped %r at t=%.3f s (%s)",
+    "comm_lost": "%s: communication lost at t=%.3f s (no message for %.3f s, timeout %.3f s); dead reckoning",
+    "comm_restored": "%s: communication restored at t=%.3f s (message stamped %.3f s)",
+}
 
 
 # --------------------------------------------------------------------------- helpers
@@ -922,16 +934,14 @@ def gps_monitor_step(
     if log:
         for i in _each(becomes):
             _log.warning(
-                "%s: persistent GPS outage at t=%.3f s (no valid fix for %.3f s, timeout %.3f s)",
+                LOG_MESSAGES["gps_outage_persistent"],
                 robot,
                 t,
                 float(since[i]),
                 timeout,
             )
         for i in _each(restored):
-            _log.info(
-                "%s: GPS restored at t=%.3f s after %.3f s without a valid fix", robot, t, float(since[i])
-            )
+            _log.info(LOG_MESSAGES["gps_restored"], robot, t, float(since[i]))
     # the strings picked by small integer codes (numpy's where on string arrays is several times slower)
     status = _GPS_STATUSES[np.where(valid, 0, np.where(persistent, 2, 1))]
     event = _GPS_EVENTS[np.where(becomes, 1, np.where(restored, 2, 0))]
@@ -1159,7 +1169,7 @@ def link_monitor_step(
     if log:
         for i in _each(~accepted & ~none):
             _log.debug(
-                "%s: ignored a message stamped %r at t=%.3f s (%s)",
+                LOG_MESSAGES["message_ignored"],
                 robot,
                 float(stamp[i]),
                 t,
@@ -1167,16 +1177,14 @@ def link_monitor_step(
             )
         for i in _each(lost):
             _log.warning(
-                "%s: communication lost at t=%.3f s (no message for %.3f s, timeout %.3f s); dead reckoning",
+                LOG_MESSAGES["comm_lost"],
                 robot,
                 t,
                 float(since[i]),
                 timeout,
             )
         for i in _each(restored):
-            _log.info(
-                "%s: communication restored at t=%.3f s (message stamped %.3f s)", robot, t, float(stamp[i])
-            )
+            _log.info(LOG_MESSAGES["comm_restored"], robot, t, float(stamp[i]))
     new = LinkMonitorState(
         _item(np.where(accepted, t, t_last_message)),
         _item(np.where(accepted, stamp, last_stamp)),

@@ -30,6 +30,7 @@ import numpy as np
 
 from lfteach.outages import (
     CLOCK_TOLERANCE,
+    LOG_MESSAGES,
     PAPER_LINK_TIMEOUT,
     GpsMonitorState,
     GpsStatus,
@@ -60,7 +61,7 @@ def gps_monitor_step(
             event = "gps_restored"
             if log:
                 _log.info(
-                    "%s: GPS restored at t=%.3f s after %.3f s without a valid fix",
+                    LOG_MESSAGES["gps_restored"],
                     robot,
                     t,
                     t - state.t_last_valid,
@@ -72,7 +73,7 @@ def gps_monitor_step(
     if since >= timeout - CLOCK_TOLERANCE:
         if log:
             _log.warning(
-                "%s: persistent GPS outage at t=%.3f s (no valid fix for %.3f s, timeout %.3f s)",
+                LOG_MESSAGES["gps_outage_persistent"],
                 robot,
                 t,
                 since,
@@ -115,15 +116,13 @@ def link_monitor_step(
         if state.dead_reckoning:
             event = "comm_restored"
             if log:
-                _log.info("%s: communication restored at t=%.3f s (message stamped %.3f s)", robot, t, stamp)
+                _log.info(LOG_MESSAGES["comm_restored"], robot, t, stamp)
         return LinkMonitorState(t, stamp, False, t), LinkStatus(
             "ok", True, event, None, 0.0, max(0.0, t - stamp)
         )
 
     if log and reason != "no_message":
-        _log.debug(
-            "%s: ignored a message stamped %r at t=%.3f s (%s)", robot, float(message_stamp), t, reason
-        )
+        _log.debug(LOG_MESSAGES["message_ignored"], robot, float(message_stamp), t, reason)
     since = t - state.t_last_message
     age = t - state.last_message_stamp
     keep = (state.t_last_message, state.last_message_stamp)
@@ -135,7 +134,7 @@ def link_monitor_step(
     if since >= timeout - CLOCK_TOLERANCE:
         if log:
             _log.warning(
-                "%s: communication lost at t=%.3f s (no message for %.3f s, timeout %.3f s); dead reckoning",
+                LOG_MESSAGES["comm_lost"],
                 robot,
                 t,
                 since,
