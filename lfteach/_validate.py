@@ -12,6 +12,8 @@ import math
 import numpy as np
 
 __all__ = [
+    "PSD_RTOL",
+    "SYMMETRY_RTOL",
     "as_float",
     "bool_or_array",
     "check_count",
@@ -95,12 +97,18 @@ def check_vector(name: str, value, size: int | None = None, *, finite: bool = Tr
     return arr
 
 
+#: A covariance is symmetric when ``|P - P^T| <= SYMMETRY_RTOL * max|P|`` (round-off of its products).
+SYMMETRY_RTOL = 1e-9
+#: ... and positive semi-definite when no eigenvalue is below ``-PSD_RTOL * max|P|`` (eigvalsh's round-off).
+PSD_RTOL = 1e-12
+
+
 def check_covariance(
     name: str, value, n: int | None = None, *, positive_definite: bool = True
 ) -> np.ndarray:
     """Return ``value`` as a float array ``(..., n, n)``: finite, symmetric, and PD or PSD.
 
-    Symmetry is checked to a relative tolerance of 1e-9. With
+    Symmetry is checked to a relative tolerance of ``SYMMETRY_RTOL``. With
     ``positive_definite=False`` the matrix may be singular (a process noise
     ``Q`` with a zero block), but no eigenvalue may be negative.
     """
@@ -112,13 +120,13 @@ def check_covariance(
     if not np.isfinite(arr).all():
         raise ValueError(f"{name} must be finite")
     scale = max(float(np.abs(arr).max(initial=0.0)), 1e-300)
-    if np.abs(arr - np.swapaxes(arr, -1, -2)).max(initial=0.0) > 1e-9 * scale:
+    if np.abs(arr - np.swapaxes(arr, -1, -2)).max(initial=0.0) > SYMMETRY_RTOL * scale:
         raise ValueError(f"{name} must be symmetric")
     eig = np.linalg.eigvalsh(arr)
     if positive_definite:
         if (eig <= 0.0).any():
             raise ValueError(f"{name} must be positive definite (smallest eigenvalue {eig.min():.3g})")
-    elif (eig < -1e-12 * scale).any():
+    elif (eig < -PSD_RTOL * scale).any():
         raise ValueError(f"{name} must be positive semi-definite (smallest eigenvalue {eig.min():.3g})")
     return arr
 

@@ -59,7 +59,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from lfteach._validate import check_count, check_nonnegative, check_probability
+from lfteach._validate import SYMMETRY_RTOL, check_count, check_nonnegative, check_probability
 from lfteach.angles import angle_diff
 
 __all__ = [
@@ -83,8 +83,6 @@ MEAN_BAND_FACTOR = 1.2
 
 #: The phases of :func:`phase_masks`, in order.
 PHASES = ("before", "during", "after", "nominal")
-
-_SYMMETRY_RTOL = 1e-9
 
 
 # ---------------------------------------------------------------- small checks
@@ -171,7 +169,7 @@ def _normalised_square(e: np.ndarray, P, e_name: str, P_name: str):
     P = np.where(ok[..., None, None], P, np.eye(n))
     e = np.where(ok[..., None], e, 0.0)
     asym = np.abs(P - P.mT).max(axis=(-1, -2), initial=0.0)
-    if (asym > _SYMMETRY_RTOL * np.abs(P).max(axis=(-1, -2), initial=0.0)).any():
+    if (asym > SYMMETRY_RTOL * np.abs(P).max(axis=(-1, -2), initial=0.0)).any():
         raise ValueError(f"{P_name} must be symmetric (a covariance)")
     L, pd = _cholesky(P)
     ok &= pd
