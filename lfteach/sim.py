@@ -781,6 +781,7 @@ def simulate(
     seed: int | np.random.SeedSequence | None = None,
     *,
     progress: Callable[[int], object] | None = None,
+    textbook: bool = False,
 ) -> SimResult:
     """Run the leader and its followers through a scenario.
 
@@ -805,6 +806,12 @@ def simulate(
     progress : callable, optional
         Called now and then with the number of steps done since the last call
         (``tqdm``'s ``update`` fits).
+    textbook : bool, optional
+        True: run the same step on the textbook's own functions (every reader,
+        monitor, controller and the EKF of :mod:`lfteach.ekf`; :class:`Reference`),
+        about ten times slower. The result is the same run to round-off: the
+        default computes it with the private engine's twins of those functions,
+        and the tests hold the two equal.
 
     Returns
     -------
@@ -814,7 +821,8 @@ def simulate(
     Raises
     ------
     ValueError
-        If ``seed`` is not a non-negative integer or ``scenario`` is not a Scenario.
+        If ``seed`` is not a non-negative integer, ``scenario`` is not a Scenario
+        or ``textbook`` not a bool.
 
     Examples
     --------
@@ -836,7 +844,9 @@ def simulate(
             f"scenario must be a lfteach Scenario (see load_scenario), got {type(scenario).__name__}"
         )
     seed, key = (scenario.simulation.seed, ()) if seed is None else check_seed(seed)
-    return Run(scenario, seed, [key], Single()).run(progress).result()
+    if not isinstance(textbook, bool | np.bool_):
+        raise ValueError(f"textbook must be True or False, got {textbook!r}")
+    return Run(scenario, seed, [key], Reference() if textbook else Single()).run(progress).result()
 
 
 

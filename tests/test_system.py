@@ -35,7 +35,7 @@ FUZZ_ROUND_OFF = 1e-6
 
 def reference(scenario, seed):
     """The run of the readable reference: the same step, everything on the textbook functions."""
-    return sim.Run(scenario, seed, [()], sim.Reference()).run().result()
+    return simulate(scenario, seed, textbook=True)
 
 
 def assert_same_run(a, b, tol):
@@ -52,6 +52,11 @@ def assert_same_run(a, b, tol):
 def test_the_engine_run_is_the_readable_reference_on_the_default_scenario(seed):
     sc = load_scenario()
     assert_same_run(simulate(sc, seed), reference(sc, seed), ROUND_OFF)
+
+
+def test_textbook_must_be_a_bool():
+    with pytest.raises(ValueError, match="textbook must be True or False"):
+        simulate(load_scenario(), 0, textbook="yes")
 
 
 def test_the_reference_differs_where_the_filter_does():
