@@ -22,7 +22,7 @@ from hypothesis import strategies as st
 from strategies import DEFAULTS, examples, to_toml
 
 from lfteach.cli import main
-from lfteach.scenario import KEY_DOMAINS, MAX_FOLLOWERS, MAX_STEPS, ScenarioError, load_scenario
+from lfteach.scenario import KEY_DOMAINS, MAX_FOLLOWERS, MAX_STEPS, FaultError, ScenarioError, load_scenario
 
 SECTIONS = [s for s in KEY_DOMAINS if s != "faults"]
 ALL_KEYS = {k for s in SECTIONS for k in KEY_DOMAINS[s]}
@@ -281,7 +281,8 @@ def test_a_broken_scenario_file_raises_one_error_naming_file_and_key(tmp_path_fa
     try:
         load_scenario(f)
     except ScenarioError as exc:
-        assert type(exc) is ScenarioError
+        # ScenarioError itself, or its one subclass for a fault that does not fit the scenario
+        assert type(exc) is ScenarioError or (type(exc) is FaultError and "[[faults]]" in broken.text)
         _check_message(str(exc), f, broken)
     else:
         raise AssertionError(f"accepted a broken file:\n{broken.text}")
