@@ -25,6 +25,7 @@ from strategies import check_run, examples
 from lfteach import ekf, load_scenario, sensors
 from lfteach import sim as sim_module
 from lfteach._engine import floats as kernels
+from lfteach._engine.single import Single
 from lfteach.sim import ENCODER_HOLD_TIME, simulate
 
 BAD_NUMBERS = [math.nan, math.inf, -math.inf, 1e300, -1e300, 1e200, -1e200]
@@ -219,7 +220,8 @@ class _Injector:
         return self.values[(4 * (k - self.k0) + j) % len(self.values)]
 
     def install(self, mp):
-        real_gps, real_enc, real_cam = sim_module.read_gps, sim_module.read_encoders, sim_module.read_camera
+        # a single run reads its sensors through its backend (lfteach._engine.single.Single)
+        real_gps, real_enc, real_cam = Single.read_gps, Single.read_encoders, Single.read_camera
         real_estimate = sim_module.estimate
 
         def read_gps(truth, rng, **kw):
@@ -280,9 +282,9 @@ class _Injector:
                 prev.message = honest
             self.last_used.setdefault(r.index, []).append(r.last.t)
 
-        mp.setattr(sim_module, "read_gps", read_gps)
-        mp.setattr(sim_module, "read_encoders", read_encoders)
-        mp.setattr(sim_module, "read_camera", read_camera)
+        mp.setattr(Single, "read_gps", staticmethod(read_gps))
+        mp.setattr(Single, "read_encoders", staticmethod(read_encoders))
+        mp.setattr(Single, "read_camera", staticmethod(read_camera))
         mp.setattr(sim_module, "estimate", estimate)
 
 
