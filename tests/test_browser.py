@@ -114,11 +114,12 @@ _ALL_RAN = """([panel, n]) => {
 
 def _saved_outputs(lab, name):
     """The saved notebook's code cells, or None while the server is still writing the file (a read
-    of a half-written notebook is answered with 500)."""
+    of a half-written notebook is answered with 500, or with 400 "Unreadable Notebook" when what is
+    on disk so far does not parse)."""
     try:
         model = lab.api(f"/api/contents/{name}?content=1")["content"]
     except urllib.error.HTTPError as exc:
-        if exc.code == 500:
+        if exc.code in (400, 500):
             return None
         raise
     return [c for c in model["cells"] if c["cell_type"] == "code"]
