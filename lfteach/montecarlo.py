@@ -513,7 +513,7 @@ def _result(run: Run) -> MonteCarloResult:
     else:
         table = [np.zeros(0, dtype=int)] * 4 + [np.zeros(0)]
     step, runs, robot, code, value = table
-    order = np.lexsort((code, robot, step, runs))
+    order = np.lexsort((robot, step, runs))  # stable: a robot's events of a step in the order recorded
     sc = run.sc
     return MonteCarloResult(
         t=run.t, robots=run.names, path=np.asarray(sc.path.points, dtype=float),

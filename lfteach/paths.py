@@ -37,6 +37,7 @@ import numpy as np
 from lfteach._validate import check_count, check_finite, check_positive, check_vector
 
 __all__ = [
+    "CLOSED_TOLERANCE",
     "PATH_NAMES",
     "Path",
     "builtin_path",
@@ -49,6 +50,8 @@ __all__ = [
 ]
 
 PATH_NAMES = ("figure_eight", "circle", "lane_change", "straight")
+#: A path whose last point is within this of its first (m) is closed: it can be driven lap after lap.
+CLOSED_TOLERANCE = 0.01
 
 
 @dataclass(frozen=True, eq=False, repr=False)
@@ -277,6 +280,59 @@ class Path:
         """
         m = check_positive("map_size", map_size)
         return bool(((self.points >= 0.0) & (self.points <= m)).all())
+
+    @property
+    def closed(self) -> bool:
+        """Whether the path ends where it starts (within :data:`CLOSED_TOLERANCE`), so it has laps.
+
+        Examples
+        --------
+        >>> figure_eight().closed, circle().closed, lane_change().closed
+        (True, True, False)
+        """
+        gap = self.points[-1] - self.points[0]
+        return bool(np.hypot(gap[0], gap[1]) <= CLOSED_TOLERANCE)
+
+    def repeated(self, laps: int) -> Path:
+        """The path driven ``laps`` times over: one path, its arc length running on through the laps.
+
+        Each lap starts where the one before ended (on a closed path, that is its
+        own start), so a controller's progress grows without a jump from one lap
+        to the next.
+
+        Parameters
+        ----------
+        laps : int
+            Number of laps, >= 1; more than one needs a :attr:`closed` path.
+
+        Returns
+        -------
+        Path
+            ``laps * length`` long (one lap: this path itself).
+
+        Raises
+        ------
+        ValueError
+            If ``laps`` is not an integer >= 1, or the path is open and ``laps > 1``.
+
+        Examples
+        --------
+        >>> eight = figure_eight()
+        >>> round(eight.repeated(3).length / eight.length, 9)
+        3.0
+        >>> lane_change().repeated(2)
+        Traceback (most recent call last):
+        ...
+        ValueError: laps = 2 needs a closed path; lane_change ends 26.926 m from where it starts
+        """
+        n = check_count("laps", laps, 1)
+        if n == 1:
+            return self
+        if not self.closed:
+            gap = float(np.hypot(*(self.points[-1] - self.points[0])))
+            raise ValueError(f"laps = {n} needs a closed path; {self.name} ends {gap:.3f} m "
+                             "from where it starts")
+        return Path(np.concatenate([self.points] * n), name=f"{self.name} x{n}")
 
 
 # --------------------------------------------------------------------------- builders

@@ -88,7 +88,7 @@ LINK_NONE, LINK_OK, LINK_DEAD_RECKONING = -1, 0, 1
 EVENT_KINDS = (
     "fault_start", "fault_end", "gps_outage", "gps_outage_persistent", "gps_restored",
     "comm_lost", "comm_restored", "measurement_rejected", "gps_reseeded", "encoder_fault",
-    "camera_reseeded",
+    "camera_reseeded", "safe_distance_violated", "safe_distance_restored", "blind_stop", "blind_stop_ended",
 )
 #: Kinds of scripted fault a scenario can hold in ``scenario["faults"]``.
 FAULT_KINDS = ("gps_outage", "comm_loss", "camera_loss")
@@ -536,6 +536,16 @@ class SimResult:
         """``following_distance() - desired_distance``, shape (N, R), m; NaN for the leader."""
         return self.following_distance() - self.desired_distance
 
+    @property
+    def safe_distance(self) -> float:
+        """The followers' safe distance, m: ``scenario["followers"]["safe_distance"]``.
+
+        ``"auto"`` there, or a result saved before the key existed, is half of
+        :attr:`desired_distance` (the scenario's default).
+        """
+        value = self.scenario.get("followers", {}).get("safe_distance", "auto")
+        return self.desired_distance / 2.0 if isinstance(value, str) else float(value)
+
     # ------------------------------------------------------------------ masks
 
     def gps_outage_mask(self, robot) -> np.ndarray:
@@ -654,14 +664,20 @@ class SimResult:
             and for each follower also
 
             - ``distance_error_rmse_m``, ``distance_error_max_m``: RMS and largest
-              ``|distance_error()|`` over :meth:`distance_evaluation_mask`
-              (after ``settle_time``, outside link losses and the
-              ``recovery_time`` after each); ``None`` if no step qualifies;
+              ``|distance_error()|`` over :meth:`distance_evaluation_mask`:
+              the steps after ``settle_time``, outside link losses and outside the
+              ``recovery_time`` after each (how well it keeps the distance when
+              nothing is wrong); ``None`` if no step qualifies;
+            - ``distance_error_rmse_all_m``: the same RMS over every step of the
+              run, start, link losses and recoveries included;
             - ``distance_error_max_link_loss_m``: largest ``|distance_error()|``
-              over the :meth:`link_loss_mask` steps; ``None`` if no link loss.
+              over the :meth:`link_loss_mask` steps; ``None`` if no link loss;
+            - ``min_separation_m``: smallest true distance to its predecessor, every step;
+            - ``time_below_safe_distance_s``: how long that distance was below
+              :attr:`safe_distance`, every step (steps times ``dt``).
 
             ``min_separation_m`` : smallest true distance between any two robots
-            at any step (``None`` with one robot).
+            (not only neighbours) at any step (``None`` with one robot).
 
             ``event_counts`` : ``{kind: count}`` for every kind in :data:`EVENT_KINDS`.
 
@@ -672,6 +688,7 @@ class SimResult:
         herr = self.heading_error()
         derr = np.abs(self.distance_error())
         gps_err = np.hypot(*np.moveaxis(self.gps - self.truth[..., :2], -1, 0))
+        gap, safe = self.following_distance(), self.safe_distance
         robots = {}
         for i, name in enumerate(self.robots):
             gps_ok = self.gps_mode[:, i] == GPS_OK
@@ -688,7 +705,10 @@ class SimResult:
                 loss = self.link_loss_mask(i)
                 row["distance_error_rmse_m"] = _rms(derr[keep, i])
                 row["distance_error_max_m"] = _max(derr[keep, i])
+                row["distance_error_rmse_all_m"] = _rms(derr[:, i])
                 row["distance_error_max_link_loss_m"] = _max(derr[loss, i])
+                row["min_separation_m"] = _min(gap[:, i])
+                row["time_below_safe_distance_s"] = float(np.count_nonzero(gap[:, i] < safe)) * self.dt
             robots[name] = row
         xy = self.truth[..., :2]
         pair = np.linalg.norm(xy[:, :, None, :] - xy[:, None, :, :], axis=-1)
@@ -940,9 +960,11 @@ def summary_table(metrics: dict) -> str:
 
     One row per robot: RMS position error of the EKF and of the filtered
     estimate (m), RMS heading error (rad), largest position error (m) and, for
-    followers, the RMS and largest distance-keeping error (m); ``-`` where a
-    value is undefined. A header line gives seed, duration and the smallest
-    separation; the event counts follow on the last lines.
+    followers, the RMS and largest distance-keeping error (m, outside link
+    losses), the smallest true gap to the predecessor (m) and the time spent
+    below the safe distance (s); ``-`` where a value is undefined. A header
+    line gives seed, duration and the smallest separation; the event counts
+    follow on the last lines.
 
     Parameters
     ----------
@@ -968,9 +990,9 @@ def summary_table(metrics: dict) -> str:
     ...      "event_counts": {"gps_outage": 2, "comm_lost": 0}}
     >>> print(summary_table(m))
     seed 0 | 1 s, dt 0.1 s, 11 steps | min separation 2.500 m
-    robot   RMSE pos  filtered   heading   max err  dist RMSE  dist max
-                 [m]       [m]     [rad]       [m]        [m]       [m]
-    leader     0.250     0.200    0.0100     0.500          -         -
+    robot   RMSE pos  filtered   heading   max err  dist RMSE  dist max   min gap    < safe
+                 [m]       [m]     [rad]       [m]        [m]       [m]       [m]       [s]
+    leader     0.250     0.200    0.0100     0.500          -         -         -         -
     events: gps_outage 2, comm_lost 0
     """
     if not isinstance(metrics, dict):
@@ -980,8 +1002,8 @@ def summary_table(metrics: dict) -> str:
             raise ValueError(f"metrics must have the key {key!r} (the dict from SimResult.metrics())")
     robots = metrics["robots"]
     width = max(len("robot"), *(len(name) for name in robots))
-    cols = ("RMSE pos", "filtered", "heading", "max err", "dist RMSE", "dist max")
-    units = ("[m]", "[m]", "[rad]", "[m]", "[m]", "[m]")
+    cols = ("RMSE pos", "filtered", "heading", "max err", "dist RMSE", "dist max", "min gap", "< safe")
+    units = ("[m]", "[m]", "[rad]", "[m]", "[m]", "[m]", "[m]", "[s]")
     widths = [max(8, len(c)) for c in cols]
     lines = [
         f"seed {metrics['seed']} | {metrics['duration_s']:g} s, dt {metrics['dt_s']:g} s, "
@@ -998,6 +1020,7 @@ def summary_table(metrics: dict) -> str:
             _cell(row["rmse_position_m"]), _cell(row["rmse_position_filtered_m"]),
             _cell(row["rmse_heading_rad"], ".4f"), _cell(row["max_position_error_m"]),
             _cell(row.get("distance_error_rmse_m")), _cell(row.get("distance_error_max_m")),
+            _cell(row.get("min_separation_m")), _cell(row.get("time_below_safe_distance_s"), ".1f"),
         ]
         lines.append(name.ljust(width) + "".join(f"  {c:>{w}}" for c, w in zip(cells, widths, strict=True)))
     line = "events:"

@@ -51,6 +51,7 @@ from __future__ import annotations
 
 import copy
 import difflib
+import functools
 import math
 import os
 import tomllib
@@ -75,6 +76,7 @@ __all__ = [
     "ENCODER_DESIGNS",
     "FAULT_KINDS",
     "KEY_DOMAINS",
+    "LINK_LOSS_POLICIES",
     "MAX_FOLLOWERS",
     "MAX_STEPS",
     "WHOLE_STEPS_RTOL",
@@ -98,6 +100,11 @@ ENCODER_DESIGNS = ("input", "measurement")
 CROSS_COVARIANCES = ("tracked", "ignored")
 CONTROLLER_INPUTS = ("filtered", "raw")
 FAULT_KINDS = ("gps_outage", "comm_loss", "camera_loss")
+LINK_LOSS_POLICIES = ("camera", "last_velocity")
+#: ``[leader] laps``: drive a closed path again and again until the run ends.
+UNTIL_END = "until_end"
+#: ``[followers] safe_distance``: half of ``desired_distance``.
+AUTO = "auto"
 MAX_FOLLOWERS = 10
 MAX_STEPS = 1_000_000   # a typo such as duration = 1200000 should not freeze a notebook
 #: A duration is a whole number of steps when ``round(duration / dt) * dt`` is within this of it, relative.
@@ -120,7 +127,8 @@ class KeyDomain(NamedTuple):
     low_open, high_open : bool
         Whether the bound itself is excluded.
     choices : tuple of str
-        The allowed words of a ``"choice"``.
+        The allowed words of a ``"choice"``; for a number or an integer, the
+        words it takes besides (``"auto"``, ``"until_end"``).
     """
 
     kind: str
@@ -143,7 +151,7 @@ class KeyDomain(NamedTuple):
             return isinstance(value, bool)
         if self.kind == "text":
             return isinstance(value, str)
-        if self.kind == "choice":
+        if self.kind == "choice" or isinstance(value, str):
             return isinstance(value, str) and value in self.choices
         if isinstance(value, bool) or not isinstance(value, int | float):
             return False
@@ -172,10 +180,13 @@ KEY_DOMAINS: dict[str, dict[str, KeyDomain]] = {
     "simulation": {"dt": _POSITIVE, "duration": _POSITIVE, "seed": KeyDomain("integer", 0),
                    "map_size": _POSITIVE},
     "robot": {"wheel_radius": _POSITIVE, "wheel_base": _POSITIVE, "max_wheel_speed": _POSITIVE},
-    "leader": {"path": KeyDomain("text"), "speed": _POSITIVE, "lookahead": _POSITIVE},
+    "leader": {"path": KeyDomain("text"), "speed": _POSITIVE, "lookahead": _POSITIVE,
+               "laps": KeyDomain("integer", 1, choices=(UNTIL_END,))},
     "followers": {"count": KeyDomain("integer", 0, MAX_FOLLOWERS), "desired_distance": _POSITIVE,
                   "kp": _NONNEGATIVE, "ki": _NONNEGATIVE, "kd": _NONNEGATIVE, "max_speed": _POSITIVE,
-                  "heading_gain": _POSITIVE, "gps": KeyDomain("bool")},
+                  "heading_gain": _POSITIVE, "gps": KeyDomain("bool"),
+                  "safe_distance": KeyDomain("number", 0.0, math.inf, low_open=True, choices=(AUTO,)),
+                  "link_loss_policy": KeyDomain("choice", choices=LINK_LOSS_POLICIES)},
     "sensors": {
         **dict.fromkeys(("gps_noise_std", "encoder_noise_std", "camera_range_std", "camera_bearing_std",
                          "camera_min_range", "camera_max_range"), _POSITIVE),
@@ -217,6 +228,24 @@ class FaultError(ScenarioError):
 
 
 # ------------------------------------------------------------------------ field checks
+
+
+def _number_or_word(name: str, value, word: str) -> float:
+    """A finite number, for a key that also takes the word ``word`` (handled by the caller)."""
+    if isinstance(value, str):
+        raise ValueError(f"{name} must be a number or {word!r}, got {value!r}")
+    try:
+        return check_positive(name, value)
+    except ValueError:
+        raise ValueError(f"{name} must be a number > 0 or {word!r}, got {value!r}") from None
+
+
+def _laps(name: str, value) -> int | str:
+    if isinstance(value, str) and value == UNTIL_END:
+        return value
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ValueError(f"{name} must be an integer >= 1 or {UNTIL_END!r}, got {value!r}")
+    return int(value)
 
 
 def _one_of(name: str, value, allowed: tuple[str, ...]) -> str:
@@ -317,19 +346,31 @@ class LeaderConfig:
         Cruise speed, m/s (> 0).
     lookahead : float
         Pure-pursuit lookahead distance, m (> 0).
+    laps : int or "until_end"
+        How many times the leader drives a closed path (one whose ends meet:
+        the figure eight, the circle, a CSV path back at its start), >= 1; or
+        ``"until_end"`` (the default): lap after lap until the run ends, so a
+        longer ``duration`` is a longer drive. An open path is driven once and
+        the leader stops at its end.
 
     Examples
     --------
     >>> LeaderConfig(path="circle", speed=1, lookahead=2.0).speed
     1.0
+    >>> LeaderConfig(path="circle", speed=1.0, lookahead=2.0, laps=0)
+    Traceback (most recent call last):
+    ...
+    ValueError: laps must be an integer >= 1 or 'until_end', got 0
     """
 
     path: str
     speed: float
     lookahead: float
+    laps: int | str = UNTIL_END
 
     def __post_init__(self):
-        _checked(self, {"path": _string, "speed": check_positive, "lookahead": check_positive})
+        _checked(self, {"path": _string, "speed": check_positive, "lookahead": check_positive,
+                        "laps": _laps})
 
 
 @dataclass(frozen=True)
@@ -350,6 +391,17 @@ class FollowersConfig:
         Turn rate per radian of bearing to the predecessor, 1/s (> 0).
     gps : bool
         Whether the followers have GPS too.
+    safe_distance : float or "auto"
+        The gap a follower's safety layer never lets it close, m, with
+        ``0 < safe_distance < desired_distance``; ``"auto"`` (the default) is half
+        of ``desired_distance``. Read back as a number; :meth:`Scenario.to_dict`
+        keeps ``"auto"``, so a new ``desired_distance`` moves it along.
+    link_loss_policy : str
+        What a follower steers by when its predecessor's broadcast is stale:
+        ``"camera"`` (the default: the camera's range and bearing, under the
+        safety layer and the blind stop of :mod:`lfteach.sim`) or
+        ``"last_velocity"`` (the paper's Sec. VIII as printed: the last broadcast
+        carried forward, no safety layer; for the lesson, it can collide).
 
     Examples
     --------
@@ -358,6 +410,9 @@ class FollowersConfig:
     Traceback (most recent call last):
     ...
     ValueError: count must be at most 10, got 11
+    >>> FollowersConfig(count=2, desired_distance=3.0, kp=1.0, ki=0.1, kd=0.0,
+    ...                 max_speed=1.5, heading_gain=2.0, gps=False).safe_distance
+    1.5
     """
 
     count: int
@@ -368,13 +423,23 @@ class FollowersConfig:
     max_speed: float
     heading_gain: float
     gps: bool
+    safe_distance: float | str = AUTO
+    link_loss_policy: str = "camera"
 
     def __post_init__(self):
         _checked(self, {"count": check_count, "desired_distance": check_positive,
                         "kp": check_nonnegative, "ki": check_nonnegative, "kd": check_nonnegative,
-                        "max_speed": check_positive, "heading_gain": check_positive, "gps": _flag})
+                        "max_speed": check_positive, "heading_gain": check_positive, "gps": _flag,
+                        "link_loss_policy": lambda n, v: _one_of(n, v, LINK_LOSS_POLICIES)})
         if self.count > MAX_FOLLOWERS:
             raise ValueError(f"count must be at most {MAX_FOLLOWERS}, got {self.count}")
+        auto = isinstance(self.safe_distance, str) and self.safe_distance == AUTO
+        d = self.desired_distance
+        safe = d / 2.0 if auto else _number_or_word("safe_distance", self.safe_distance, AUTO)
+        if not 0.0 < safe < d:
+            raise ValueError(f"safe_distance must be > 0 and < desired_distance ({d:g} m), got {safe!r}")
+        object.__setattr__(self, "safe_distance", safe)
+        object.__setattr__(self, "_safe_auto", auto)  # what to_dict writes back
 
 
 @dataclass(frozen=True)
@@ -664,6 +729,10 @@ class Scenario:
                 f"{src}: [leader] path {self.leader.path!r} leaves the map [0, "
                 f"{self.simulation.map_size:g}] m ([simulation] map_size): it spans "
                 f"x {lo[0]:g}..{hi[0]:g}, y {lo[1]:g}..{hi[1]:g}")
+        if self.leader.laps != UNTIL_END and self.leader.laps > 1 and not self.path.closed:
+            raise ScenarioError(
+                f"{src}: [leader] laps = {self.leader.laps} needs a closed path (one that ends where it "
+                f"starts, like 'figure_eight' or 'circle'); {self.leader.path!r} is open: use laps = 1")
         for i, fault in enumerate(faults, start=1):
             where = f"{src}: [[faults]] entry {i}"
             if fault.robot not in self.robot_names:
@@ -681,6 +750,28 @@ class Scenario:
         return (f"Scenario(source={self.source!r}, robots={len(self.robot_names)}, "
                 f"duration={self.simulation.duration!r}, path={self.leader.path!r}, "
                 f"faults={len(self.faults)})")
+
+    @functools.cached_property
+    def route(self) -> paths.Path:
+        """The path the leader drives in this run: :attr:`path` lap after lap (``[leader] laps``).
+
+        With ``laps = "until_end"`` a closed path is repeated more often than the
+        leader can drive in ``duration`` at its cruise speed, so it never reaches
+        the end; an open path is driven once.
+
+        Examples
+        --------
+        >>> sc = load_scenario().with_values({"simulation": {"duration": 300.0}})
+        >>> round(sc.route.length / sc.path.length)        # 300 m at 1 m/s: 2 laps and the next
+        4
+        >>> sc.with_values({"leader": {"laps": 1}}).route is sc.path
+        False
+        """
+        laps = self.leader.laps
+        if laps == UNTIL_END:
+            reach = self.leader.speed * self.simulation.duration + 2.0 * self.leader.lookahead
+            laps = math.floor(reach / self.path.length) + 2 if self.path.closed else 1
+        return self.path.repeated(laps)
 
     @property
     def robot_names(self) -> tuple[str, ...]:
@@ -708,6 +799,8 @@ class Scenario:
         """
         out = {name: {f.name: getattr(getattr(self, name), f.name) for f in fields(cls)}
                for name, cls in _SECTIONS.items()}
+        if getattr(self.followers, "_safe_auto", False):
+            out["followers"]["safe_distance"] = AUTO
         out["faults"] = [{k: getattr(f, k) for k in _FAULT_KEYS} for f in self.faults]
         return out
 

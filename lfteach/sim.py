@@ -155,6 +155,14 @@ SAME_STEP = 1e-9
 STRAIGHT_ARC = 1e-9
 #: Closer than this (m), the predecessor has no bearing: steer straight.
 SAME_POINT = 1e-9
+#: A broadcast older than this (s) is stale: under the ``"camera"`` policy the follower steers
+#: by its own camera instead (5 steps of 0.1 s: a dropped message or two is bridged, a link loss is not).
+BROADCAST_STALE_AFTER = 0.5
+#: The safety layer lets a follower drive at most ``(gap - safe_distance) / SAFETY_TIME`` (m/s): it
+#: closes what is left above the safe distance no faster than in this time (s), and not at all below it.
+SAFETY_TIME = 1.0
+#: Blind and deaf (a stale broadcast and no camera reading), a follower slows to a stop within this (s).
+BLIND_STOP_TIME = 2.0
 
 #: The random streams of each robot, in the order they are spawned (:func:`robot_streams`).
 STREAMS = ("init", "encoders", "gps", "gps_outages", "camera", "link")
@@ -211,9 +219,10 @@ class Message:
 
 
 # --------------------------------------------------------------------- events
-#: Every event a step can record, ``(kind, detail)``, in the order a robot's step records them.
-#: The detail is formatted with the event's ``value`` (a NIS, or seconds). One run keeps the
-#: text; a Monte Carlo batch keeps the code and the value (:data:`lfteach.montecarlo.EVENT_CODES`).
+#: Every event a step can record, ``(kind, detail)``; an event's code is its index here, which a
+#: Monte Carlo batch saves (so a new kind goes at the end). The detail is formatted with the
+#: event's ``value`` (a NIS, a gap in m, or seconds). One run keeps the text; a Monte Carlo batch
+#: keeps the code and the value (:data:`lfteach.montecarlo.EVENT_CODES`), in the order recorded.
 EVENT_CODES = (
     ("measurement_rejected", "encoders: reading not finite or above the limit"),
     ("encoder_fault", "no valid encoder reading for {hold:g} s"),
@@ -228,19 +237,24 @@ EVENT_CODES = (
     ("measurement_rejected", "camera: out of range or field of view"),
     ("measurement_rejected", "camera: gated (NIS {value:.1f})"),
     ("camera_reseeded", "{reseed} camera readings gated in a row"),
+    ("safe_distance_violated", "true gap to the predecessor {value:.2f} m"),
+    ("safe_distance_restored", "after {value:.1f} s below the safe distance"),
+    ("blind_stop", "no fresh broadcast and no camera reading: stopping within {blind:g} s"),
+    ("blind_stop_ended", "after {value:.1f} s"),
 )
 #: What a step logs of each robot: after sensing, and after moving (the fields of SimResult).
 SENSED = ("gps", "encoders", "camera", "gps_mode", "link_mode", "gps_nis", "camera_nis")
 MOVED = ("truth", "estimate", "filtered", "covariance", "commands")
 (ENC_REJECTED, ENC_FAULT, GPS_INVALID, GPS_GATED, GPS_RESEEDED, GPS_PERSISTENT_EVENT, GPS_RESTORED,
- GPS_OUTAGE_EVENT, COMM_LOST, COMM_RESTORED, CAM_INVALID, CAM_GATED, CAM_RESEEDED) = range(len(EVENT_CODES))
+ GPS_OUTAGE_EVENT, COMM_LOST, COMM_RESTORED, CAM_INVALID, CAM_GATED, CAM_RESEEDED, SAFE_VIOLATED,
+ SAFE_RESTORED, BLIND_STOP, BLIND_ENDED) = range(len(EVENT_CODES))
 
 
 def event_text(code: int, value, reseed_after) -> tuple[str, str]:
     """``(kind, detail)`` of event ``code`` with its number ``value`` (None: it has none)."""
     kind, detail = EVENT_CODES[code]
     return kind, detail.format(value=math.nan if value is None else value, hold=ENCODER_HOLD_TIME,
-                               reseed=reseed_after)
+                               reseed=reseed_after, blind=BLIND_STOP_TIME)
 
 
 def carried_forward(pose, v, omega, age, ops):
@@ -293,6 +307,13 @@ class _Robot:
     pid: object = None
     progress: object = 0.0
     message: Message | None = None  # this step's broadcast
+    seen: object = False  # this step's camera reading of the predecessor is valid
+    z_cam: object = None  # ... and that reading (range, bearing)
+    v_cmd: object = 0.0  # the speed commanded last step
+    blind: object = False  # blind and deaf: stopping (blind_stop)
+    blind_since: object = 0.0
+    violated: object = False  # the true gap is below the safe distance (the referee's)
+    violated_since: object = 0.0
 
 
 # --------------------------------------------------------------------- the phases of a step
@@ -398,10 +419,12 @@ def sense_camera(run, r: _Robot, k: int, t: float, prev: _Robot, msg: Message, f
                         range_std=sen.camera_range_std, bearing_std=sen.camera_bearing_std,
                         available=not r.camera_off[k])
     nis = ops.fill(math.nan)
+    r.z_cam, r.seen = z, ops.fill(False, bool)
     if r.camera_off[k]:
         return z, nis
     ok = ops.camera_reading_valid(z, min_range=sen.camera_min_range, max_range=sen.camera_max_range,
                                   field_of_view=sen.camera_field_of_view)
+    r.seen = ok
     run.event(k, t, r, CAM_INVALID, ops.no(ok))
     fuse = ok & fresh
     if not ops.any(fuse):
@@ -468,7 +491,7 @@ def steer_leader(run, r: _Robot, pose):
     """The leader's command: pure pursuit on its path (Eq. 26, erratum 3)."""
     sc = run.sc
     rob = sc.robot
-    cmd = run.ops.pure_pursuit_step(sc.path, pose, r.progress, lookahead=sc.leader.lookahead,
+    cmd = run.ops.pure_pursuit_step(sc.route, pose, r.progress, lookahead=sc.leader.lookahead,
                                     speed=sc.leader.speed, wheel_radius=rob.wheel_radius,
                                     wheel_base=rob.wheel_base, max_wheel_speed=rob.max_wheel_speed)
     r.progress = cmd.progress
@@ -476,13 +499,23 @@ def steer_leader(run, r: _Robot, pose):
 
 
 def steer_follower(run, r: _Robot, pose, t: float, filtered: bool):
-    """A follower's command: steer at the predecessor, PID on the distance (Eq. 25, erratum 7).
+    """A follower's command: steer at the predecessor, PID on the gap (Eq. 25, erratum 7), the safety layer.
 
-    ``omega = heading_gain * bearing`` toward the predecessor's last broadcast
-    position carried forward to now (a constant-turn arc, :func:`carried_forward`;
-    in dead reckoning that is all the follower has, §VIII), and the PID distance
-    keeper with the broadcast speed as feedforward. Wheel speeds are saturated
-    keeping the curvature.
+    With a fresh broadcast (at most ``BROADCAST_STALE_AFTER`` old), the gap and the
+    bearing are those to the predecessor's broadcast position carried forward to
+    now (a constant-turn arc, :func:`carried_forward`), and the broadcast speed is
+    the PID's feedforward. When the broadcast is stale (a link loss), what the
+    follower measures outranks what it was last told (``"camera"`` policy): the
+    camera's range and bearing, and no feedforward. A stale speed is exactly what
+    must not drive the follower on (its predecessor may have stopped), and a speed
+    differentiated from the camera's range would feed its noise into the command.
+    Without it the gap widens until the proportional term alone matches the
+    predecessor's speed (by about ``v / kp``: 1 m at 1 m/s with the default gains),
+    which errs on the safe side; the integral is held meanwhile, so that it has not
+    wound up on that deliberate error when the broadcast returns. The paper's fallback
+    (``"last_velocity"``: the last broadcast carried forward, Sec. VIII) is kept for
+    the lesson. Then :func:`safety_layer` limits the speed, and wheel speeds are
+    saturated keeping the curvature, which can only slow the robot further.
     """
     ops, sc = run.ops, run.sc
     rob, fol = sc.robot, sc.followers
@@ -493,14 +526,78 @@ def steer_follower(run, r: _Robot, pose, t: float, filtered: bool):
     dx, dy = px - x, py - y
     d = ops.hypot(dx, dy)
     bearing = ops.where(d > SAME_POINT, ops.wrap_angle(ops.atan2(dy, dx) - th), 0.0)
-    r.pid, terms = ops.distance_keeping_step(run.pid_cfg, r.pid, fol.desired_distance, d, msg.v, run.dt)
-    return ops.saturate_wheel_speeds(terms.u, fol.heading_gain * bearing, rob.wheel_radius, rob.wheel_base,
+    if not run.camera_policy:
+        r.pid, terms = ops.distance_keeping_step(run.pid_cfg, r.pid, fol.desired_distance, d, msg.v, run.dt)
+        return ops.saturate_wheel_speeds(terms.u, fol.heading_gain * bearing, rob.wheel_radius,
+                                         rob.wheel_base, rob.max_wheel_speed)
+    stale = t - msg.t > BROADCAST_STALE_AFTER
+    cam_range, cam_bearing = ops.split(r.z_cam)
+    by_camera = stale & r.seen
+    gap = ops.where(by_camera, cam_range, d)
+    bearing = ops.where(by_camera, cam_bearing, bearing)
+    integral = r.pid.integral
+    r.pid, terms = ops.distance_keeping_step(run.pid_cfg, r.pid, fol.desired_distance, gap,
+                                             ops.where(stale, 0.0, msg.v), run.dt)
+    # the wider gap without feedforward is on purpose: the integral does not wind up on it
+    r.pid = r.pid._replace(integral=ops.where(stale, integral, r.pid.integral))
+    v = safety_layer(run, r, terms.u, ops.where(r.seen, cam_range, d))
+    return ops.saturate_wheel_speeds(v, fol.heading_gain * bearing, rob.wheel_radius, rob.wheel_base,
                                      rob.max_wheel_speed)
 
 
-def estimate(run, r: _Robot, k: int, t: float, prev: _Robot | None) -> None:
-    """One robot's sensing and estimation at step ``k``, in order: encoders, GPS, link, camera, broadcast."""
+def safety_layer(run, r: _Robot, v, gap):
+    """Below the controller, whatever the estimator believes: never drive into the safe distance.
+
+    ``gap`` is the measured one: the camera's range when it sees the predecessor,
+    else the estimated gap. The speed is at most ``(gap - safe_distance) /
+    SAFETY_TIME``, so what is left above the safe distance closes no faster than
+    in ``SAFETY_TIME``, and below it the follower stands still. Robots never
+    reverse (the distance keeper's output is ``>= 0``); a predecessor that moves
+    away opens the gap again and the follower drives on. Blind and deaf
+    (:func:`watch_predecessor`) the speed ramps down to 0 within ``BLIND_STOP_TIME``.
+    """
+    ops, fol = run.ops, run.sc.followers
+    limit = ops.maximum((gap - fol.safe_distance) / SAFETY_TIME, 0.0)
+    v = ops.where(limit < v, limit, v)
+    ramp = ops.maximum(r.v_cmd - fol.max_speed / BLIND_STOP_TIME * run.dt, 0.0)
+    return ops.where(r.blind & (ramp < v), ramp, v)
+
+
+def watch_predecessor(run, r: _Robot, k: int, t: float) -> None:
+    """Blind and deaf: no fresh broadcast and no camera reading of the predecessor (``"camera"`` policy).
+
+    The follower cannot know where its predecessor is, so :func:`safety_layer`
+    brings it to a stop within ``BLIND_STOP_TIME`` (``blind_stop``); it drives on
+    as soon as either a fresh broadcast or a camera reading comes back
+    (``blind_stop_ended``, with how long it lasted).
+    """
     ops = run.ops
+    blind = (t - r.last.t > BROADCAST_STALE_AFTER) & ops.no(r.seen)
+    run.event(k, t, r, BLIND_STOP, blind & ops.no(r.blind))
+    run.event(k, t, r, BLIND_ENDED, r.blind & ops.no(blind), t - r.blind_since)
+    r.blind_since = ops.where(blind & ops.no(r.blind), t, r.blind_since)
+    r.blind = blind
+
+
+def referee(run, r: _Robot, k: int, t: float, prev: _Robot) -> None:
+    """The simulator's own check, on the truth (no robot sees it): the true gap against the safe distance."""
+    ops = run.ops
+    x, y, _ = ops.split(r.truth)
+    px, py, _ = ops.split(prev.truth)
+    gap = ops.hypot(px - x, py - y)
+    below = gap < run.sc.followers.safe_distance
+    run.event(k, t, r, SAFE_VIOLATED, below & ops.no(r.violated), gap)
+    run.event(k, t, r, SAFE_RESTORED, r.violated & ops.no(below), t - r.violated_since)
+    r.violated_since = ops.where(below & ops.no(r.violated), t, r.violated_since)
+    r.violated = below
+
+
+def estimate(run, r: _Robot, k: int, t: float, prev: _Robot | None) -> None:
+    """One robot's sensing and estimation at step ``k``, in order: the referee's look at the true gap,
+    encoders, GPS, link, camera, whether the follower has lost its predecessor, broadcast."""
+    ops = run.ops
+    if prev is not None:
+        referee(run, r, k, t, prev)
     z_enc = sense_encoders(run, r, k, t)
     z_gps, gps_nis, gps_mode = run.nan2, ops.fill(math.nan), GPS_NONE
     if r.has_gps:
@@ -510,6 +607,8 @@ def estimate(run, r: _Robot, k: int, t: float, prev: _Robot | None) -> None:
         msg = prev.message
         fresh, link_mode = listen(run, r, k, t, msg)
         z_cam, cam_nis = sense_camera(run, r, k, t, prev, msg, fresh)
+        if run.camera_policy:
+            watch_predecessor(run, r, k, t)
     r.message = broadcast(run, r, t)
     ops.write(k, r, SENSED, (ops.steps(z_gps), ops.steps(z_enc), ops.steps(z_cam), gps_mode, link_mode,
                              gps_nis, cam_nis))
@@ -523,6 +622,7 @@ def control(run, r: _Robot, t: float):
     pose = r.filtered if filtered else r.est.pose()
     v, w = steer_leader(run, r, pose) if r.index == 0 else steer_follower(run, r, pose, t, filtered)
     v, w = ops.command(v, w)
+    r.v_cmd = v
     r.wheels = ops.pair(*ops.body_to_wheel(v, w, rob.wheel_radius, rob.wheel_base))
     ops.write(run.k, r, MOVED, (r.truth, r.est.pose(), r.filtered, r.est.cov(), ops.pair(v, w)))
     # Eq. (2): the truth moves with the true wheel speeds, nothing else
@@ -883,6 +983,7 @@ class Run:
         self.t = np.arange(self.N) * self.dt
         self.names = sc.robot_names
         self.tracked = est.cross_covariance == "tracked"
+        self.camera_policy = fol.link_loss_policy == "camera"
         self.gate2, self.gate1 = (_gate(est.gate_probability, dof) for dof in (2, 1))
         self.R_gps = (sen.gps_noise_std**2, 0.0, sen.gps_noise_std**2)
         self.R_cam = (sen.camera_range_std**2, sen.camera_bearing_std**2)
@@ -935,6 +1036,9 @@ class Run:
                 hold=hold_init(ops.pair(zero, zero))._replace(time_invalid=zero),
                 enc_fault=ops.fill(False, bool), gps_was_ok=ops.fill(True, bool),
                 rejections=ops.fill(0, int), cam_rejections=ops.fill(0, int), progress=zero,
+                z_cam=ops.pair(ops.fill(math.nan), ops.fill(math.nan)), seen=ops.fill(False, bool),
+                v_cmd=zero, blind=ops.fill(False, bool), blind_since=zero, violated=ops.fill(False, bool),
+                violated_since=zero,
             )
             if has_gps:
                 r.gps_mon = gps_monitor_init(0.0)._replace(t_last_valid=zero,

@@ -62,6 +62,9 @@ def _log_around(scale: float, lo_decades: float, hi_decades: float):
 
 def in_domain(domain: KeyDomain, default):
     """A strategy for values a key accepts on its own, from tiny to large."""
+    if domain.choices and domain.kind != "choice":      # a number that also takes a word ("auto")
+        numbers = in_domain(domain._replace(choices=()), None if isinstance(default, str) else default)
+        return st.one_of(st.sampled_from(domain.choices), numbers)
     if domain.kind == "bool":
         return st.booleans()
     if domain.kind == "choice":
@@ -88,7 +91,9 @@ _RELATED = {
     ("simulation", "dt"), ("simulation", "duration"), ("simulation", "map_size"),
     ("robot", "wheel_radius"), ("robot", "max_wheel_speed"),
     ("leader", "path"), ("leader", "speed"),
+    ("leader", "laps"),
     ("followers", "count"), ("followers", "desired_distance"), ("followers", "max_speed"),
+    ("followers", "safe_distance"),
     ("sensors", "camera_min_range"), ("sensors", "camera_max_range"),
 }
 
@@ -131,6 +136,10 @@ def valid_scenario_dicts(draw, max_followers: int = 4, max_steps: int = 80):
     hi = lo * 10.0 ** draw(st.floats(0.01, 3.0))
     sen.update(camera_min_range=lo, camera_max_range=hi)
     fol["desired_distance"] = lo + (hi - lo) * draw(st.floats(0.01, 0.99))
+    fol["safe_distance"] = draw(st.one_of(st.just("auto"),
+                                          st.floats(0.01, 0.99).map(lambda f: f * fol["desired_distance"])))
+    closed = path in ("figure_eight", "circle")
+    lead["laps"] = draw(st.one_of(st.just("until_end"), st.integers(1, 5 if closed else 1)))
     duration = n_steps * dt
     data["faults"] = draw(fault_lists(fol["count"], fol["gps"], duration, dt))
     return data

@@ -56,7 +56,7 @@ def test_every_value_inside_a_domain_is_accepted(data):
                      "at most", "leaves the map", "does not exist", "has no GPS", "desired_distance")
         assert any(r in str(exc) for r in relations), str(exc)
         return
-    assert getattr(getattr(sc, section), key) == value
+    assert sc.to_dict()[section][key] == value     # a word such as "auto" is kept as written
 
 
 # ------------------------------------------------------------------ valid scenarios never break the run

@@ -359,6 +359,27 @@ def _distance_profile_fields(make_fields):
     return fields, err
 
 
+def test_safety_metrics_count_every_step(make_fields):
+    """The all-time RMS, the smallest gap and the time below the safe distance, worked out by hand."""
+    fields, _ = _distance_profile_fields(make_fields)
+    row = SimResult(**fields).metrics()["robots"]["follower_1"]
+    # 100 steps of 2.0, 20 + 150 of 0.1, 29 of 1.5 and one of 1.7, 100 of 0.8, one of -0.2: 401 steps
+    squares = 100 * 4.0 + 170 * 0.01 + 29 * 2.25 + 1.7**2 + 100 * 0.64 + 0.04
+    assert row["distance_error_rmse_all_m"] == pytest.approx(math.sqrt(squares / 401))
+    assert row["min_separation_m"] == pytest.approx(2.8)
+    assert row["time_below_safe_distance_s"] == 0.0          # "auto": 1.5 m, never reached
+    # 15 steps at 1.8 m, below a safe distance of 2 m: 1.5 s
+    fields["truth"][300:315, 1, 0] = fields["truth"][300:315, 0, 0] - 1.8
+    fields["truth"][:, 2, 0] = fields["truth"][:, 1, 0] - 3.0
+    fields["scenario"] = {**fields["scenario"], "followers": {"safe_distance": 2.0}}
+    res = SimResult(**fields)
+    row = res.metrics()["robots"]["follower_1"]
+    assert res.safe_distance == 2.0
+    assert row["min_separation_m"] == pytest.approx(1.8)
+    assert row["time_below_safe_distance_s"] == pytest.approx(1.5)
+    assert res.metrics()["robots"]["follower_2"]["time_below_safe_distance_s"] == 0.0
+
+
 def test_distance_metrics_skip_settling_link_loss_and_recovery(make_fields):
     fields, _ = _distance_profile_fields(make_fields)
     res = SimResult(**fields)
@@ -557,10 +578,11 @@ def test_summary_table_lists_every_robot_with_its_numbers(make_fields):
     lines = table.splitlines()
     rows = {line.split()[0]: line.split()[1:] for line in lines if line.split()[0] in m["robots"]}
     assert set(rows) == {"leader", "follower_1", "follower_2"}
-    assert rows["leader"] == ["0.300", "0.400", "0.0500", "0.300", "-", "-"]
+    assert rows["leader"] == ["0.300", "0.400", "0.0500", "0.300", "-", "-", "-", "-"]
     expected_rmse = math.sqrt((170 * 0.01 + 0.04) / 171)
-    assert rows["follower_1"] == ["0.300", "0.400", "0.0500", "0.300", f"{expected_rmse:.3f}", "0.200"]
-    assert rows["follower_2"][4:] == ["0.000", "0.000"]
+    assert rows["follower_1"] == ["0.300", "0.400", "0.0500", "0.300", f"{expected_rmse:.3f}", "0.200",
+                                  "2.800", "0.0"]
+    assert rows["follower_2"][4:] == ["0.000", "0.000", "3.000", "0.0"]
     assert "seed 3" in lines[0] and "min separation 2.800 m" in lines[0]   # follower_1 at 2.8 m, t = 30 s
     events = " ".join(lines[lines.index(next(x for x in lines if x.startswith("events:"))):])
     for kind in EVENT_KINDS:

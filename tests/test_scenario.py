@@ -28,9 +28,10 @@ EXAMPLES = sorted((ROOT / "data" / "scenarios").glob("*.toml"))
 CONTRACT = {
     "simulation": {"dt": 0.1, "duration": 100.0, "seed": 0, "map_size": 50.0},
     "robot": {"wheel_radius": 0.05, "wheel_base": 0.30, "max_wheel_speed": 30.0},
-    "leader": {"path": "figure_eight", "speed": 1.0, "lookahead": 2.0},
+    "leader": {"path": "figure_eight", "speed": 1.0, "lookahead": 2.0, "laps": "until_end"},
     "followers": {"count": 2, "desired_distance": 3.0, "kp": 1.0, "ki": 0.1, "kd": 0.0,
-                  "max_speed": 1.5, "heading_gain": 2.0, "gps": False},
+                  "max_speed": 1.5, "heading_gain": 2.0, "gps": False, "safe_distance": "auto",
+                  "link_loss_policy": "camera"},
     "sensors": {"gps_noise_std": 0.5, "encoder_noise_std": 0.05, "camera_range_std": 0.05,
                 "camera_bearing_std": 0.0174533, "camera_min_range": 0.2, "camera_max_range": 30.0,
                 "camera_field_of_view": 6.2831853, "gps_outage_probability": 0.005,

@@ -214,10 +214,17 @@ def pure_pursuit_step(
 
 
 @functools.lru_cache(maxsize=32)
+@functools.lru_cache(maxsize=32)
 def _path_arrays(path: Path):
-    """The table of :func:`_path_table` as numpy arrays, for a batch of robots: (xs, ys, cum, seg)."""
+    """The table of :func:`_path_table` as numpy arrays, for a batch of robots: (xs, ys, cum, seg).
+
+    Cached, read-only: building them costs as much as a path is long (a path of many laps).
+    """
     xs, ys, cum, segments = _path_table(path)
-    return np.array(xs), np.array(ys), np.array(cum), np.array(segments).T.copy()
+    arrays = np.array(xs), np.array(ys), np.array(cum), np.array(segments).T.copy()
+    for a in arrays:
+        a.flags.writeable = False
+    return arrays
 
 
 @functools.lru_cache(maxsize=32)
@@ -255,7 +262,8 @@ def _project_batch(path, i0, width, inside, px, py, lo, hi):
     """
     # segments i0 .. i0 + width - 1 of each row (the last one repeated past the end): whole
     # windows of the padded columns, all six gathered by one index, (6, B, width)
-    ax, ay, dx, dy, n, c = np.take(_windows(path, 0, 6, width), i0, axis=1)  # contiguous, unlike [:, i0]
+    # gathered, then made contiguous (numpy's take would copy the whole view first: a path of many laps)
+    ax, ay, dx, dy, n, c = np.ascontiguousarray(_windows(path, 0, 6, width)[:, i0])
     pxc, pyc = px[:, None], py[:, None]
     # the same operations as _project, in place (no temporaries of shape (B, width) per step)
     ex, ey = pxc - ax, pyc - ay
@@ -307,7 +315,7 @@ def _lookahead_batch(path: Path, px, py, L: float, s0, window: float):
         # must beat the best distance by far more than round-off. The other rows search their whole
         # window, so every row gets the whole search's answer.
         d2, s_p = _project_batch(path, i0, BAND, inside[:, :BAND], px, py, lo, hi)
-        mx, my, half = np.take(_windows(path, 6, 9, width - BAND), i0 + BAND, axis=1)
+        mx, my, half = np.ascontiguousarray(_windows(path, 6, 9, width - BAND)[:, i0 + BAND])
         reach = np.sqrt(d2) * (1.0 + ROWS_MARGIN) + ROWS_MARGIN
         ex, ey = mx - px[:, None], my - py[:, None]
         np.multiply(ex, ex, out=ex)
