@@ -323,7 +323,7 @@ class Path:
         >>> lane_change().repeated(2)
         Traceback (most recent call last):
         ...
-        ValueError: laps = 2 needs a closed path; lane_change ends 26.926 m from where it starts
+        ValueError: laps = 2 needs a closed path; lane_change ends 41.231 m from where it starts
         """
         n = check_count("laps", laps, 1)
         if n == 1:

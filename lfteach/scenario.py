@@ -44,7 +44,7 @@ Path(name='figure_eight', n_points=401, length=104.878)
 Traceback (most recent call last):
 ...
 lfteach.scenario.ScenarioError: <default> (modified): [leader] sped: unknown key; did you mean 'speed'?
-known keys: path, speed, lookahead
+known keys: path, speed, lookahead, laps
 """
 
 from __future__ import annotations
@@ -764,8 +764,9 @@ class Scenario:
         >>> sc = load_scenario().with_values({"simulation": {"duration": 300.0}})
         >>> round(sc.route.length / sc.path.length)        # 300 m at 1 m/s: 2 laps and the next
         4
-        >>> sc.with_values({"leader": {"laps": 1}}).route is sc.path
-        False
+        >>> one = sc.with_values({"leader": {"laps": 1}})
+        >>> one.route is one.path                            # one lap: the path itself
+        True
         """
         laps = self.leader.laps
         if laps == UNTIL_END:
@@ -794,7 +795,7 @@ class Scenario:
         --------
         >>> d = load_scenario().to_dict()
         >>> d["leader"], d["faults"][0]
-        ({'path': 'figure_eight', 'speed': 1.0, 'lookahead': 2.0},
+        ({'path': 'figure_eight', 'speed': 1.0, 'lookahead': 2.0, 'laps': 'until_end'},
          {'kind': 'gps_outage', 'robot': 'leader', 'start': 30.0, 'end': 50.0})
         """
         out = {name: {f.name: getattr(getattr(self, name), f.name) for f in fields(cls)}
@@ -1146,6 +1147,8 @@ def scenario_to_toml(scenario: Scenario) -> str:
     path = "figure_eight"   # "figure_eight" | "circle" | "lane_change" | "straight" | CSV file, path driven
     speed = 0.8             # m/s, cruise speed along the path
     lookahead = 2.0         # m, pure-pursuit lookahead distance
+    laps = "until_end"      # -, laps of a closed path (a whole number), or "until_end": lap after lap
+    <BLANKLINE>
     <BLANKLINE>
     >>> scenario_from_dict(tomllib.loads(text)).to_dict() == s.to_dict()
     True
