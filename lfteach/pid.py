@@ -68,6 +68,7 @@ __all__ = [
     "distance_keeping_step",
     "pid_init",
     "pid_step",
+    "safe_speed",
 ]
 
 #: Slack on ``hold_time``, relative to ``dt``: a hold of ``N * dt`` lasts exactly ``N`` steps
@@ -529,3 +530,55 @@ def distance_keeping_step(
         raise ValueError(f"d_actual must be >= 0, got {float(d_act[too_close][0])!r}")
     v_l = _numbers("v_leader", v_leader, finite=True)
     return pid_step(config, state, setpoint=-d_des, measurement=-d_act, dt=dt, feedforward=v_l)
+
+
+def safe_speed(v, gap, safe_distance: float, safety_time: float = 1.0):
+    """A speed command limited so that the gap to the robot ahead never closes below a safe distance.
+
+    The safety layer under the distance keeper (issue "followers never collide";
+    the paper has none): whatever the controller asks for, a follower drives at
+    most
+
+        v_max = max(0, (gap - safe_distance) / safety_time)
+
+    so the margin left above the safe distance closes no faster than in
+    ``safety_time`` seconds (an exponential approach, never a crossing, if the
+    robot ahead stands still), and at or below the safe distance the follower
+    stands still. It never reverses: a predecessor that moves away opens the gap,
+    and the follower drives on.
+
+    Parameters
+    ----------
+    v : float or array_like
+        The controller's speed command, m/s (>= 0 for a robot that does not reverse).
+    gap : float or array_like
+        The measured distance to the robot ahead, m (the camera's range, or the
+        estimated gap when the camera sees nothing); broadcasts against ``v``.
+    safe_distance : float
+        The gap never to close, m, > 0.
+    safety_time : float, optional
+        Time to close what is left above the safe distance, s, > 0.
+
+    Returns
+    -------
+    float or ndarray
+        ``min(v, v_max)``; a Python float for scalar input. NaN ``gap`` (nothing
+        measured) leaves ``v`` unchanged.
+
+    Examples
+    --------
+    >>> safe_speed(1.0, 3.0, 1.5)          # 1.5 m of margin: 1 m/s is allowed
+    1.0
+    >>> safe_speed(1.0, 2.0, 1.5)          # 0.5 m left: at most 0.5 m/s
+    0.5
+    >>> safe_speed(1.0, 1.2, 1.5)          # inside the safe distance: stand still
+    0.0
+    >>> safe_speed([1.0, 1.0], [2.0, 1.0], 1.5)
+    array([0.5, 0. ])
+    """
+    safe = check_positive("safe_distance", safe_distance)
+    T = check_positive("safety_time", safety_time)
+    v = _numbers("v", v, finite=True)
+    gap = _numbers("gap", gap, finite=False)
+    v_max = np.maximum((gap - safe) / T, 0.0)
+    return _python_if_0d(np.where(v_max < v, v_max, v))  # NaN gap: v_max < v is False, v stays

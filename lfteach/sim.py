@@ -550,15 +550,15 @@ def safety_layer(run, r: _Robot, v, gap):
 
     ``gap`` is the measured one: the camera's range when it sees the predecessor,
     else the estimated gap. The speed is at most ``(gap - safe_distance) /
-    SAFETY_TIME``, so what is left above the safe distance closes no faster than
-    in ``SAFETY_TIME``, and below it the follower stands still. Robots never
+    SAFETY_TIME`` (:func:`lfteach.pid.safe_speed`), so what is left above the
+    safe distance closes no faster than in ``SAFETY_TIME``, and below it the
+    follower stands still. Robots never
     reverse (the distance keeper's output is ``>= 0``); a predecessor that moves
     away opens the gap again and the follower drives on. Blind and deaf
     (:func:`watch_predecessor`) the speed ramps down to 0 within ``BLIND_STOP_TIME``.
     """
     ops, fol = run.ops, run.sc.followers
-    limit = ops.maximum((gap - fol.safe_distance) / SAFETY_TIME, 0.0)
-    v = ops.where(limit < v, limit, v)
+    v = ops.safe_speed(v, gap, fol.safe_distance, SAFETY_TIME)
     ramp = ops.maximum(r.v_cmd - fol.max_speed / BLIND_STOP_TIME * run.dt, 0.0)
     return ops.where(r.blind & (ramp < v), ramp, v)
 

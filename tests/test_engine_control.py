@@ -226,3 +226,34 @@ def test_lowpass_pose_twin_on_the_cut():
     # 3.1 and -3.1 rad both point (nearly) west: halfway between them is due west, not east
     out = control.lowpass_pose_step((0.0, 0.0, 3.1), (1.0, 1.0, -3.1), 0.5)
     assert abs(wrap_angle(out[2] - math.pi)) < 1e-12 and -math.pi <= out[2] < math.pi
+
+
+def test_safe_speed_twin_equals_the_textbook(rng):
+    """The braking rule on floats against the textbook, NaN gaps and the safe distance itself included."""
+    from lfteach.pid import safe_speed
+
+    gaps = np.concatenate([rng.uniform(0.0, 5.0, 300), [1.5, 1.5 + 1e-12, 1.5 - 1e-12, 0.0, np.nan, np.inf]])
+    vs = np.concatenate([rng.uniform(0.0, 2.0, 300), [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]])
+    batch = safe_speed(vs, gaps, 1.5, 0.7)
+    for v, gap, b in zip(vs.tolist(), gaps.tolist(), batch.tolist(), strict=True):
+        one, twin = safe_speed(v, gap, 1.5, 0.7), control.safe_speed(v, gap, 1.5, 0.7)
+        assert type(one) is float and type(twin) is float
+        assert one == twin == b, (v, gap)
+        if math.isfinite(gap):
+            assert one <= max(0.0, (gap - 1.5) / 0.7) + 1e-15 and one <= v
+        else:
+            assert one == v
+
+
+def test_safe_speed_never_lets_a_follower_into_the_safe_distance():
+    """A follower at 1.5 m/s behind a robot that stops and goes: the gap stays above the safe distance."""
+    from lfteach.pid import safe_speed
+
+    dt, safe, gap, worst = 0.1, 1.5, 3.0, 3.0
+    for k in range(600):
+        v_ahead = 1.0 if (k // 100) % 2 else 0.0            # stop and go every 10 s
+        v = safe_speed(1.5, gap, safe)                       # a controller that always asks for 1.5 m/s
+        gap += (v_ahead - v) * dt
+        worst = min(worst, gap)
+    assert safe < worst < safe + 0.05                        # close to it, never across
+    assert gap > safe                                        # and it drove on each time

@@ -80,6 +80,12 @@ def distance_keeping_step(
     return pid_step(config, state, -d_desired, -d_actual, dt, v_leader)
 
 
+def safe_speed(v, gap, safe_distance: float, safety_time: float = 1.0):
+    """:func:`lfteach.pid.safe_speed` for one follower, on Python floats (NaN gap: ``v`` unchanged)."""
+    v_max = max((gap - safe_distance) / safety_time, 0.0)
+    return v_max if v_max < v else v
+
+
 def lowpass_pose_step(previous_pose, pose, alpha) -> np.ndarray:
     """:func:`lfteach.lowpass.lowpass_pose_step` for one pose of three floats and one float ``alpha``."""
     (x0, y0, th0), (x1, y1, th1) = previous_pose, pose

@@ -150,6 +150,7 @@ class Single:
     lowpass_pose_step = staticmethod(control.lowpass_pose_step)
     pure_pursuit_step = staticmethod(pursuit.pure_pursuit_step)
     distance_keeping_step = staticmethod(control.distance_keeping_step)
+    safe_speed = staticmethod(control.safe_speed)
     saturate_wheel_speeds = staticmethod(pursuit.saturate_wheel_speeds)
     body_to_wheel = staticmethod(robot.body_to_wheel)
 

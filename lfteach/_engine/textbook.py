@@ -36,5 +36,6 @@ class Textbook:
     lowpass_pose_step = staticmethod(lowpass.lowpass_pose_step)
     pure_pursuit_step = staticmethod(pure_pursuit.pure_pursuit_step)
     distance_keeping_step = staticmethod(pid.distance_keeping_step)
+    safe_speed = staticmethod(pid.safe_speed)
     saturate_wheel_speeds = staticmethod(pure_pursuit.saturate_wheel_speeds)
     body_to_wheel = staticmethod(kinematics.body_to_wheel)
