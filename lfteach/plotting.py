@@ -473,9 +473,10 @@ def plot_following_distance(result: SimResult):
     """Each follower's true distance to its predecessor against time.
 
     One row of axes per follower: the true following distance (m), the desired
-    distance as a solid horizontal line, the safe distance (half the desired)
-    dashed, and the time spans of the follower's link losses shaded purple.
-    A run without followers gives one empty axes saying so.
+    distance as a solid horizontal line, the safe distance
+    (:attr:`SimResult.safe_distance`, half the desired unless set) dashed, and
+    the time spans of the follower's link losses shaded purple. A run without
+    followers gives one empty axes saying so.
 
     Parameters
     ----------
@@ -501,14 +502,14 @@ def plot_following_distance(result: SimResult):
     fig, axes = plt.subplots(F, 1, sharex=True, squeeze=False, layout="constrained",
                              figsize=(9.0, 1.2 + 2.0 * F))
     distance = res.following_distance()
-    d = res.desired_distance
+    d, safe = res.desired_distance, res.safe_distance
     for i, ax in enumerate(axes[:, 0], start=1):
         name = res.robots[i]
         _shade(ax, res, res.link_loss_mask(i), LINK_LOSS_COLOR, "link_loss", "link loss")
         ax.plot(res.t, distance[:, i], color=robot_color(i), lw=1.2, label="true distance",
                 gid=f"{name}:distance")
         ax.axhline(d, color="k", lw=1.0, label=f"desired {d:g} m", gid="desired_distance")
-        ax.axhline(d / 2.0, color="k", lw=1.0, ls="--", label=f"safe {d / 2.0:g} m", gid="safe_distance")
+        ax.axhline(safe, color="k", lw=1.0, ls="--", label=f"safe {safe:g} m", gid="safe_distance")
         top = max(1.35 * d, 1.1 * float(np.max(distance[:, i])))     # room for the legend above the lines
         ax.set_ylim(0.0, top)
         ax.set_ylabel("distance [m]")

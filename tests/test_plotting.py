@@ -1,5 +1,6 @@
 """Figures: the plotted data are the run's arrays, and the shaded spans are its outages and link losses."""
 
+import dataclasses
 from pathlib import Path
 
 import matplotlib
@@ -168,6 +169,14 @@ def test_following_distance_lines_and_link_loss_spans(run):
     np.testing.assert_allclose(span_extents(axes[0], "link_loss"), [(7.0, 12.5)])
     assert span_extents(axes[1], "link_loss") == []
     assert span_extents(axes[0], "gps_outage") == []        # a follower's figure shows link losses only
+
+
+def test_following_distance_draws_the_scenarios_safe_distance(run):
+    """A safe distance set in the scenario, not half the desired one, is the dashed line."""
+    res = dataclasses.replace(run, scenario={**run.scenario, "followers": {"safe_distance": 1.0}})
+    for ax in plotting.plot_following_distance(res).axes:
+        (safe,) = artists(ax, "safe_distance")
+        assert set(safe.get_ydata()) == {1.0} and "safe 1 m" in safe.get_label()
 
 
 def test_following_distance_without_followers_says_so(make_result):
