@@ -1,0 +1,331 @@
+"""Followers never collide (issue 15): the acceptance tests.
+
+1. A property over realistic scenarios with faults of every kind: under the default
+   ``link_loss_policy = "camera"`` no follower's true gap to its predecessor drops
+   below ``safe_distance - MARGIN`` and no two robots come closer than the wheel base.
+2. The paper's fallback (``"last_velocity"``) breaks it on one concrete scenario.
+3. The safety layer leaves the filter honest and the distance keeping as good as before.
+4. Events and metrics on scripted runs whose numbers are worked out by hand.
+5. ``lfteach run`` for 180 s on the default path: the convoy keeps driving, no violation.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from strategies import examples, to_toml
+
+from lfteach import cli, load_scenario, montecarlo, paths, sim, simulate
+from lfteach.result import load_result
+
+# ------------------------------------------------------------------ the margin
+#: Sigmas of camera range noise the property allows below the safe distance. The safety
+#: layer caps the speed at ``(range - safe) / SAFETY_TIME`` on the *measured* range, so a
+#: reading that is ``n`` too long lets the follower close ``n dt / SAFETY_TIME`` more than
+#: it should in that step. Below the safe distance only readings longer than the remaining
+#: shortfall move it at all, so the shortfall is a ratchet that grows by ``dt / T`` times
+#: the excess of a reading over it: ~0.008 sigma per step at 1 sigma, ~4e-4 sigma at 3
+#: sigma. Standing for minutes behind a stopped predecessor it creeps to about 2 sigma;
+#: 3 sigma is reached only after ~10^4 steps of standing, far beyond these runs.
+NOISE_SIGMAS = 3.0
+
+
+def margin(sc) -> float:
+    """How far (m) below the safe distance the property lets a true gap go, in this scenario.
+
+    ``NOISE_SIGMAS`` camera range sigmas (see above), plus one step of travel of the
+    predecessor: the follower decides on the gap measured at the start of a step, and the
+    robot ahead may come towards it during the step (a turn on a small path) before the
+    next reading.
+    """
+    top = max(sc.leader.speed, sc.followers.max_speed)
+    return NOISE_SIGMAS * sc.sensors.camera_range_std + top * sc.simulation.dt
+
+
+def gaps(res):
+    """``(gap to the predecessor (N, F), smallest distance between any two robots (N,))``, m, true."""
+    xy = res.truth[:, :, :2]
+    pair = np.linalg.norm(xy[:, :, None, :] - xy[:, None, :, :], axis=-1)
+    i, j = np.triu_indices(res.n_robots, 1)
+    return res.following_distance()[:, 1:], pair[:, i, j].min(axis=1)
+
+
+# ------------------------------------------------------------------ realistic scenarios
+#: Longest camera loss (s) drawn inside a link loss: blind and deaf, the follower stands still
+#: meanwhile and its predecessor drives on; after much longer, the predecessor can be round a
+#: lobe of the figure eight and coming back at it (see the known limits at the end).
+BLIND_AT_MOST = 10.0
+
+
+def _fault(kind, robot, start, length):
+    return {"kind": kind, "robot": robot, "start": float(start), "end": float(start + length)}
+
+
+@st.composite
+def safety_scenarios(draw):
+    """A scenario dict inside the range a course would use, where the danger lies.
+
+    Not the full fuzz domain of ``strategies.valid_scenario_dicts``: there, a camera noise
+    of metres makes the camera meaningless and a safe distance of a centimetre is below the
+    robot's own size; no braking rule can hold a gap it cannot measure. Here:
+
+    * every built-in path, on a 40 m or 50 m map, laps 1 or ``"until_end"``; the run lasts
+      20 to 120 s but ends at most 5 to 40 s after the leader stops (the end of an open
+      path, or of its one lap), so that stop falls inside most runs;
+    * 1 to 10 followers, 1.5 to 5 m apart, the convoy at most a quarter of the path: on the
+      figure eight a convoy stretched (by a stop) to half a lap meets its own leader at the
+      crossing, and the leader looks out for no one;
+    * the followers' top speed 0.5 to 1.5 m/s, the leader at 30 to 80 % of it (headroom to
+      close up again after a stop, as the default 1.0 of 1.5 m/s);
+    * sensor noise from a good to a poor robot (camera range 0.01 to 0.1 m, bearing 0.3 to
+      3 degrees, GPS 0.2 to 1 m, encoders 0.01 to 0.1 rad/s), 0 to 20 % of messages dropped,
+      random GPS outages, followers with or without GPS;
+    * safe distance ``"auto"`` or 30 to 70 % of the desired distance; dt 0.05, 0.1 or 0.2 s;
+    * 1 to 6 faults, most starting up to 20 s before the leader stops (the predecessor stops
+      or slows during the loss): link losses of 0.5 to 60 s, camera losses of 0.5 to
+      ``BLIND_AT_MOST`` s inside them (blind and deaf), camera losses alone of up to 20 s,
+      GPS outages of up to 30 s.
+    """
+    name = draw(st.sampled_from(paths.PATH_NAMES))
+    map_size = draw(st.sampled_from([50.0, 40.0]))
+    path = paths.builtin_path(name, map_size)
+    laps = draw(st.sampled_from([1, "until_end"]))
+    max_speed = draw(st.floats(0.5, 1.5))
+    speed = max_speed * draw(st.floats(0.3, 0.8))
+    desired = draw(st.floats(1.5, 5.0))
+    count = max(1, min(draw(st.integers(1, 10)), int(0.25 * path.length / desired)))
+    safe = draw(st.one_of(st.just("auto"), st.floats(0.3, 0.7).map(lambda f: f * desired)))
+    dt = draw(st.sampled_from([0.1, 0.05, 0.2]))
+    # when the leader stops (the end of an open path, or of its one lap), roughly
+    stops = path.length / speed if (laps == 1 or not path.closed) else math.inf
+    duration = round(min(draw(st.floats(20.0, 120.0)), stops + draw(st.floats(5.0, 40.0))) / dt) * dt
+    followers = [f"follower_{k}" for k in range(1, count + 1)]
+    gps = draw(st.booleans())
+    faults = []
+    for _ in range(draw(st.integers(1, 6))):
+        kind = draw(st.sampled_from(["comm_loss", "comm_loss", "camera_loss", "blind", "gps_outage"]))
+        robot = draw(st.sampled_from(followers))
+        if kind == "gps_outage":
+            faults.append(_fault("gps_outage", draw(st.sampled_from(["leader"] + (followers if gps else []))),
+                                 draw(st.floats(0.0, duration)), draw(st.floats(0.5, 30.0))))
+            continue
+        # faults start around the leader's stop when it stops within the run
+        around = stops if stops < duration else draw(st.floats(0.0, duration))
+        start = max(0.0, around - draw(st.floats(0.0, 20.0)))
+        if kind == "camera_loss":
+            faults.append(_fault("camera_loss", robot, start, draw(st.floats(0.5, 20.0))))
+            continue
+        length = draw(st.floats(0.5, 60.0))
+        faults.append(_fault("comm_loss", robot, start, length))
+        if kind == "blind":                     # the camera lost too, for part of the link loss
+            faults.append(_fault("camera_loss", robot, max(0.0, start + draw(st.floats(-5.0, length))),
+                                 draw(st.floats(0.5, BLIND_AT_MOST))))
+    return {
+        "simulation": {"dt": dt, "duration": duration, "map_size": map_size,
+                       "seed": draw(st.integers(0, 2**31))},
+        "leader": {"path": name, "speed": speed, "laps": laps},
+        "followers": {"count": count, "desired_distance": desired, "max_speed": max_speed,
+                      "safe_distance": safe, "gps": gps},
+        "sensors": {
+            "camera_range_std": draw(st.floats(0.01, 0.1)),
+            "camera_bearing_std": math.radians(draw(st.floats(0.3, 3.0))),
+            "gps_noise_std": draw(st.floats(0.2, 1.0)),
+            "encoder_noise_std": draw(st.floats(0.01, 0.1)),
+            "comm_drop_probability": draw(st.floats(0.0, 0.2)),
+            "gps_outage_probability": draw(st.floats(0.0, 0.02)),
+        },
+        "faults": faults,
+    }
+
+
+def _scenario(data, policy="camera"):
+    followers = {**data["followers"], "link_loss_policy": policy}
+    return load_scenario().with_values({**data, "followers": followers})
+
+
+def check_safety(sc, res):
+    """The property: no true gap below ``safe_distance - margin(sc)``, no two robots within a wheel base."""
+    follow, closest = gaps(res)
+    safe, m = sc.followers.safe_distance, margin(sc)
+    k, j = np.unravel_index(np.argmin(follow), follow.shape)
+    assert follow[k, j] >= safe - m, (f"{res.followers[j]} {follow[k, j]:.3f} m behind its predecessor "
+                                      f"at t = {res.t[k]:.1f} s (safe {safe:g} m)")
+    k = int(np.argmin(closest))
+    assert closest[k] >= sc.robot.wheel_base, f"two robots {closest[k]:.3f} m apart at t = {res.t[k]:.1f} s"
+
+
+# ------------------------------------------------------------------ 1. the property
+@examples(25)
+@given(safety_scenarios())
+def test_no_follower_closes_in_below_the_safe_distance(data):
+    """Any realistic scenario, faults of every kind: the camera policy keeps every gap."""
+    sc = _scenario(data)
+    check_safety(sc, simulate(sc))
+
+
+# ------------------------------------------------------------------ 2. the paper's fallback breaks it
+#: The issue's case, on a short straight road: the leader glides to a stop at its end (x = 45 m,
+#: about 40 s) while follower_1 hears nothing from 30 s to 55 s.
+LEADER_STOPS_IN_A_LINK_LOSS = {
+    "simulation": {"duration": 60.0},
+    "leader": {"path": "straight", "speed": 1.0, "laps": 1},
+    "followers": {"count": 2},
+    "sensors": {"comm_drop_probability": 0.0},
+    "faults": [{"kind": "comm_loss", "robot": "follower_1", "start": 30.0, "end": 55.0}],
+}
+
+
+def test_the_papers_last_velocity_fallback_fails_the_property_where_the_camera_holds():
+    """``"last_velocity"`` drives follower_1 on at the stale speed into the stopped leader."""
+    camera = _scenario(LEADER_STOPS_IN_A_LINK_LOSS)
+    paper = _scenario(LEADER_STOPS_IN_A_LINK_LOSS, "last_velocity")
+    check_safety(camera, simulate(camera, seed=3))
+    res = simulate(paper, seed=3)
+    with pytest.raises(AssertionError, match="follower_1"):
+        check_safety(paper, res)
+    assert gaps(res)[0][:, 0].min() < paper.robot.wheel_base        # not a graze: it drives into it
+
+
+# ------------------------------------------------------------------ 3. honest filter, same distance keeping
+def test_the_default_scenario_is_still_consistent_over_its_whole_run():
+    """NEES and NIS verdicts of the default scenario, 100 s and 30 runs, with the safety layer on.
+
+    ``tests/test_consider.py::test_the_full_system_is_honest_only_with_the_cross_covariances_kept``
+    checks the first 60 s (the GPS outage, the start of follower_1's link loss); this adds the rest:
+    both link losses in full (the camera steering, the held integral) and the 20 s after them,
+    and the leader's GPS NIS.
+    """
+    rep = montecarlo.run(load_scenario(), n_runs=30, seed=5).consistency()
+    verdicts = {("nees", r): v for r, v in rep["nees"].items()}
+    verdicts |= {(sensor, r): v for sensor in ("gps", "camera") for r, v in rep["nis"][sensor].items()}
+    assert set(verdicts) == {("nees", "leader"), ("nees", "follower_1"), ("nees", "follower_2"),
+                             ("gps", "leader"), ("camera", "follower_1"), ("camera", "follower_2")}
+    for key, v in verdicts.items():
+        assert v["passed"], (key, v["reason"])
+
+
+def test_distance_keeping_outside_faults_stays_at_its_level():
+    """``distance_error_rmse_m`` of both followers over five seeds: 0.02-0.04 m, as before issue 15
+    (0.020-0.036 m at 96009c1^); a safety layer that brakes when it need not shows here first."""
+    sc = load_scenario()
+    rmse = np.array([[simulate(sc, seed=s).metrics()["robots"][f]["distance_error_rmse_m"]
+                      for f in ("follower_1", "follower_2")] for s in range(5)])
+    assert np.all((0.015 <= rmse) & (rmse <= 0.04)), rmse
+    assert 0.02 <= rmse.mean() <= 0.035, rmse
+
+
+# ------------------------------------------------------------------ 4. events and metrics by hand
+#: Blind and deaf, twice, on a straight 80 m road at 1 m/s, no random message drops:
+#: follower_1's camera goes at 18 s and its link at 20 s (last message 19.9 s); the camera
+#: comes back first, at 26 s. follower_2's camera goes at 40 s, its link 42-50 s; the link
+#: comes back first.
+BLIND_TWICE = {
+    "simulation": {"duration": 60.0, "map_size": 100.0},
+    "leader": {"path": "straight", "speed": 1.0},
+    "sensors": {"comm_drop_probability": 0.0},
+    "faults": [{"kind": "camera_loss", "robot": "follower_1", "start": 18.0, "end": 26.0},
+               {"kind": "comm_loss", "robot": "follower_1", "start": 20.0, "end": 30.0},
+               {"kind": "camera_loss", "robot": "follower_2", "start": 40.0, "end": 55.0},
+               {"kind": "comm_loss", "robot": "follower_2", "start": 42.0, "end": 50.0}],
+}
+
+
+def _seconds(event) -> float:
+    (value,) = re.findall(r"(\d+(?:\.\d+)?) s", event.detail)
+    return float(value)
+
+
+@pytest.mark.parametrize(("robot", "last_message", "back"),
+                         [("follower_1", 19.9, 26.0), ("follower_2", 41.9, 50.0)])
+def test_blind_stop_starts_when_the_broadcast_goes_stale_and_ends_when_a_sense_returns(robot, last_message,
+                                                                                       back):
+    """blind_stop at the first step later than last message + BROADCAST_STALE_AFTER (19.9 + 0.5 s:
+    20.5 s); blind_stop_ended when the camera (26 s) or the link (50 s) is back, after 5.5 s / 7.5 s;
+    the speed at most the ramp, and 0 within BLIND_STOP_TIME."""
+    sc = load_scenario().with_values(BLIND_TWICE)
+    res = simulate(sc, seed=3)
+    dt = res.dt
+    stale = last_message + sim.BROADCAST_STALE_AFTER + dt           # the first step *after* 0.5 s
+    (stop,) = res.events_of("blind_stop", robot)
+    (ended,) = res.events_of("blind_stop_ended", robot)
+    assert stop.t == pytest.approx(stale, abs=1e-9)
+    assert ended.t == pytest.approx(back, abs=1e-9)
+    assert _seconds(ended) == pytest.approx(back - stale, abs=0.05)
+    j = res.robot_index(robot)
+    v = res.commands[:, j, 0]
+    k0, k1 = (round(x / dt) for x in (stale, back))
+    step_down = sc.followers.max_speed / sim.BLIND_STOP_TIME * dt   # 0.075 m/s per step
+    for k in range(k0, k1):
+        assert v[k] <= max(v[k - 1] - step_down, 0.0) + 1e-12, (res.t[k], v[k - 1], v[k])
+    assert v[k0 - 1] > 0.5                                           # it was driving ...
+    assert np.all(v[k0 + round(sim.BLIND_STOP_TIME / dt) - 1:k1] == 0.0)   # ... and stands within 2 s
+    assert v[k1 + 20] > 0.5                                          # and drives on
+    assert not res.events_of("safe_distance_violated")
+
+
+def test_a_violation_of_the_safe_distance_is_reported_with_its_gap_and_duration():
+    """The paper's fallback into the stopped leader: safe_distance_violated on the first step below
+    1.5 m, with that gap; restored on the first step above, after as long as the metrics say. Driving
+    through the leader at about 1 m/s it is below 1.5 m for about 2 x 1.5 m / (1 m/s) = 3 s."""
+    sc = _scenario(LEADER_STOPS_IN_A_LINK_LOSS, "last_velocity")
+    res = simulate(sc, seed=3)
+    gap = res.following_distance()[:, 1]
+    below = gap < sc.followers.safe_distance
+    (bad,) = res.events_of("safe_distance_violated", "follower_1")
+    (good,) = res.events_of("safe_distance_restored", "follower_1")
+    k0, k1 = (round(e.t / res.dt) for e in (bad, good))
+    assert below[k0] and not below[k0 - 1] and not below[k1] and np.all(below[k0:k1])
+    assert float(re.search(r"(\d+\.\d+) m", bad.detail).group(1)) == pytest.approx(gap[k0], abs=0.005)
+    t_below = res.metrics()["robots"]["follower_1"]["time_below_safe_distance_s"]
+    assert t_below == pytest.approx((k1 - k0) * res.dt, abs=1e-9)
+    assert _seconds(good) == pytest.approx(t_below, abs=0.05)
+    assert t_below == pytest.approx(2 * sc.followers.safe_distance / sc.leader.speed, abs=0.5)
+    # the camera policy on the same run: nothing to report
+    camera = simulate(_scenario(LEADER_STOPS_IN_A_LINK_LOSS), seed=3)
+    assert not camera.events_of("safe_distance_violated")
+    assert camera.metrics()["robots"]["follower_1"]["time_below_safe_distance_s"] == 0.0
+
+
+# ------------------------------------------------------------------ 5. lfteach run, 180 s
+@pytest.mark.parametrize("link_loss_at_100_s", [False, True], ids=["default", "issue-15-case"])
+def test_lfteach_run_for_180_s_keeps_the_convoy_driving_without_a_violation(tmp_path, link_loss_at_100_s):
+    """The default scenario for 180 s (and the issue's case: a 12 s link loss on follower_1 from 100 s,
+    when the leader used to stop at the end of its one lap): lap after lap, no violation."""
+    data = {"simulation": {"duration": 180.0}}
+    if link_loss_at_100_s:
+        data["faults"] = [*load_scenario().to_dict()["faults"],
+                          {"kind": "comm_loss", "robot": "follower_1", "start": 100.0, "end": 112.0}]
+    (tmp_path / "long.toml").write_text(to_toml(data))
+    out = tmp_path / "out"
+    argv = ["run", str(tmp_path / "long.toml"), "--out", str(out), "--no-plots", "--quiet", "--no-progress"]
+    assert cli.main(argv) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    res = load_result(out / "result.npz")
+    lap = load_scenario().path.length                              # 104.9 m
+    driven = np.hypot(*np.diff(res.truth[:, :, :2], axis=0).T).sum(axis=-1)  # per robot, m
+    assert np.all(driven > 1.5 * lap), driven                       # 180 s at 1 m/s: over 1.7 laps
+    assert np.all(res.commands[-50:, 0, 0] > 0.5)                  # the leader still cruising at the end
+    assert metrics["event_counts"]["safe_distance_violated"] == 0
+    assert all(metrics["robots"][f]["time_below_safe_distance_s"] == 0.0 for f in res.followers)
+    assert metrics["min_separation_m"] > load_scenario().followers.safe_distance
+
+
+# ------------------------------------------------------------------ known limits (reported, not fixed here)
+@pytest.mark.xfail(strict=True, reason="reported: after a long blind stop a follower cuts across the figure "
+                   "eight at its predecessor, which comes back round the lobe; robots never reverse")
+def test_a_long_blind_stop_on_the_figure_eight_keeps_the_gaps():
+    """Default scenario, three followers, follower_1 blind and deaf for 30 s from the start. When it
+    sees again, the leader is round the right lobe and coming back; follower_1 heads for it across the
+    lobe, turns with it and drives back into the followers behind it (follower_3 0.13 m from
+    follower_2). Hence ``BLIND_AT_MOST`` in the property."""
+    sc = load_scenario().with_values({
+        "followers": {"count": 3},
+        "faults": [{"kind": "comm_loss", "robot": "follower_1", "start": 0.0, "end": 30.0},
+                   {"kind": "camera_loss", "robot": "follower_1", "start": 0.0, "end": 30.0}]})
+    check_safety(sc, simulate(sc, seed=0))
