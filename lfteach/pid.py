@@ -257,7 +257,11 @@ def pid_init(config: PIDConfig, integral: float = 0.0) -> PIDState:
 
 def _numbers(name: str, value, *, finite: bool) -> np.ndarray:
     """``value`` as a float array (0-d for a number), rejected by name if it is none (or not finite)."""
-    if np.ndim(value) == 0:
+    try:
+        scalar = np.ndim(value) == 0
+    except ValueError:  # a ragged nested list: numpy cannot even say its shape
+        raise ValueError(f"{name} must be a number or an array of numbers, got {value!r}") from None
+    if scalar:
         return np.asarray(check_finite(name, value) if finite else as_float(name, value))
     try:
         arr = np.asarray(value, dtype=float)

@@ -388,3 +388,9 @@ def test_batch_refuses_bad_input_naming_the_field():
         distance_keeping_step(cfg, pid_init(cfg), 3.0, np.array([1.0, 2.0]), np.array([0.0, np.nan]), 0.1)
     with pytest.raises(ValueError, match="feedforward"):
         pid_step(cfg, pid_init(cfg), 1.0, np.array([1.0]), 0.1, feedforward=np.array([np.inf]))
+
+
+def test_a_ragged_measurement_is_refused_by_name():
+    cfg = distance_keeping_config()
+    with pytest.raises(ValueError, match=r"^d_actual must be a number or an array of numbers"):
+        distance_keeping_step(cfg, pid_init(cfg), 3.0, [1.0, [2.0, 3.0]], 1.0, 0.1)
