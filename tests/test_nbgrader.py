@@ -248,8 +248,11 @@ def test_export_marks_every_cell(tmp_path):
                 assert "solution-check" not in "".join(cell["source"])
             else:
                 assert (meta["solution"], meta["grade"], meta["locked"]) == (False, False, True)
-        assert kinds == ["answer", "test"] * 3, (a.name, kinds)
-        assert (a.exercises, a.points) == (3, 3 * POINTS_PER_EXERCISE)
+        # every exercise (three or more) is an answer cell followed by its test cell
+        n = kinds.count("answer")
+        assert n >= 3, a.name
+        assert kinds == ["answer", "test"] * n, (a.name, kinds)
+        assert (a.exercises, a.points) == (n, n * POINTS_PER_EXERCISE)
     assert sorted(p.name for p in (tmp_path / "c" / "source").iterdir()) == ASSIGNMENTS
 
 

@@ -75,7 +75,8 @@ def safety_scenarios(draw):
     of metres makes the camera meaningless and a safe distance of a centimetre is below the
     robot's own size; no braking rule can hold a gap it cannot measure. Here:
 
-    * every built-in path, on a 40 m or 50 m map, laps 1 or ``"until_end"``; the run lasts
+    * every built-in path, on a 40 m or 50 m map, laps 1 or ``"until_end"`` (the figure eight
+      always ``"until_end"``: it ends at its own crossing, see the known limits); the run lasts
       20 to 120 s but ends at most 5 to 40 s after the leader stops (the end of an open
       path, or of its one lap), so that stop falls inside most runs;
     * 1 to 10 followers, 1.5 to 5 m apart, the convoy at most a quarter of the path: on the
@@ -95,7 +96,9 @@ def safety_scenarios(draw):
     name = draw(st.sampled_from(paths.PATH_NAMES))
     map_size = draw(st.sampled_from([50.0, 40.0]))
     path = paths.builtin_path(name, map_size)
-    laps = draw(st.sampled_from([1, "until_end"]))
+    # the figure eight ends at its own crossing: a leader stopping there is met by the convoy's
+    # tail coming through the crossing (known limit 2 at the end of this file), so it drives on
+    laps = "until_end" if name == "figure_eight" else draw(st.sampled_from([1, "until_end"]))
     max_speed = draw(st.floats(0.5, 1.5))
     speed = max_speed * draw(st.floats(0.3, 0.8))
     desired = draw(st.floats(1.5, 5.0))
