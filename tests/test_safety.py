@@ -332,3 +332,19 @@ def test_a_long_blind_stop_on_the_figure_eight_keeps_the_gaps():
         "faults": [{"kind": "comm_loss", "robot": "follower_1", "start": 0.0, "end": 30.0},
                    {"kind": "camera_loss", "robot": "follower_1", "start": 0.0, "end": 30.0}]})
     check_safety(sc, simulate(sc, seed=0))
+
+
+@pytest.mark.xfail(strict=True, reason="reported: the leader watches for nobody; a convoy stretched to "
+                   "half a lap meets it at the figure eight's crossing")
+def test_a_stretched_convoy_never_meets_its_leader_at_the_crossing():
+    """A 30 m map, the leader as fast as its followers (no headroom to close up), seven followers
+    2 m apart, follower_1 blind and deaf for the first 7 s: the convoy stretches, and the leader,
+    round the lobe, crosses the centre as the tail comes through it."""
+    sc = load_scenario().with_values({
+        "simulation": {"map_size": 30.0, "duration": 30.0},
+        "leader": {"speed": 1.5},
+        "followers": {"count": 7, "desired_distance": 2.0, "max_speed": 1.5},
+        "sensors": {"camera_min_range": 0.2},
+        "faults": [{"kind": "comm_loss", "robot": "follower_1", "start": 0.0, "end": 7.0},
+                   {"kind": "camera_loss", "robot": "follower_1", "start": 0.0, "end": 7.0}]})
+    check_safety(sc, simulate(sc, seed=0))
