@@ -239,6 +239,16 @@ def _reject(x, P, nis: float, dof: int) -> KernelUpdate:
     return KernelUpdate(x, P, nis, False, dof)
 
 
+def _accept2(x, P, x_new, upper, nis: float, gains) -> KernelUpdate:
+    """A fused 2-component update: the new state and its covariance (upper triangle, mirrored),
+    or the prior unchanged if the result is not finite (an overflow is a rejection, as in ekf.update)."""
+    n00, n01, n02, n11, n12, n22 = upper
+    if not _isfinite(x_new[0] + x_new[1] + x_new[2] + n00 + n01 + n02 + n11 + n12 + n22):
+        if not all(map(_isfinite, (*x_new, *upper))):
+            return _reject(x, P, nis, 2)
+    return KernelUpdate(x_new, (n00, n01, n02, n01, n11, n12, n02, n12, n22), nis, True, 2, gains)
+
+
 def _check_R(R, r00, r01, r11) -> None:
     if not (0.0 < r00 < _INF and 0.0 < r11 < _INF and r01 * r01 < r00 * r11):
         raise ValueError(f"R must be finite and positive definite (r00, r01, r11), got {R!r}")
@@ -591,11 +601,7 @@ def update2(x, P, y, H, R, gate: float = _INF) -> KernelUpdate:
         # (13) Joseph form
         n00, n01, n02, n11, n12, n22 = joseph2(p00, p01, p02, p11, p12, p22, h00, h01, h02, h10, h11, h12,
                                                 r00, r01, r11, k00, k01, k10, k11, k20, k21)
-        if not _isfinite(x_new[0] + x_new[1] + x_new[2] + n00 + n01 + n02 + n11 + n12 + n22):
-            if not all(map(_isfinite, (*x_new, n00, n01, n02, n11, n12, n22))):
-                return _reject(x, P, nis, 2)
-        return KernelUpdate(x_new, (n00, n01, n02, n01, n11, n12, n02, n12, n22), nis, True, 2,
-                            (k00, k01, k10, k11, k20, k21))
+        return _accept2(x, P, x_new, (n00, n01, n02, n11, n12, n22), nis, (k00, k01, k10, k11, k20, k21))
     except TypeError:
         _check_numbers(x=x, P=P, y=y, H=H, R=R, gate=gate)
         raise
@@ -744,11 +750,7 @@ def gps_update(x, P, z, R, gate: float = _INF, gate1: float = _INF) -> KernelUpd
         # (13) Joseph form
         n00, n01, n02, n11, n12, n22 = gps_joseph(p00, p01, p02, p11, p12, p22, r00, r01, r11,
                                                    k00, k01, k10, k11, k20, k21)
-        if not _isfinite(x_new[0] + x_new[1] + x_new[2] + n00 + n01 + n02 + n11 + n12 + n22):
-            if not all(map(_isfinite, (*x_new, n00, n01, n02, n11, n12, n22))):
-                return _reject(x, P, nis, 2)
-        return KernelUpdate(x_new, (n00, n01, n02, n01, n11, n12, n02, n12, n22), nis, True, 2,
-                            (k00, k01, k10, k11, k20, k21))
+        return _accept2(x, P, x_new, (n00, n01, n02, n11, n12, n22), nis, (k00, k01, k10, k11, k20, k21))
     except TypeError:
         _check_numbers(x=x, P=P, z=z, R=R, gate=gate, gate1=gate1)
         raise
