@@ -54,16 +54,27 @@ What happens in one step ``k`` (time ``t_k = k dt``), robot by robot, leader fir
    a scripted ``comm_loss``. The link monitor of
    §VIII switches the follower to dead-reckoning mode after ``comm_timeout``
    without a message, and back on the next one.
-6. **Control.** The leader follows its path with pure pursuit (erratum 3:
-   the differential-drive curvature law). A follower steers toward its
+6. **Control**, robot by robot in convoy order. The leader follows its path
+   with pure pursuit (erratum 3: the differential-drive curvature law), lap
+   after lap on a closed path (``[leader] laps``). A follower steers toward its
    predecessor, ``omega = heading_gain * bearing``, and sets its speed with the
-   PID distance keeper of Eq. (25) (sign of erratum 7), with the predecessor's
-   broadcast speed as feedforward. Both use estimates only: the follower's own
-   pose and the predecessor's last broadcast pose, carried forward to now with
-   the broadcast velocity (a constant-turn arc) when it is late. In dead
-   reckoning that carried-forward pose, driven by the last valid velocity, is
-   all the follower has (§VIII). Wheel speeds are saturated keeping the
-   curvature, and the truth moves with them.
+   PID distance keeper of Eq. (25) (sign of erratum 7). Its feedforward is the
+   speed the predecessor commanded this step, the second part of its broadcast
+   (lost with the first): fed forward a step late, as the encoders would give
+   it, every link of a convoy would amplify a change of speed. With a fresh
+   broadcast the gap and bearing are to the predecessor's broadcast pose,
+   carried forward to now with the broadcast velocity (a constant-turn arc)
+   when a message or two are missing. When the broadcast is stale
+   (``link_loss_policy = "camera"``, the default) the camera's range and bearing
+   keep the gap and the feedforward fades out; the paper's fallback
+   (``"last_velocity"``, §VIII) drives on the carried-forward pose instead. A
+   safety layer below the controller caps the speed by the measured gap, so a
+   follower never closes in on ``safe_distance``, and a follower blind and deaf
+   (no broadcast, no camera reading) stops within ``BLIND_STOP_TIME``. Wheel
+   speeds are saturated keeping the curvature, and the truth moves with them.
+   The simulator's referee compares the *true* gaps with ``safe_distance``
+   (events ``safe_distance_violated`` and ``safe_distance_restored``); no robot
+   sees what it finds.
 
 Random numbers: the seed makes one ``numpy.random.Generator``; each robot's
 sensors, outages and link get their own child stream (``Generator.spawn``), so
@@ -310,6 +321,8 @@ class _Robot:
     seen: object = False  # this step's camera reading of the predecessor is valid
     z_cam: object = None  # ... and that reading (range, bearing)
     v_cmd: object = 0.0  # the speed commanded last step
+    fresh: object = False  # this step's broadcast of the predecessor arrived
+    heard_cmd: object = 0.0  # the predecessor's commanded speed, as last received (the feedforward)
     blind: object = False  # blind and deaf: stopping (blind_stop)
     blind_since: object = 0.0
     violated: object = False  # the true gap is below the safe distance (the referee's)
@@ -396,6 +409,7 @@ def listen(run, r: _Robot, k: int, t: float, msg: Message):
     run.event(k, t, r, COMM_RESTORED, link.event == "comm_restored", link.time_since_message)
     mode = ops.where(link.mode == "dead_reckoning", LINK_DEAD_RECKONING, LINK_OK)
     fresh = link.accepted & (link.message_age <= SAME_STEP)
+    r.fresh = fresh
     if run.tracked:
         if ops.any(fresh):
             r.relay = ops.where_rows(fresh, (*msg.relay, (msg.M, msg.N)), r.relay)
@@ -503,41 +517,53 @@ def steer_follower(run, r: _Robot, pose, t: float, filtered: bool):
 
     With a fresh broadcast (at most ``BROADCAST_STALE_AFTER`` old), the gap and the
     bearing are those to the predecessor's broadcast position carried forward to
-    now (a constant-turn arc, :func:`carried_forward`), and the broadcast speed is
-    the PID's feedforward. When the broadcast is stale (a link loss), what the
-    follower measures outranks what it was last told (``"camera"`` policy): the
-    camera's range and bearing, and no feedforward. A stale speed is exactly what
-    must not drive the follower on (its predecessor may have stopped), and a speed
+    now (a constant-turn arc, :func:`carried_forward`). The PID's feedforward is the
+    speed the predecessor *commanded* this step, which it broadcasts as soon as it
+    has decided it (:func:`control`), not the speed it estimated from its encoders:
+    that one is a step late (the encoders read the step just driven), and a step of
+    delay in the feedforward makes every link of the chain amplify a change of speed
+    a little (``tools/string_stability.py``: 2-7 % per link, 10 % at the worst
+    frequency), so a long convoy would magnify the leader's every change of speed.
+
+    When the broadcast is stale (a link loss), what the follower measures outranks
+    what it was last told (``"camera"`` policy): the camera's range and bearing, and
+    the feedforward fades out over ``SAFETY_TIME``. A stale speed is exactly what
+    must not drive the follower on (its predecessor may have stopped), a cut at once
+    would brake from cruise speed to almost nothing in one step, and a speed
     differentiated from the camera's range would feed its noise into the command.
     Without it the gap widens until the proportional term alone matches the
     predecessor's speed (by about ``v / kp``: 1 m at 1 m/s with the default gains),
     which errs on the safe side; the integral is held meanwhile, so that it has not
     wound up on that deliberate error when the broadcast returns. The paper's fallback
-    (``"last_velocity"``: the last broadcast carried forward, Sec. VIII) is kept for
-    the lesson. Then :func:`safety_layer` limits the speed, and wheel speeds are
-    saturated keeping the curvature, which can only slow the robot further.
+    (``"last_velocity"``: the last broadcast carried forward and the last command
+    received, Sec. VIII) is kept for the lesson. Then :func:`safety_layer` limits
+    the speed, and wheel speeds are saturated keeping the curvature, which can only
+    slow the robot further.
     """
     ops, sc = run.ops, run.sc
     rob, fol = sc.robot, sc.followers
     msg = r.last
+    age = t - msg.t
     sent = ops.split(msg.filtered if filtered else msg.pose)
-    px, py = carried_forward(sent, msg.v, msg.omega, t - msg.t, ops)
+    px, py = carried_forward(sent, msg.v, msg.omega, age, ops)
     x, y, th = ops.split(pose)
     dx, dy = px - x, py - y
     d = ops.hypot(dx, dy)
     bearing = ops.where(d > SAME_POINT, ops.wrap_angle(ops.atan2(dy, dx) - th), 0.0)
     if not run.camera_policy:
-        r.pid, terms = ops.distance_keeping_step(run.pid_cfg, r.pid, fol.desired_distance, d, msg.v, run.dt)
+        r.pid, terms = ops.distance_keeping_step(run.pid_cfg, r.pid, fol.desired_distance, d, r.heard_cmd,
+                                                 run.dt)
         return ops.saturate_wheel_speeds(terms.u, fol.heading_gain * bearing, rob.wheel_radius,
                                          rob.wheel_base, rob.max_wheel_speed)
-    stale = t - msg.t > BROADCAST_STALE_AFTER
+    stale = age > BROADCAST_STALE_AFTER
     cam_range, cam_bearing = ops.split(r.z_cam)
     by_camera = stale & r.seen
     gap = ops.where(by_camera, cam_range, d)
     bearing = ops.where(by_camera, cam_bearing, bearing)
+    fade = ops.maximum(1.0 - ops.maximum(age - BROADCAST_STALE_AFTER, 0.0) / SAFETY_TIME, 0.0)
     integral = r.pid.integral
     r.pid, terms = ops.distance_keeping_step(run.pid_cfg, r.pid, fol.desired_distance, gap,
-                                             ops.where(stale, 0.0, msg.v), run.dt)
+                                             fade * r.heard_cmd, run.dt)
     # the wider gap without feedforward is on purpose: the integral does not wind up on it
     r.pid = r.pid._replace(integral=ops.where(stale, integral, r.pid.integral))
     v = safety_layer(run, r, terms.u, ops.where(r.seen, cam_range, d))
@@ -614,13 +640,24 @@ def estimate(run, r: _Robot, k: int, t: float, prev: _Robot | None) -> None:
                              gps_nis, cam_nis))
 
 
-def control(run, r: _Robot, t: float):
-    """One robot's command ``(v, omega)`` from its estimates only, and the truth moving with it (Eq. 2)."""
+def control(run, r: _Robot, t: float, prev: _Robot | None):
+    """One robot's command ``(v, omega)`` from its estimates only, and the truth moving with it (Eq. 2).
+
+    Robots decide in convoy order, so a follower's predecessor has decided its
+    command already: the command is the second part of the predecessor's
+    broadcast, sent with the first and lost with it (a follower that received
+    this step's broadcast hears this step's command; one that did not keeps the
+    last it heard).
+    """
     ops, sc = run.ops, run.sc
     rob = sc.robot
     filtered = sc.estimator.controller_input == "filtered"
     pose = r.filtered if filtered else r.est.pose()
-    v, w = steer_leader(run, r, pose) if r.index == 0 else steer_follower(run, r, pose, t, filtered)
+    if prev is None:
+        v, w = steer_leader(run, r, pose)
+    else:
+        r.heard_cmd = ops.where(r.fresh, prev.v_cmd, r.heard_cmd)
+        v, w = steer_follower(run, r, pose, t, filtered)
     v, w = ops.command(v, w)
     r.v_cmd = v
     r.wheels = ops.pair(*ops.body_to_wheel(v, w, rob.wheel_radius, rob.wheel_base))
@@ -1071,7 +1108,7 @@ class Run:
         else:
             r.message = Message(t, pose, r.filtered, v, w, r.est.P_xy())
         if prev is not None:
-            r.last = prev.message
+            r.last, r.fresh = prev.message, ops.fill(True, bool)
         ops.write(0, r, SENSED, (self.nan2, self.nan2, self.nan2, GPS_OK if r.has_gps else GPS_NONE,
                                  LINK_OK if r.index else LINK_NONE, math.nan, math.nan))
 
@@ -1088,8 +1125,10 @@ class Run:
                 else:
                     self._start(r, t, prev)
                 prev = r
+            prev = None
             for r in self.robots:
-                control(self, r, t)
+                control(self, r, t, prev)
+                prev = r
             if progress is not None and k and k % every == 0:
                 progress(every)
         if progress is not None and (self.N - 1) % every:

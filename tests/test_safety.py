@@ -338,13 +338,15 @@ def test_a_long_blind_stop_on_the_figure_eight_keeps_the_gaps():
                    "half a lap meets it at the figure eight's crossing")
 def test_a_stretched_convoy_never_meets_its_leader_at_the_crossing():
     """A 30 m map, the leader as fast as its followers (no headroom to close up), seven followers
-    2 m apart, follower_1 blind and deaf for the first 7 s: the convoy stretches, and the leader,
-    round the lobe, crosses the centre as the tail comes through it."""
+    2 m apart, follower_1 blind and deaf for the first 12 s: the convoy stretches, and the leader,
+    round the lobe, crosses the centre as the convoy comes through it (the leader 0.06 m from
+    follower_3 at 19.6 s). With 7 s blind (this test before the feedforward became the
+    predecessor's command) the closest pair is now 0.66 m apart: the limit is there still, later."""
     sc = load_scenario().with_values({
         "simulation": {"map_size": 30.0, "duration": 30.0},
         "leader": {"speed": 1.5},
         "followers": {"count": 7, "desired_distance": 2.0, "max_speed": 1.5},
         "sensors": {"camera_min_range": 0.2},
-        "faults": [{"kind": "comm_loss", "robot": "follower_1", "start": 0.0, "end": 7.0},
-                   {"kind": "camera_loss", "robot": "follower_1", "start": 0.0, "end": 7.0}]})
+        "faults": [{"kind": "comm_loss", "robot": "follower_1", "start": 0.0, "end": 12.0},
+                   {"kind": "camera_loss", "robot": "follower_1", "start": 0.0, "end": 12.0}]})
     check_safety(sc, simulate(sc, seed=0))

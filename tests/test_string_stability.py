@@ -29,12 +29,6 @@ def chain(path: str) -> dict:
 
 
 # ------------------------------------------------------------------ the property
-@pytest.mark.xfail(
-    strict=True,
-    reason="issue 15 item 7: the default law amplifies (ratios 1.02-1.07 per link); it passes once "
-    "the follower's feedforward is its predecessor's command of this step (the lead's change to "
-    "sim.steer_follower); then remove this mark",
-)
 @pytest.mark.parametrize(("path", "event"), [("straight", "start"), ("straight", "stop"),
                                              ("lane_change", "start")])
 def test_a_chain_of_ten_does_not_amplify_a_change_of_the_leaders_speed(path, event):

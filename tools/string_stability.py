@@ -48,10 +48,21 @@ of 1.000 behind a saturated follower is the limit's, not the controller's.
 
 Alongside, :func:`linear_peak_gain` gives the largest gain, over all frequencies,
 from one follower's speed to the next one's in the linearised loop (no limits,
-no safety layer): one step of delay on the predecessor's broadcast speed (the
-encoders report the wheel speed of the step just driven), the low-pass filter of
-Eq. (22) on both positions, the PID of Eqs. (23)-(25). Above 1 the chain amplifies
-some input, whatever the measured scenarios show.
+no safety layer): the low-pass filter of Eq. (22) on both positions, the PID of
+Eqs. (23)-(25), and the predecessor's speed as feedforward, ``feedforward_delay``
+steps old. Above 1 the chain amplifies some input, whatever the measured
+scenarios show.
+
+What was measured (issue 15). With the predecessor's *encoder* speed as the
+feedforward (one step late: the encoders report the step just driven; the law up
+to session 7), every link amplified: 1.02-1.07 per link at the start and the stop
+on the straight path, up to 1.18 on the lane change, and ``|H| = 1.104`` at the
+worst frequency; no gains of :data:`GRID` brought every ratio below 1. The
+follower now feeds forward the speed its predecessor *commanded* this step (the
+second part of its broadcast, :func:`lfteach.sim.control`): delay 0, ``|H| = 1``
+at every frequency, and in the quiet chain a follower copies its predecessor's
+change of speed exactly, so on the straight path no follower's gap moves at all,
+and on the lane change each follower's peak is below its predecessor's.
 """
 
 from __future__ import annotations
