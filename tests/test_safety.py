@@ -195,6 +195,21 @@ def test_the_papers_last_velocity_fallback_fails_the_property_where_the_camera_h
     assert gaps(res)[0][:, 0].min() < paper.robot.wheel_base        # not a graze: it drives into it
 
 
+def test_a_stale_broadcast_fades_the_feedforward_out_instead_of_braking_in_one_step():
+    """follower_1's link goes at 30 s (last message 29.9 s), the leader still cruising at 1 m/s:
+    from 30.5 s the feedforward fades out over SAFETY_TIME, 0.1 m/s per step, instead of the whole
+    1 m/s in one step. On the camera's gap the command also jitters by the range noise through the
+    PID (up to about 0.2 m/s per step here), so no step may brake by more than 0.3 m/s; a second
+    later the follower drives on the camera's gap alone, well below the leader's speed."""
+    sc = _scenario(LEADER_STOPS_IN_A_LINK_LOSS)
+    res = simulate(sc, seed=3)
+    v = res.commands[:, 1, 0]
+    k0 = round(30.0 / res.dt)
+    drops = -np.diff(v[k0:k0 + 20])
+    assert drops.max() <= 0.3, drops.round(3)
+    assert v[k0 - 1] > 0.9 and v[k0 + 15] < 0.7
+
+
 # ------------------------------------------------------------------ 3. honest filter, same distance keeping
 def test_the_default_scenario_is_still_consistent_over_its_whole_run():
     """NEES and NIS verdicts of the default scenario, 100 s and 30 runs, with the safety layer on.

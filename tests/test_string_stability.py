@@ -41,6 +41,19 @@ def test_a_chain_of_ten_does_not_amplify_a_change_of_the_leaders_speed(path, eve
     )
 
 
+def test_each_follower_feeds_forward_the_speed_its_predecessor_commanded_in_the_same_step():
+    """Quiet chain, straight road: the gap is the desired one from the start, so the PID terms are
+    round-off and every follower's command is its predecessor's command *of the same step*: the
+    leader's step from 0 to cruise speed at t = 0 and its braking at the end show up in every
+    follower at once (fed forward a step late, as the encoders give it, follower k would lag k steps)."""
+    from lfteach import simulate
+
+    sc = ss.chain_scenario(path="straight", count=3)
+    v = simulate(sc, seed=0).commands[:, :, 0]
+    assert v[0, 0] == pytest.approx(sc.leader.speed)
+    np.testing.assert_allclose(v[:, 1:], v[:, :-1], atol=1e-3)
+
+
 def test_the_chain_is_quiet_enough_that_the_ratios_measure_the_controller():
     for path in ss.CHAIN_PATHS:
         m = chain(path)
