@@ -89,6 +89,7 @@ EVENT_KINDS = (
     "fault_start", "fault_end", "gps_outage", "gps_outage_persistent", "gps_restored",
     "comm_lost", "comm_restored", "measurement_rejected", "gps_reseeded", "encoder_fault",
     "camera_reseeded", "safe_distance_violated", "safe_distance_restored", "blind_stop", "blind_stop_ended",
+    "giving_way", "giving_way_ended",
 )
 #: Kinds of scripted fault a scenario can hold in ``scenario["faults"]``.
 FAULT_KINDS = ("gps_outage", "comm_loss", "camera_loss")

@@ -72,6 +72,10 @@ What happens in one step ``k`` (time ``t_k = k dt``), robot by robot, leader fir
    follower never closes in on ``safe_distance``, and a follower blind and deaf
    (no broadcast, no camera reading) stops within ``BLIND_STOP_TIME``. Wheel
    speeds are saturated keeping the curvature, and the truth moves with them.
+   Every robot, the leader too, also gives way to any other robot in the lane
+   ahead of it, which it knows of from that robot's broadcast (every robot
+   hears every broadcast), and a follower given way to steps aside: the
+   figure eight crosses itself, and a convoy can double back after a long stop.
    The simulator's referee compares the *true* gaps with ``safe_distance``
    (events ``safe_distance_violated`` and ``safe_distance_restored``); no robot
    sees what it finds.
@@ -87,7 +91,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -174,6 +178,8 @@ BROADCAST_STALE_AFTER = 0.5
 SAFETY_TIME = 1.0
 #: Blind and deaf (a stale broadcast and no camera reading), a follower slows to a stop within this (s).
 BLIND_STOP_TIME = 2.0
+#: Speed (m/s) at which a follower steps out of its predecessor's way (:func:`step_aside`).
+STEP_ASIDE_SPEED = 0.3
 
 #: The random streams of each robot, in the order they are spawned (:func:`robot_streams`).
 STREAMS = ("init", "encoders", "gps", "gps_outages", "camera", "link")
@@ -252,13 +258,15 @@ EVENT_CODES = (
     ("safe_distance_restored", "after {value:.1f} s below the safe distance"),
     ("blind_stop", "no fresh broadcast and no camera reading: stopping within {blind:g} s"),
     ("blind_stop_ended", "after {value:.1f} s"),
+    ("giving_way", "a robot in the way {value:.2f} m ahead: braking"),
+    ("giving_way_ended", "after {value:.1f} s"),
 )
 #: What a step logs of each robot: after sensing, and after moving (the fields of SimResult).
 SENSED = ("gps", "encoders", "camera", "gps_mode", "link_mode", "gps_nis", "camera_nis")
 MOVED = ("truth", "estimate", "filtered", "covariance", "commands")
 (ENC_REJECTED, ENC_FAULT, GPS_INVALID, GPS_GATED, GPS_RESEEDED, GPS_PERSISTENT_EVENT, GPS_RESTORED,
  GPS_OUTAGE_EVENT, COMM_LOST, COMM_RESTORED, CAM_INVALID, CAM_GATED, CAM_RESEEDED, SAFE_VIOLATED,
- SAFE_RESTORED, BLIND_STOP, BLIND_ENDED) = range(len(EVENT_CODES))
+ SAFE_RESTORED, BLIND_STOP, BLIND_ENDED, GIVING_WAY, GIVING_WAY_ENDED) = range(len(EVENT_CODES))
 
 
 def event_text(code: int, value, reseed_after) -> tuple[str, str]:
@@ -323,10 +331,16 @@ class _Robot:
     v_cmd: object = 0.0  # the speed commanded last step
     fresh: object = False  # this step's broadcast of the predecessor arrived
     heard_cmd: object = 0.0  # the predecessor's commanded speed, as last received (the feedforward)
+    make_way: object = False  # a robot gives way to this follower: it steps aside ...
+    yielder: tuple = (0.0, 0.0, 0.0)  # ... out of the lane of that robot's broadcast pose
     blind: object = False  # blind and deaf: stopping (blind_stop)
     blind_since: object = 0.0
     violated: object = False  # the true gap is below the safe distance (the referee's)
     violated_since: object = 0.0
+    others: dict = field(default_factory=dict)  # robot index -> (t, x, y) of its last broadcast heard
+    giving_way: object = False  # braking for a robot in the way (give_way)
+    yielding_to: object = -1  # ... the index of the nearest one it brakes for (-1: none)
+    giving_way_since: object = 0.0
 
 
 # --------------------------------------------------------------------- the phases of a step
@@ -502,14 +516,16 @@ def broadcast(run, r: _Robot, t: float) -> Message:
 
 
 def steer_leader(run, r: _Robot, pose):
-    """The leader's command: pure pursuit on its path (Eq. 26, erratum 3)."""
+    """The leader's command: pure pursuit on its path (Eq. 26, erratum 3), giving way (:func:`give_way`)."""
     sc = run.sc
     rob = sc.robot
     cmd = run.ops.pure_pursuit_step(sc.route, pose, r.progress, lookahead=sc.leader.lookahead,
                                     speed=sc.leader.speed, wheel_radius=rob.wheel_radius,
                                     wheel_base=rob.wheel_base, max_wheel_speed=rob.max_wheel_speed)
     r.progress = cmd.progress
-    return cmd.v, cmd.omega
+    v = give_way(run, r, run.k, run.t[run.k], pose, cmd.v)
+    # slowed for a robot in the way, it keeps to its path: the same curvature
+    return v, cmd.omega * v / run.ops.maximum(cmd.v, SAME_POINT)
 
 
 def steer_follower(run, r: _Robot, pose, t: float, filtered: bool):
@@ -553,7 +569,8 @@ def steer_follower(run, r: _Robot, pose, t: float, filtered: bool):
     if not run.camera_policy:
         r.pid, terms = ops.distance_keeping_step(run.pid_cfg, r.pid, fol.desired_distance, d, r.heard_cmd,
                                                  run.dt)
-        return ops.saturate_wheel_speeds(terms.u, fol.heading_gain * bearing, rob.wheel_radius,
+        v = give_way(run, r, run.k, t, pose, terms.u)
+        return ops.saturate_wheel_speeds(v, fol.heading_gain * bearing, rob.wheel_radius,
                                          rob.wheel_base, rob.max_wheel_speed)
     stale = age > BROADCAST_STALE_AFTER
     cam_range, cam_bearing = ops.split(r.z_cam)
@@ -564,9 +581,14 @@ def steer_follower(run, r: _Robot, pose, t: float, filtered: bool):
     integral = r.pid.integral
     r.pid, terms = ops.distance_keeping_step(run.pid_cfg, r.pid, fol.desired_distance, gap,
                                              fade * r.heard_cmd, run.dt)
-    # the wider gap without feedforward is on purpose: the integral does not wind up on it
-    r.pid = r.pid._replace(integral=ops.where(stale, integral, r.pid.integral))
+    # the wider gap without feedforward is on purpose, and so is stepping aside: the integral does not
+    # wind up on either
+    r.pid = r.pid._replace(integral=ops.where(stale | r.make_way, integral, r.pid.integral))
     v = safety_layer(run, r, terms.u, ops.where(r.seen, cam_range, d))
+    # in its predecessor's way (it gives way to this follower): step aside, or both wait for ever
+    aside, aside_v = step_aside(run, r.yielder, pose)
+    bearing = ops.where(r.make_way, aside, bearing)
+    v = give_way(run, r, run.k, t, pose, ops.where(r.make_way, aside_v, v))
     return ops.saturate_wheel_speeds(v, fol.heading_gain * bearing, rob.wheel_radius, rob.wheel_base,
                                      rob.max_wheel_speed)
 
@@ -587,6 +609,103 @@ def safety_layer(run, r: _Robot, v, gap):
     v = ops.safe_speed(v, gap, fol.safe_distance, SAFETY_TIME)
     ramp = ops.maximum(r.v_cmd - fol.max_speed / BLIND_STOP_TIME * run.dt, 0.0)
     return ops.where(r.blind & (ramp < v), ramp, v)
+
+
+def give_way(run, r: _Robot, k: int, t: float, pose, v):
+    """Every robot, the leader too: never drive at a robot in the way (``giving_way``).
+
+    A follower's distance keeping watches its predecessor only; where the path
+    crosses itself (the figure eight's centre) or a convoy doubles back, another
+    robot can be in the lane ahead: the leader coming round to the crossing as the
+    convoy's tail goes through it, a follower turning after its predecessor towards
+    the followers behind it. Every broadcast is heard by every robot whose radio
+    works (a follower in a link loss hears no one), so each robot knows where the
+    others were at their last broadcast it heard (held for at most
+    ``BROADCAST_STALE_AFTER``, its distance shortened by what the fastest robot
+    can have driven since). A robot (not the predecessor: the camera and the
+    distance keeper watch that one) in the lane ahead, less than ``safe_distance``
+    to the side of the heading, caps the speed as the predecessor does in
+    :func:`safety_layer`, at ``(distance - safe_distance) / SAFETY_TIME``; one
+    passing farther to the side is let pass.
+    The nearest one it brakes for is kept in ``r.yielding_to`` and broadcast: a
+    follower given way to steps aside (:func:`step_aside`), or the two could wait
+    for each other for ever (a follower turning after its predecessor towards its
+    own follower; the leader at the crossing, the convoy stopped behind it).
+    Returns the speed.
+    """
+    ops, sc = run.ops, run.sc
+    safe = sc.followers.safe_distance
+    fastest = max(sc.leader.speed, sc.followers.max_speed)
+    heard = ops.no(r.link_off[k])
+    x, y, th = ops.split(pose)
+    c, s = ops.cos(th), ops.sin(th)
+    capped = v
+    closest = ops.fill(math.inf)
+    yielding_to = ops.fill(-1, int)
+    for other in run.robots:
+        if other.index in (r.index, r.index - 1):
+            continue
+        ox, oy, _ = ops.split(other.message.pose)
+        seen_t, seen_x, seen_y = r.others.get(other.index, (-math.inf, 0.0, 0.0))
+        seen_t, seen_x, seen_y = (ops.where(heard, t, seen_t), ops.where(heard, ox, seen_x),
+                                  ops.where(heard, oy, seen_y))
+        r.others[other.index] = (seen_t, seen_x, seen_y)
+        dx, dy = seen_x - x, seen_y - y
+        side = dy * c - dx * s
+        age = t - seen_t
+        in_way = (age <= BROADCAST_STALE_AFTER) & (dx * c + dy * s > 0.0) & (side * side < safe * safe)
+        distance = ops.hypot(dx, dy) - fastest * ops.where(in_way, age, 0.0)
+        limit = ops.safe_speed(v, distance, safe, SAFETY_TIME)
+        nearest = in_way & (limit < v) & (distance < closest)
+        closest = ops.where(nearest, distance, closest)
+        yielding_to = ops.where(nearest, other.index, yielding_to)
+        capped = ops.where(in_way, ops.minimum(capped, limit), capped)
+    braking = capped < v
+    run.event(k, t, r, GIVING_WAY, braking & ops.no(r.giving_way), closest)
+    run.event(k, t, r, GIVING_WAY_ENDED, r.giving_way & ops.no(braking), t - r.giving_way_since)
+    r.giving_way_since = ops.where(braking & ops.no(r.giving_way), t, r.giving_way_since)
+    r.giving_way, r.yielding_to = braking, yielding_to
+    return capped
+
+
+def yielded_to(run, r: _Robot, k: int):
+    """Whether a robot gives way to this follower (:func:`give_way`), as the latest broadcasts say.
+
+    Each robot broadcasts, with its command, the robot it gives way to; a
+    follower that hears one giving way to it keeps that robot's broadcast pose in
+    ``r.yielder`` (the first in convoy order, if there are more) and steps aside.
+    """
+    ops = run.ops
+    heard = ops.no(r.link_off[k])
+    found = ops.fill(False, bool)
+    x, y, th = r.yielder
+    for other in run.robots:
+        if other is r:
+            continue
+        now = heard & ops.no(found) & (other.yielding_to == r.index)
+        ox, oy, oth = ops.split(other.message.pose)
+        x, y, th = ops.where(now, ox, x), ops.where(now, oy, y), ops.where(now, oth, th)
+        found = found | now
+    r.yielder = (x, y, th)
+    return found
+
+
+def step_aside(run, yielder, pose):
+    """Out of another robot's lane: ``(heading error, speed)`` to drive square to its heading.
+
+    When a robot gives way to a follower (the follower stands in the lane the robot
+    must drive into, :func:`give_way`), the follower turns to a right angle with
+    that robot's broadcast heading (``yielder``, a pose), towards the side of the
+    lane it is on already, and drives off at ``STEP_ASIDE_SPEED`` (turning on the
+    spot while it points more than 45 degrees off). Once it is out of the lane the
+    robot drives past, and the follower falls in behind its predecessor again.
+    """
+    ops = run.ops
+    px, py, p_th = yielder
+    x, y, th = ops.split(pose)
+    side = (y - py) * ops.cos(p_th) - (x - px) * ops.sin(p_th)
+    error = ops.wrap_angle(p_th + ops.where(side < 0.0, -0.5, 0.5) * math.pi - th)
+    return error, ops.where(error * error < (0.25 * math.pi) ** 2, STEP_ASIDE_SPEED * ops.cos(error), 0.0)
 
 
 def watch_predecessor(run, r: _Robot, k: int, t: float) -> None:
@@ -657,6 +776,7 @@ def control(run, r: _Robot, t: float, prev: _Robot | None):
         v, w = steer_leader(run, r, pose)
     else:
         r.heard_cmd = ops.where(r.fresh, prev.v_cmd, r.heard_cmd)
+        r.make_way = yielded_to(run, r, run.k)
         v, w = steer_follower(run, r, pose, t, filtered)
     v, w = ops.command(v, w)
     r.v_cmd = v
@@ -1075,7 +1195,8 @@ class Run:
                 rejections=ops.fill(0, int), cam_rejections=ops.fill(0, int), progress=zero,
                 z_cam=ops.pair(ops.fill(math.nan), ops.fill(math.nan)), seen=ops.fill(False, bool),
                 v_cmd=zero, blind=ops.fill(False, bool), blind_since=zero, violated=ops.fill(False, bool),
-                violated_since=zero,
+                violated_since=zero, giving_way=ops.fill(False, bool), giving_way_since=zero,
+                yielding_to=ops.fill(-1, int), make_way=ops.fill(False, bool), yielder=(zero, zero, zero),
             )
             if has_gps:
                 r.gps_mon = gps_monitor_init(0.0)._replace(t_last_valid=zero,

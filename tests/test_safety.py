@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from safety_cases import LONG_BLIND_STOP, STRETCHED_AT_THE_CROSSING
 from strategies import examples, to_toml
 
 from lfteach import cli, load_scenario, montecarlo, paths, sim, simulate
@@ -58,9 +59,8 @@ def gaps(res):
 
 # ------------------------------------------------------------------ realistic scenarios
 #: Longest camera loss (s) drawn inside a link loss: blind and deaf, the follower stands still
-#: meanwhile and its predecessor drives on; after much longer, the predecessor can be round a
-#: lobe of the figure eight and coming back at it (see the known limits at the end).
-BLIND_AT_MOST = 10.0
+#: meanwhile and its predecessor drives on, round a lobe of the figure eight and back at it.
+BLIND_AT_MOST = 60.0
 
 
 def _fault(kind, robot, start, length):
@@ -75,15 +75,14 @@ def safety_scenarios(draw):
     of metres makes the camera meaningless and a safe distance of a centimetre is below the
     robot's own size; no braking rule can hold a gap it cannot measure. Here:
 
-    * every built-in path, on a 40 m or 50 m map, laps 1 or ``"until_end"`` (the figure eight
-      always ``"until_end"``: it ends at its own crossing, see the known limits); the run lasts
-      20 to 120 s but ends at most 5 to 40 s after the leader stops (the end of an open
-      path, or of its one lap), so that stop falls inside most runs;
-    * 1 to 10 followers, 1.5 to 5 m apart, the convoy at most a quarter of the path: on the
-      figure eight a convoy stretched (by a stop) to half a lap meets its own leader at the
-      crossing, and the leader looks out for no one;
-    * the followers' top speed 0.5 to 1.5 m/s, the leader at 30 to 80 % of it (headroom to
-      close up again after a stop, as the default 1.0 of 1.5 m/s);
+    * every built-in path, on a 30, 40 or 50 m map, laps 1 or ``"until_end"`` (the figure
+      eight ends at its own crossing); the run lasts 20 to 120 s but ends at most 5 to 40 s
+      after the leader stops (the end of an open path, or of its one lap), so that stop
+      falls inside most runs;
+    * 1 to 10 followers, 1.5 to 5 m apart, the convoy up to half the path (on the figure
+      eight, stretched by a stop, it meets its own leader at the crossing);
+    * the followers' top speed 0.5 to 1.5 m/s, the leader at 30 to 100 % of it (at 100 % a
+      follower left behind never catches up);
     * sensor noise from a good to a poor robot (camera range 0.01 to 0.1 m, bearing 0.3 to
       3 degrees, GPS 0.2 to 1 m, encoders 0.01 to 0.1 rad/s), 0 to 20 % of messages dropped,
       random GPS outages, followers with or without GPS;
@@ -94,15 +93,13 @@ def safety_scenarios(draw):
       GPS outages of up to 30 s.
     """
     name = draw(st.sampled_from(paths.PATH_NAMES))
-    map_size = draw(st.sampled_from([50.0, 40.0]))
+    map_size = draw(st.sampled_from([50.0, 40.0, 30.0]))
     path = paths.builtin_path(name, map_size)
-    # the figure eight ends at its own crossing: a leader stopping there is met by the convoy's
-    # tail coming through the crossing (known limit 2 at the end of this file), so it drives on
-    laps = "until_end" if name == "figure_eight" else draw(st.sampled_from([1, "until_end"]))
+    laps = draw(st.sampled_from([1, "until_end"]))
     max_speed = draw(st.floats(0.5, 1.5))
-    speed = max_speed * draw(st.floats(0.3, 0.8))
+    speed = max_speed * draw(st.floats(0.3, 1.0))
     desired = draw(st.floats(1.5, 5.0))
-    count = max(1, min(draw(st.integers(1, 10)), int(0.25 * path.length / desired)))
+    count = max(1, min(draw(st.integers(1, 10)), int(0.5 * path.length / desired)))
     safe = draw(st.one_of(st.just("auto"), st.floats(0.3, 0.7).map(lambda f: f * desired)))
     dt = draw(st.sampled_from([0.1, 0.05, 0.2]))
     # when the leader stops (the end of an open path, or of its one lap), roughly
@@ -334,34 +331,55 @@ def test_lfteach_run_for_180_s_keeps_the_convoy_driving_without_a_violation(tmp_
     assert metrics["min_separation_m"] > load_scenario().followers.safe_distance
 
 
-# ------------------------------------------------------------------ known limits (reported, not fixed here)
-@pytest.mark.xfail(strict=True, reason="reported: after a long blind stop a follower cuts across the figure "
-                   "eight at its predecessor, which comes back round the lobe; robots never reverse")
-def test_a_long_blind_stop_on_the_figure_eight_keeps_the_gaps():
-    """Default scenario, three followers, follower_1 blind and deaf for 30 s from the start. When it
-    sees again, the leader is round the right lobe and coming back; follower_1 heads for it across the
-    lobe, turns with it and drives back into the followers behind it (follower_3 0.13 m from
-    follower_2). Hence ``BLIND_AT_MOST`` in the property."""
-    sc = load_scenario().with_values({
-        "followers": {"count": 3},
-        "faults": [{"kind": "comm_loss", "robot": "follower_1", "start": 0.0, "end": 30.0},
-                   {"kind": "camera_loss", "robot": "follower_1", "start": 0.0, "end": 30.0}]})
-    check_safety(sc, simulate(sc, seed=0))
+# ------------------------------------------------------------------ 6. robots in each other's way
+def _longest_standstill(v, dt) -> float:
+    """The longest run of steps (s) with a speed command below 0.05 m/s."""
+    longest = run = 0
+    for x in v:
+        run = run + 1 if x < 0.05 else 0
+        longest = max(longest, run)
+    return longest * dt
 
 
-@pytest.mark.xfail(strict=True, reason="reported: the leader watches for nobody; a convoy stretched to "
-                   "half a lap meets it at the figure eight's crossing")
-def test_a_stretched_convoy_never_meets_its_leader_at_the_crossing():
-    """A 30 m map, the leader as fast as its followers (no headroom to close up), seven followers
-    2 m apart, follower_1 blind and deaf for the first 12 s: the convoy stretches, and the leader,
-    round the lobe, crosses the centre as the convoy comes through it (the leader 0.06 m from
-    follower_3 at 19.6 s). With 7 s blind (this test before the feedforward became the
-    predecessor's command) the closest pair is now 0.66 m apart: the limit is there still, later."""
-    sc = load_scenario().with_values({
-        "simulation": {"map_size": 30.0, "duration": 30.0},
-        "leader": {"speed": 1.5},
-        "followers": {"count": 7, "desired_distance": 2.0, "max_speed": 1.5},
-        "sensors": {"camera_min_range": 0.2},
-        "faults": [{"kind": "comm_loss", "robot": "follower_1", "start": 0.0, "end": 12.0},
-                   {"kind": "camera_loss", "robot": "follower_1", "start": 0.0, "end": 12.0}]})
-    check_safety(sc, simulate(sc, seed=0))
+def _without_giving_way(monkeypatch):
+    """The system as it was before give_way: every robot watches its predecessor only."""
+    monkeypatch.setattr(sim, "give_way", lambda run, r, k, t, pose, v: v)
+
+
+@pytest.mark.parametrize("case", [LONG_BLIND_STOP, STRETCHED_AT_THE_CROSSING], ids=["long-blind-stop",
+                                                                                   "stretched-convoy"])
+def test_robots_give_way_where_the_figure_eight_brings_them_together(case, monkeypatch):
+    """Both cases collide when a robot watches its predecessor only (follower_3 0.13 m from follower_2
+    after the long blind stop; the leader 0.06 m from follower_3 at the crossing). Giving way keeps
+    every gap, the leader gives way, no robot waits for another for ever, and after the long blind
+    stop the convoy is in line again 70 s later. (The stretched convoy, its leader as fast as it,
+    never closes up: it meets its leader at the crossing lap after lap, and gives way each time.)"""
+    sc = load_scenario().with_values(case)
+    res = simulate(sc, seed=0)
+    check_safety(sc, res)
+    assert res.events_of("giving_way", "leader")
+    # nobody waits for another for ever: after the fault, no robot stands still for 10 s
+    after = res.t >= max(f.end for f in sc.faults)
+    assert all(_longest_standstill(res.commands[after, j, 0], res.dt) < 10.0 for j in range(res.n_robots))
+    if case is LONG_BLIND_STOP:                                              # 70 s later: in line again
+        np.testing.assert_allclose(res.following_distance()[-1, 1:], sc.followers.desired_distance, atol=0.3)
+    _without_giving_way(monkeypatch)
+    with pytest.raises(AssertionError):
+        check_safety(sc, simulate(sc, seed=0))
+
+
+def test_a_robot_gives_way_within_the_distance_its_braking_rule_needs():
+    """``giving_way`` starts when the cap ``(d - safe) / SAFETY_TIME`` first falls below the speed:
+    at a distance between the safe distance (1 m here) and ``safe + v SAFETY_TIME`` (2.5 m at the
+    leader's 1.5 m/s); it ends with how long it lasted, and the two alternate per robot."""
+    sc = load_scenario().with_values(STRETCHED_AT_THE_CROSSING)
+    res = simulate(sc, seed=0)
+    safe, top = sc.followers.safe_distance, sc.leader.speed * sim.SAFETY_TIME
+    for robot in res.robots:
+        starts, ends = res.events_of("giving_way", robot), res.events_of("giving_way_ended", robot)
+        for e in starts:
+            d = float(re.search(r"(\d+\.\d+) m", e.detail).group(1))
+            assert safe - 0.005 <= d <= safe + top + 0.005, (robot, e)
+        assert len(starts) - len(ends) in (0, 1)
+        for s, e in zip(starts, ends, strict=False):
+            assert s.t < e.t and _seconds(e) == pytest.approx(e.t - s.t, abs=0.051)

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
+from safety_cases import CROSSING
 from strategies import PATH_DIR, examples, valid_scenario_dicts
 
 from lfteach import load_scenario, montecarlo, sim, simulate
@@ -52,6 +53,14 @@ def assert_same_run(a, b, tol):
 def test_the_engine_run_is_the_readable_reference_on_the_default_scenario(seed):
     sc = load_scenario()
     assert_same_run(simulate(sc, seed), reference(sc, seed), ROUND_OFF)
+
+
+def test_the_engine_run_is_the_readable_reference_where_robots_give_way_and_step_aside():
+    """The crossing of tests/safety_cases.py: the leader gives way, followers step aside."""
+    sc = load_scenario().with_values(CROSSING)
+    run = simulate(sc, 4)
+    assert run.events_of("giving_way")
+    assert_same_run(run, reference(sc, 4), ROUND_OFF)
 
 
 def test_textbook_must_be_a_bool():

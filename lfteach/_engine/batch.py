@@ -150,7 +150,7 @@ class Batch(Textbook):
     pose_filter = RowsPoseEKF
     nan = math.nan
     cos, sin, hypot, atan2, isfinite = np.cos, np.sin, np.hypot, np.arctan2, np.isfinite
-    maximum = staticmethod(np.maximum)
+    maximum, minimum = staticmethod(np.maximum), staticmethod(np.minimum)
     progress_every = 1
     #: the textbook's functions broadcast over the runs as they are; pure pursuit's search has a rows twin
     pure_pursuit_step = staticmethod(pursuit.pure_pursuit_step_rows)

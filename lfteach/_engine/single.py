@@ -132,7 +132,7 @@ class Single:
     pose_filter = PoseEKF
     nan = math.nan
     cos, sin, hypot, atan2, isfinite = math.cos, math.sin, math.hypot, math.atan2, math.isfinite
-    maximum = staticmethod(max)
+    maximum, minimum = staticmethod(max), staticmethod(min)
     #: ``progress`` is called every this many steps.
     progress_every = 100
 
