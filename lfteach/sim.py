@@ -72,7 +72,7 @@ What happens in one step ``k`` (time ``t_k = k dt``), robot by robot, leader fir
    follower never closes in on ``safe_distance``, and a follower blind and deaf
    (no broadcast, no camera reading) stops within ``BLIND_STOP_TIME``. Wheel
    speeds are saturated keeping the curvature, and the truth moves with them.
-   Every robot, the leader too, also gives way to any other robot in the lane
+   Every robot, the leader too, also gives way (``"camera"``) to any robot in the lane
    ahead of it, which it knows of from that robot's broadcast (every robot
    hears every broadcast), and a follower given way to steps aside: the
    figure eight crosses itself, and a convoy can double back after a long stop.
@@ -523,6 +523,8 @@ def steer_leader(run, r: _Robot, pose):
                                     speed=sc.leader.speed, wheel_radius=rob.wheel_radius,
                                     wheel_base=rob.wheel_base, max_wheel_speed=rob.max_wheel_speed)
     r.progress = cmd.progress
+    if not run.camera_policy:
+        return cmd.v, cmd.omega
     v = give_way(run, r, run.k, run.t[run.k], pose, cmd.v)
     # slowed for a robot in the way, it keeps to its path: the same curvature
     return v, cmd.omega * v / run.ops.maximum(cmd.v, SAME_POINT)
@@ -552,9 +554,10 @@ def steer_follower(run, r: _Robot, pose, t: float, filtered: bool):
     which errs on the safe side; the integral is held meanwhile, so that it has not
     wound up on that deliberate error when the broadcast returns. The paper's fallback
     (``"last_velocity"``: the last broadcast carried forward and the last command
-    received, Sec. VIII) is kept for the lesson. Then :func:`safety_layer` limits
-    the speed, and wheel speeds are saturated keeping the curvature, which can only
-    slow the robot further.
+    received, Sec. VIII) is kept for the lesson, as the paper has it: without the
+    safety layer, and nobody gives way. Then :func:`safety_layer` limits the speed,
+    :func:`give_way` too, and wheel speeds are saturated keeping the curvature,
+    which can only slow the robot further.
     """
     ops, sc = run.ops, run.sc
     rob, fol = sc.robot, sc.followers
@@ -569,8 +572,7 @@ def steer_follower(run, r: _Robot, pose, t: float, filtered: bool):
     if not run.camera_policy:
         r.pid, terms = ops.distance_keeping_step(run.pid_cfg, r.pid, fol.desired_distance, d, r.heard_cmd,
                                                  run.dt)
-        v = give_way(run, r, run.k, t, pose, terms.u)
-        return ops.saturate_wheel_speeds(v, fol.heading_gain * bearing, rob.wheel_radius,
+        return ops.saturate_wheel_speeds(terms.u, fol.heading_gain * bearing, rob.wheel_radius,
                                          rob.wheel_base, rob.max_wheel_speed)
     stale = age > BROADCAST_STALE_AFTER
     cam_range, cam_bearing = ops.split(r.z_cam)
@@ -612,7 +614,7 @@ def safety_layer(run, r: _Robot, v, gap):
 
 
 def give_way(run, r: _Robot, k: int, t: float, pose, v):
-    """Every robot, the leader too: never drive at a robot in the way (``giving_way``).
+    """Every robot, the leader too: never drive at a robot in the way (``giving_way``, ``"camera"`` policy).
 
     A follower's distance keeping watches its predecessor only; where the path
     crosses itself (the figure eight's centre) or a convoy doubles back, another
