@@ -73,8 +73,7 @@ PROGRESS_MIN_ROBOT_STEPS = 200_000
 
 #: What each event code of the batch's event table stands for: ``(kind, detail)``, the one
 #: table of :data:`lfteach.sim.EVENT_CODES`. The detail is formatted with the event's ``value``
-#: (a NIS, or seconds), and the codes are in the order a robot's step records them, so sorting
-#: by (step, robot, code) gives a run's event order.
+#: (a NIS, or seconds). A new kind goes at the end (a saved batch keeps the codes).
 EVENT_CODES = EVENT_CODES
 
 _TABLE = ("event_step", "event_run", "event_robot", "event_code", "event_value")
@@ -116,7 +115,8 @@ class MonteCarloResult:
     event_step, event_run, event_robot, event_code : ndarray of int, shape (E,)
         The batch's event table: at step ``event_step``, run ``event_run``,
         robot ``event_robot``, something of kind ``EVENT_CODES[event_code]``
-        happened, sorted by run, step, robot and code.
+        happened, sorted by run and step, and within a step in the order recorded
+        (as one run records them: sensing robot by robot, then control robot by robot).
     event_value : ndarray, shape (E,)
         The number in its detail (a NIS, or seconds); NaN where there is none.
     scripted_events : tuple of Event
@@ -513,7 +513,7 @@ def _result(run: Run) -> MonteCarloResult:
     else:
         table = [np.zeros(0, dtype=int)] * 4 + [np.zeros(0)]
     step, runs, robot, code, value = table
-    order = np.lexsort((robot, step, runs))  # stable: a robot's events of a step in the order recorded
+    order = np.lexsort((step, runs))  # stable: a step's events in the order recorded, as in one run
     sc = run.sc
     return MonteCarloResult(
         t=run.t, robots=run.names, path=np.asarray(sc.path.points, dtype=float),

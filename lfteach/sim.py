@@ -178,6 +178,8 @@ BROADCAST_STALE_AFTER = 0.5
 SAFETY_TIME = 1.0
 #: Blind and deaf (a stale broadcast and no camera reading), a follower slows to a stop within this (s).
 BLIND_STOP_TIME = 2.0
+#: Standard deviations (:func:`gap_std`) the safety layer takes off an estimated gap (no camera reading).
+GAP_SIGMAS = 2.0
 #: Speed (m/s) at which a follower steps out of its predecessor's way (:func:`step_aside`).
 STEP_ASIDE_SPEED = 0.3
 
@@ -586,29 +588,53 @@ def steer_follower(run, r: _Robot, pose, t: float, filtered: bool):
     # the wider gap without feedforward is on purpose, and so is stepping aside: the integral does not
     # wind up on either
     r.pid = r.pid._replace(integral=ops.where(stale | r.make_way, integral, r.pid.integral))
-    v = safety_layer(run, r, terms.u, ops.where(r.seen, cam_range, d))
-    # in its predecessor's way (it gives way to this follower): step aside, or both wait for ever
+    # in another robot's way (it gives way to this follower): step aside, or both wait for ever
     aside, aside_v = step_aside(run, r.yielder, pose)
+    v = ops.where(r.make_way, aside_v, terms.u)
+    v = safety_layer(run, r, v, ops.where(r.seen, cam_range, d - GAP_SIGMAS * gap_std(r, msg)), bearing)
+    v = give_way(run, r, run.k, t, pose, v)
     bearing = ops.where(r.make_way, aside, bearing)
-    v = give_way(run, r, run.k, t, pose, ops.where(r.make_way, aside_v, v))
     return ops.saturate_wheel_speeds(v, fol.heading_gain * bearing, rob.wheel_radius, rob.wheel_base,
                                      rob.max_wheel_speed)
 
 
-def safety_layer(run, r: _Robot, v, gap):
+def gap_std(r: _Robot, msg: Message):
+    """How far off the estimated gap can be, m: both positions' standard deviations, as if independent.
+
+    ``sqrt(tr P_xy + tr P_xy_predecessor)``, from the follower's own covariance and
+    the one its predecessor broadcast. It ignores what the two errors share, which
+    makes it larger than the gap's own uncertainty: the two estimates can be off
+    together (a follower without GPS inherits its predecessor's error through the
+    camera), and when the predecessor's estimate is corrected (its link is back) the
+    follower's, while its camera is out, is not, and the shared error becomes a gap
+    error at once.
+    """
+    P_xx, _, P_yy = r.est.P_xy()
+    L_xx, _, L_yy = msg.P_xy
+    return (P_xx + P_yy + L_xx + L_yy) ** 0.5
+
+
+def safety_layer(run, r: _Robot, v, gap, bearing):
     """Below the controller, whatever the estimator believes: never drive into the safe distance.
 
     ``gap`` is the measured one: the camera's range when it sees the predecessor,
-    else the estimated gap. The speed is at most ``(gap - safe_distance) /
-    SAFETY_TIME`` (:func:`lfteach.pid.safe_speed`), so what is left above the
-    safe distance closes no faster than in ``SAFETY_TIME``, and below it the
-    follower stands still. Robots never
-    reverse (the distance keeper's output is ``>= 0``); a predecessor that moves
-    away opens the gap again and the follower drives on. Blind and deaf
-    (:func:`watch_predecessor`) the speed ramps down to 0 within ``BLIND_STOP_TIME``.
+    else the estimated gap less ``GAP_SIGMAS`` times what it may be off
+    (:func:`gap_std`): a follower that cannot see keeps a margin for what it does
+    not know. The part of the speed that closes the gap, ``v cos(bearing)`` (all
+    of it driving straight at the predecessor, none driving square to it or away),
+    is at most ``(gap - safe_distance) / SAFETY_TIME`` (:func:`lfteach.pid.safe_speed`),
+    so what is left above the safe distance closes no faster than in
+    ``SAFETY_TIME``, and below it the follower does not drive towards its
+    predecessor at all. Robots never reverse (the distance keeper's output is
+    ``>= 0``); a predecessor that moves away opens the gap again and the follower
+    drives on. Blind and deaf (:func:`watch_predecessor`) the speed ramps down to
+    0 within ``BLIND_STOP_TIME``.
     """
     ops, fol = run.ops, run.sc.followers
-    v = ops.safe_speed(v, gap, fol.safe_distance, SAFETY_TIME)
+    closing = ops.maximum(ops.cos(bearing), 0.0)
+    limited = ops.safe_speed(v * closing, gap, fol.safe_distance, SAFETY_TIME)
+    capped = (closing > SAME_POINT) & (limited < v * closing)
+    v = ops.where(capped, limited / ops.maximum(closing, SAME_POINT), v)
     ramp = ops.maximum(r.v_cmd - fol.max_speed / BLIND_STOP_TIME * run.dt, 0.0)
     return ops.where(r.blind & (ramp < v), ramp, v)
 

@@ -352,8 +352,10 @@ def main(argv=None) -> int:
         for event in EVENTS:
             print(_row(f"{path}, {event}", m["peaks"][event], m["ratios"][event]))
             bad |= bool(m["amplifying"][event])
-    gain = linear_peak_gain(fol.kp, fol.ki, fol.kd, sc.estimator.lowpass_alpha, sc.simulation.dt)
-    print(f"\nlinearised link, largest |H|: {gain:.4f}; "
+    gains = [linear_peak_gain(fol.kp, fol.ki, fol.kd, sc.estimator.lowpass_alpha, sc.simulation.dt,
+                              feedforward_delay=delay) for delay in (0, 1)]
+    print(f"\nlinearised link, largest |H|: {gains[0]:.4f} (the predecessor's command of this step "
+          f"fed forward), {gains[1]:.4f} (its encoder speed, a step late); "
           f"distance RMSE outside faults (default scenario, 8 seeds): {nominal_rmse(sc):.4f} m")
     if args.consistency:
         print(f"consistency verdicts of the default scenario (30 runs): "
@@ -373,7 +375,7 @@ def main(argv=None) -> int:
                 for e in EVENTS:
                     worst[e] = max(worst[e], float(np.nanmax(m["ratios"][e], initial=0.0)))
                     n_bad += len(m["amplifying"][e])
-            gain = linear_peak_gain(*(values[k] for k in GRID), cand.simulation.dt)
+            gain = linear_peak_gain(*(values[k] for k in GRID), cand.simulation.dt, feedforward_delay=0)
             print(f"| {values['kp']:g} | {values['ki']:g} | {values['kd']:g} | {values['lowpass_alpha']:g} "
                   f"| {worst['start']:.3f} | {worst['stop']:.3f} | {n_bad} | {gain:.4f} "
                   f"| {nominal_rmse(cand, seeds=range(4)):.4f} |", flush=True)

@@ -200,7 +200,8 @@ class Batch(Textbook):
         return new.__class__(
             np.where(m, new.t, old.t), np.where(m[:, None], new.pose, old.pose),
             np.where(m[:, None], new.filtered, old.filtered), np.where(m, new.v, old.v),
-            np.where(m, new.omega, old.omega), None,
+            np.where(m, new.omega, old.omega),
+            tuple(np.where(m, a, b) for a, b in zip(new.P_xy, old.P_xy, strict=True)),
         )
 
     @staticmethod
