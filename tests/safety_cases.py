@@ -25,3 +25,19 @@ STRETCHED_AT_THE_CROSSING = {
 
 #: The crossing, shorter: the leader gives way, followers step aside, all within 24 s.
 CROSSING = {**STRETCHED_AT_THE_CROSSING, "simulation": {"map_size": 30.0, "duration": 24.0}}
+
+#: Found by the long fuzzing run: follower_4, with no GPS, inherits its predecessor's 1 m error
+#: through the camera; follower_2's link comes back at 78.3 s and corrects follower_3 at once,
+#: while follower_4's camera is out (77.7-87.2 s). follower_4's own estimate is still 1 m off, the
+#: estimated gap says 2.7 m where it is 1.5 m, and a follower that trusts it drives to 0.4 m.
+CORRECTED_WHILE_BLIND = {
+    "simulation": {"dt": 0.1, "duration": 101.2, "map_size": 50.0, "seed": 107},
+    "leader": {"path": "circle", "speed": 0.25, "laps": 1},
+    "followers": {"count": 4, "desired_distance": 1.5, "max_speed": 0.5, "safe_distance": 1.0, "gps": False},
+    "sensors": {"camera_range_std": 0.09, "camera_bearing_std": 0.018, "gps_noise_std": 0.71,
+                "encoder_noise_std": 0.086, "comm_drop_probability": 0.0, "gps_outage_probability": 0.0},
+    "faults": [{"kind": "comm_loss", "robot": "follower_1", "start": 0.0, "end": 57.6},
+               {"kind": "camera_loss", "robot": "follower_1", "start": 0.0, "end": 20.1},
+               {"kind": "comm_loss", "robot": "follower_2", "start": 57.3, "end": 78.3},
+               {"kind": "camera_loss", "robot": "follower_4", "start": 77.7, "end": 87.2}],
+}

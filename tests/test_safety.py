@@ -14,12 +14,13 @@ from __future__ import annotations
 import json
 import math
 import re
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-from safety_cases import LONG_BLIND_STOP, STRETCHED_AT_THE_CROSSING
+from safety_cases import CORRECTED_WHILE_BLIND, LONG_BLIND_STOP, STRETCHED_AT_THE_CROSSING
 from strategies import examples, to_toml
 
 from lfteach import cli, load_scenario, montecarlo, paths, sim, simulate
@@ -205,6 +206,41 @@ def test_a_stale_broadcast_fades_the_feedforward_out_instead_of_braking_in_one_s
     drops = -np.diff(v[k0:k0 + 20])
     assert drops.max() <= 0.3, drops.round(3)
     assert v[k0 - 1] > 0.9 and v[k0 + 15] < 0.7
+
+
+def test_a_follower_that_cannot_see_keeps_a_margin_for_what_its_estimate_does_not_know(monkeypatch):
+    """With the camera out, the estimated gap is taken ``GAP_SIGMAS`` standard deviations short
+    (``sim.gap_std``): the case of ``CORRECTED_WHILE_BLIND`` keeps its gaps; trusting the estimated
+    gap as it is (``GAP_SIGMAS = 0``), follower_4 drives to 0.4 m behind follower_3."""
+    sc = _scenario(CORRECTED_WHILE_BLIND)
+    check_safety(sc, simulate(sc))
+    monkeypatch.setattr(sim, "GAP_SIGMAS", 0.0)
+    with pytest.raises(AssertionError, match="follower_4"):
+        check_safety(sc, simulate(sc))
+
+
+@pytest.mark.parametrize(("bearing_deg", "v", "gap", "expected"), [
+    (0.0, 1.0, 2.0, 0.5),      # straight at it: (2.0 - 1.5) / 1 s
+    (60.0, 1.0, 2.0, 1.0),     # half the speed closes the gap: 0.5 m/s, just allowed
+    (60.0, 1.2, 2.0, 1.0),     # 0.6 m/s would close it: cut to 0.5 m/s closing, 1.0 m/s in all
+    (0.0, 1.0, 1.0, 0.0),      # inside the safe distance, straight at it: stand
+    (90.0, 0.3, 1.0, 0.3),     # inside, but driving square to it: nothing closes, let go
+    (135.0, 0.3, 1.0, 0.3),    # inside, driving away
+])
+def test_the_safety_layer_caps_the_part_of_the_speed_that_closes_the_gap(bearing_deg, v, gap, expected):
+    """By hand, safe distance 1.5 m and SAFETY_TIME 1 s: ``v cos(bearing) <= (gap - 1.5) / 1``; one run's
+    floats and a batch's rows alike."""
+    from lfteach._engine.batch import Batch
+    from lfteach._engine.single import Single
+
+    sc = SimpleNamespace(followers=SimpleNamespace(safe_distance=1.5, max_speed=1.5))
+    one = SimpleNamespace(ops=Single(), sc=sc, dt=0.1)
+    got = sim.safety_layer(one, SimpleNamespace(v_cmd=v, blind=False), v, gap, math.radians(bearing_deg))
+    assert got == pytest.approx(expected, abs=1e-12)
+    rows = SimpleNamespace(ops=Batch(2), sc=sc, dt=0.1)
+    r = SimpleNamespace(v_cmd=np.full(2, v), blind=np.zeros(2, bool))
+    got = sim.safety_layer(rows, r, np.full(2, v), np.full(2, gap), np.full(2, math.radians(bearing_deg)))
+    np.testing.assert_allclose(got, expected, atol=1e-12)
 
 
 # ------------------------------------------------------------------ 3. honest filter, same distance keeping
