@@ -588,12 +588,14 @@ def steer_follower(run, r: _Robot, pose, t: float, filtered: bool):
     # the wider gap without feedforward is on purpose, and so is stepping aside: the integral does not
     # wind up on either
     r.pid = r.pid._replace(integral=ops.where(stale | r.make_way, integral, r.pid.integral))
-    # in another robot's way (it gives way to this follower): step aside, or both wait for ever
-    aside, aside_v = step_aside(run, r.yielder, pose)
-    v = ops.where(r.make_way, aside_v, terms.u)
+    v = terms.u
+    if ops.any(r.make_way):  # in another robot's way (it gives way to this one): step aside, or both wait
+        aside, aside_v = step_aside(run, r.yielder, pose)
+        v = ops.where(r.make_way, aside_v, v)
     v = safety_layer(run, r, v, ops.where(r.seen, cam_range, d - GAP_SIGMAS * gap_std(r, msg)), bearing)
     v = give_way(run, r, run.k, t, pose, v)
-    bearing = ops.where(r.make_way, aside, bearing)
+    if ops.any(r.make_way):
+        bearing = ops.where(r.make_way, aside, bearing)
     return ops.saturate_wheel_speeds(v, fol.heading_gain * bearing, rob.wheel_radius, rob.wheel_base,
                                      rob.max_wheel_speed)
 
@@ -674,14 +676,14 @@ def give_way(run, r: _Robot, k: int, t: float, pose, v):
         if other.index in (r.index, r.index - 1):
             continue
         ox, oy, _ = ops.split(other.message.pose)
-        seen_t, seen_x, seen_y = r.others.get(other.index, (-math.inf, 0.0, 0.0))
-        seen_t, seen_x, seen_y = (ops.where(heard, t, seen_t), ops.where(heard, ox, seen_x),
-                                  ops.where(heard, oy, seen_y))
-        r.others[other.index] = (seen_t, seen_x, seen_y)
+        held = r.others.get(other.index, (-math.inf, 0.0, 0.0))
+        seen_t, seen_x, seen_y = r.others[other.index] = ops.where_rows(heard, (t, ox, oy), held)
         dx, dy = seen_x - x, seen_y - y
         side = dy * c - dx * s
         age = t - seen_t
         in_way = (age <= BROADCAST_STALE_AFTER) & (dx * c + dy * s > 0.0) & (side * side < safe * safe)
+        if not ops.any(in_way):
+            continue
         distance = ops.hypot(dx, dy) - fastest * ops.where(in_way, age, 0.0)
         limit = ops.safe_speed(v, distance, safe, SAFETY_TIME)
         nearest = in_way & (limit < v) & (distance < closest)
@@ -708,7 +710,7 @@ def yielded_to(run, r: _Robot, k: int):
     found = ops.fill(False, bool)
     x, y, th = r.yielder
     for other in run.robots:
-        if other is r:
+        if other is r or not ops.any(other.yielding_to == r.index):
             continue
         now = heard & ops.no(found) & (other.yielding_to == r.index)
         ox, oy, oth = ops.split(other.message.pose)
