@@ -592,7 +592,8 @@ def steer_follower(run, r: _Robot, pose, t: float, filtered: bool):
     if ops.any(r.make_way):  # in another robot's way (it gives way to this one): step aside, or both wait
         aside, aside_v = step_aside(run, r.yielder, pose)
         v = ops.where(r.make_way, aside_v, v)
-    v = safety_layer(run, r, v, ops.where(r.seen, cam_range, d - GAP_SIGMAS * gap_std(r, msg)), bearing)
+    v = safety_layer(run, r, v, ops.where(r.seen, cam_range, d - GAP_SIGMAS * gap_std(r, msg)),
+                     ops.where(r.seen, cam_bearing, 0.0))
     v = give_way(run, r, run.k, t, pose, v)
     if ops.any(r.make_way):
         bearing = ops.where(r.make_way, aside, bearing)
@@ -622,15 +623,16 @@ def safety_layer(run, r: _Robot, v, gap, bearing):
     ``gap`` is the measured one: the camera's range when it sees the predecessor,
     else the estimated gap less ``GAP_SIGMAS`` times what it may be off
     (:func:`gap_std`): a follower that cannot see keeps a margin for what it does
-    not know. The part of the speed that closes the gap, ``v cos(bearing)`` (all
-    of it driving straight at the predecessor, none driving square to it or away),
-    is at most ``(gap - safe_distance) / SAFETY_TIME`` (:func:`lfteach.pid.safe_speed`),
-    so what is left above the safe distance closes no faster than in
-    ``SAFETY_TIME``, and below it the follower does not drive towards its
-    predecessor at all. Robots never reverse (the distance keeper's output is
-    ``>= 0``); a predecessor that moves away opens the gap again and the follower
-    drives on. Blind and deaf (:func:`watch_predecessor`) the speed ramps down to
-    0 within ``BLIND_STOP_TIME``.
+    not know. ``bearing`` is measured too, the camera's; with no reading it is 0
+    (an estimated heading can be far off). The part of the speed that closes the
+    gap, ``v cos(bearing)`` (all of it driving straight at the predecessor, none
+    driving square to it or away), is at most ``(gap - safe_distance) /
+    SAFETY_TIME`` (:func:`lfteach.pid.safe_speed`), so what is left above the
+    safe distance closes no faster than in ``SAFETY_TIME``, and below it the
+    follower does not drive towards its predecessor at all. Robots never reverse
+    (the distance keeper's output is ``>= 0``); a predecessor that moves away
+    opens the gap again and the follower drives on. Blind and deaf
+    (:func:`watch_predecessor`) the speed ramps down to 0 within ``BLIND_STOP_TIME``.
     """
     ops, fol = run.ops, run.sc.followers
     closing = ops.maximum(ops.cos(bearing), 0.0)

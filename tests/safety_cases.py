@@ -41,3 +41,25 @@ CORRECTED_WHILE_BLIND = {
                {"kind": "comm_loss", "robot": "follower_2", "start": 57.3, "end": 78.3},
                {"kind": "camera_loss", "robot": "follower_4", "start": 77.7, "end": 87.2}],
 }
+
+#: Found by the long fuzzing run: follower_6 and follower_7 re-seed from GPS and camera by turns
+#: (a camera 0.01 m precise against a 0.3 m GPS), their estimated headings a radian off; steering by
+#: them, follower_7 swings round towards follower_6. A safety layer that took the bearing from the
+#: estimate thought it was driving square to its predecessor and let it close to 0.77 m; the
+#: camera's bearing says where the predecessor really is.
+HEADING_ASTRAY = {
+    "simulation": {"dt": 0.1, "duration": 45.0, "map_size": 50.0, "seed": 6},
+    "leader": {"path": "straight", "speed": 0.3438479684898573, "laps": 1},
+    "followers": {"count": 7, "desired_distance": 1.8005102284315992, "max_speed": 0.6876959369797147,
+                  "safe_distance": "auto", "gps": True},
+    "sensors": {"camera_range_std": 0.01, "camera_bearing_std": 0.017133943168600188,
+                "gps_noise_std": 0.3044085159586468, "encoder_noise_std": 0.08818423741151105,
+                "comm_drop_probability": 0.0, "gps_outage_probability": 0.0},
+    "faults": [{"kind": "camera_loss", "robot": "follower_3", "start": 1e-09, "end": 19.124940651034237},
+               {"kind": "comm_loss", "robot": "follower_5", "start": 0.0, "end": 6.115358684754791},
+               {"kind": "comm_loss", "robot": "follower_4", "start": 18.513224837196844,
+                "end": 67.37498951037051},
+               {"kind": "camera_loss", "robot": "follower_4", "start": 37.91847926541497,
+                "end": 39.91847926541497},
+               {"kind": "camera_loss", "robot": "follower_5", "start": 0.0, "end": 2.782778022211085}],
+}

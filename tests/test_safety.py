@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-from safety_cases import CORRECTED_WHILE_BLIND, LONG_BLIND_STOP, STRETCHED_AT_THE_CROSSING
+from safety_cases import CORRECTED_WHILE_BLIND, HEADING_ASTRAY, LONG_BLIND_STOP, STRETCHED_AT_THE_CROSSING
 from strategies import examples, to_toml
 
 from lfteach import cli, load_scenario, montecarlo, paths, sim, simulate
@@ -217,6 +217,14 @@ def test_a_follower_that_cannot_see_keeps_a_margin_for_what_its_estimate_does_no
     monkeypatch.setattr(sim, "GAP_SIGMAS", 0.0)
     with pytest.raises(AssertionError, match="follower_4"):
         check_safety(sc, simulate(sc))
+
+
+def test_the_safety_layer_takes_the_bearing_from_the_camera_not_from_the_estimate():
+    """``HEADING_ASTRAY``: follower_7's estimated heading is a radian off and it swings round at its
+    predecessor; by the camera's bearing the safety layer sees it and the gap holds (with the
+    estimated bearing instead, follower_7 closed to 0.77 m: found by the long fuzzing run)."""
+    sc = _scenario(HEADING_ASTRAY)
+    check_safety(sc, simulate(sc))
 
 
 @pytest.mark.parametrize(("bearing_deg", "v", "gap", "expected"), [
