@@ -535,19 +535,24 @@ def steer_leader(run, r: _Robot, pose):
 def steer_follower(run, r: _Robot, pose, t: float, filtered: bool):
     """A follower's command: steer at the predecessor, PID on the gap (Eq. 25, erratum 7), the safety layer.
 
-    With a fresh broadcast (at most ``BROADCAST_STALE_AFTER`` old), the gap and the
-    bearing are those to the predecessor's broadcast position carried forward to
-    now (a constant-turn arc, :func:`carried_forward`). The PID's feedforward is the
-    speed the predecessor *commanded* this step, which it broadcasts as soon as it
-    has decided it (:func:`control`), not the speed it estimated from its encoders:
+    It steers by the camera's bearing whenever the camera sees the predecessor: a
+    measured bearing is relative to the robot's true heading, and an estimated one
+    is as wrong as the estimated heading (a follower whose heading estimate was
+    half a turn off drove away from its predecessor into its own follower). With a
+    fresh broadcast (at most ``BROADCAST_STALE_AFTER`` old), the gap is the one to
+    the predecessor's broadcast position carried forward to now (a constant-turn
+    arc, :func:`carried_forward`), and so is the bearing when the camera sees
+    nothing. The PID's feedforward is the speed the predecessor *commanded* this
+    step, which it broadcasts as soon as it has decided it (:func:`control`), not
+    the speed it estimated from its encoders:
     that one is a step late (the encoders read the step just driven), and a step of
     delay in the feedforward makes every link of the chain amplify a change of speed
     a little (``tools/string_stability.py``: 2-7 % per link, 10 % at the worst
     frequency), so a long convoy would magnify the leader's every change of speed.
 
     When the broadcast is stale (a link loss), what the follower measures outranks
-    what it was last told (``"camera"`` policy): the camera's range and bearing, and
-    the feedforward fades out over ``SAFETY_TIME``. A stale speed is exactly what
+    what it was last told (``"camera"`` policy): the camera's range, and the
+    feedforward fades out over ``SAFETY_TIME``. A stale speed is exactly what
     must not drive the follower on (its predecessor may have stopped), a cut at once
     would brake from cruise speed to almost nothing in one step, and a speed
     differentiated from the camera's range would feed its noise into the command.
@@ -580,7 +585,7 @@ def steer_follower(run, r: _Robot, pose, t: float, filtered: bool):
     cam_range, cam_bearing = ops.split(r.z_cam)
     by_camera = stale & r.seen
     gap = ops.where(by_camera, cam_range, d)
-    bearing = ops.where(by_camera, cam_bearing, bearing)
+    bearing = ops.where(r.seen, cam_bearing, bearing)
     fade = ops.maximum(1.0 - ops.maximum(age - BROADCAST_STALE_AFTER, 0.0) / SAFETY_TIME, 0.0)
     integral = r.pid.integral
     r.pid, terms = ops.distance_keeping_step(run.pid_cfg, r.pid, fol.desired_distance, gap,
