@@ -63,3 +63,45 @@ HEADING_ASTRAY = {
                 "end": 39.91847926541497},
                {"kind": "camera_loss", "robot": "follower_5", "start": 0.0, "end": 2.782778022211085}],
 }
+
+#: Found by the long fuzzing run: nine followers with a 0.9 m GPS, the leader at 95 % of their top
+#: speed; follower_5's heading estimate goes half a turn wrong, and steering by it (the estimated
+#: bearing to its predecessor's broadcast) it turns round and drives into follower_6 (0.42 m). The
+#: camera's bearing, relative to the true heading, turns it the right way.
+HALF_A_TURN_OFF = {
+    "simulation": {"dt": 0.1, "duration": 34.2, "map_size": 40.0, "seed": 28235293},
+    "leader": {"path": "lane_change", "speed": 1.1710361072504625, "laps": 1},
+    "followers": {"count": 9, "desired_distance": 1.5795548482660973, "max_speed": 1.2339388310812889,
+                  "safe_distance": "auto", "gps": True},
+    "sensors": {"camera_range_std": 0.06825300888883463, "camera_bearing_std": 0.018599957536450832,
+                "gps_noise_std": 0.907071623519677, "encoder_noise_std": 0.048456944701259434,
+                "comm_drop_probability": 0.0, "gps_outage_probability": 0.005751360895370451},
+    "faults": [
+        {"kind": "comm_loss", "robot": "follower_1", "start": 29.236715965470413, "end": 64.84715305180653},
+        {"kind": "camera_loss", "robot": "follower_7", "start": 11.101175122100603,
+         "end": 21.941872107429298},
+    ],
+}
+
+#: Found by the long fuzzing run, not solved (a strict xfail in tests/test_safety.py): a camera 80
+#: times more precise than the GPS (0.01 m against 0.8 m) makes the followers' GPS and camera
+#: re-seeds fight (``gps_reseeded`` and ``camera_reseeded`` every half second), and their heading
+#: estimates go astray. follower_5, its predecessor out of camera range (32 m), steers by its
+#: estimate, faces backwards and drives into follower_6, which cannot reverse (2.51 m, safe 2.96 m).
+RESEEDS_FIGHT = {
+    "simulation": {"dt": 0.1, "duration": 111.4, "map_size": 40.0, "seed": 1879293},
+    "leader": {"path": "circle", "speed": 0.5696405151445273, "laps": 1},
+    "followers": {"count": 8, "desired_distance": 4.495119953603442, "max_speed": 0.7568756436755104,
+                  "safe_distance": 2.960448764256794, "gps": True},
+    "sensors": {"camera_range_std": 0.01, "camera_bearing_std": 0.027604962939502264,
+                "gps_noise_std": 0.79647579100631, "encoder_noise_std": 0.1,
+                "comm_drop_probability": 0.06811004883915023, "gps_outage_probability": 0.012042188810730055},
+    "faults": [
+        {"kind": "gps_outage", "robot": "leader", "start": 6.789526029047931, "end": 33.64519887121421},
+        {"kind": "camera_loss", "robot": "follower_8", "start": 0.0, "end": 14.204330045795617},
+        {"kind": "comm_loss", "robot": "follower_7", "start": 37.8479178832339, "end": 54.57223624119125},
+        {"kind": "camera_loss", "robot": "follower_7", "start": 50.62042212378659, "end": 61.170705747927876},
+        {"kind": "comm_loss", "robot": "follower_8", "start": 35.99020510003708, "end": 39.16304903708082},
+        {"kind": "gps_outage", "robot": "follower_5", "start": 76.16730752110725, "end": 84.79652206616814},
+    ],
+}

@@ -20,7 +20,14 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-from safety_cases import CORRECTED_WHILE_BLIND, HEADING_ASTRAY, LONG_BLIND_STOP, STRETCHED_AT_THE_CROSSING
+from safety_cases import (
+    CORRECTED_WHILE_BLIND,
+    HALF_A_TURN_OFF,
+    HEADING_ASTRAY,
+    LONG_BLIND_STOP,
+    RESEEDS_FIGHT,
+    STRETCHED_AT_THE_CROSSING,
+)
 from strategies import examples, to_toml
 
 from lfteach import cli, load_scenario, montecarlo, paths, sim, simulate
@@ -219,11 +226,13 @@ def test_a_follower_that_cannot_see_keeps_a_margin_for_what_its_estimate_does_no
         check_safety(sc, simulate(sc))
 
 
-def test_the_safety_layer_takes_the_bearing_from_the_camera_not_from_the_estimate():
-    """``HEADING_ASTRAY``: follower_7's estimated heading is a radian off and it swings round at its
-    predecessor; by the camera's bearing the safety layer sees it and the gap holds (with the
-    estimated bearing instead, follower_7 closed to 0.77 m: found by the long fuzzing run)."""
-    sc = _scenario(HEADING_ASTRAY)
+@pytest.mark.parametrize("case", [HEADING_ASTRAY, HALF_A_TURN_OFF], ids=["heading-astray", "half-a-turn-off"])
+def test_the_camera_bearing_outranks_an_estimated_heading(case):
+    """Two cases of the long fuzzing run where a follower's estimated heading goes far off: with the
+    bearing taken from the estimate, follower_7 swung round into its predecessor (0.77 m) and
+    follower_5 turned round into its follower (0.42 m). The safety layer and the steering take the
+    camera's bearing, relative to the true heading, and every gap holds."""
+    sc = _scenario(case)
     check_safety(sc, simulate(sc))
 
 
@@ -427,3 +436,15 @@ def test_a_robot_gives_way_within_the_distance_its_braking_rule_needs():
         assert len(starts) - len(ends) in (0, 1)
         for s, e in zip(starts, ends, strict=False):
             assert s.t < e.t and _seconds(e) == pytest.approx(e.t - s.t, abs=0.051)
+
+
+# ------------------------------------------------------------------ a known limit (reported, not fixed here)
+@pytest.mark.xfail(strict=True, reason="reported: when the GPS and camera re-seeds of the followers' filters "
+                   "fight, a heading estimate goes astray; a follower out of camera range of its predecessor "
+                   "steers by it, drives backwards into its own follower, which cannot reverse")
+def test_a_follower_whose_heading_estimate_is_lost_does_not_back_into_its_follower():
+    """``RESEEDS_FIGHT`` (found by the long fuzzing run): the estimator's part, not the safety layer's.
+    The fix lies in the filter (the two re-seeds should not undo each other) or in a robot that
+    knows when its heading is lost (steer by nothing it cannot measure)."""
+    sc = _scenario(RESEEDS_FIGHT)
+    check_safety(sc, simulate(sc))
