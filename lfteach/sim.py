@@ -62,19 +62,20 @@ What happens in one step ``k`` (time ``t_k = k dt``), robot by robot, leader fir
    speed the predecessor commanded this step, the second part of its broadcast
    (lost with the first): fed forward a step late, as the encoders would give
    it, every link of a convoy would amplify a change of speed. With a fresh
-   broadcast the gap and bearing are to the predecessor's broadcast pose,
-   carried forward to now with the broadcast velocity (a constant-turn arc)
-   when a message or two are missing. When the broadcast is stale
-   (``link_loss_policy = "camera"``, the default) the camera's range and bearing
-   keep the gap and the feedforward fades out; the paper's fallback
+   broadcast the gap is to the predecessor's broadcast pose, carried forward
+   to now with the broadcast velocity (a constant-turn arc) when a message or
+   two are missing; the follower steers by its camera's bearing whenever the
+   camera sees the predecessor. When the broadcast is stale
+   (``link_loss_policy = "camera"``, the default) the camera's range keeps the
+   gap and the feedforward fades out; the paper's fallback
    (``"last_velocity"``, §VIII) drives on the carried-forward pose instead. A
    safety layer below the controller caps the speed by the measured gap, so a
    follower never closes in on ``safe_distance``, and a follower blind and deaf
    (no broadcast, no camera reading) stops within ``BLIND_STOP_TIME``. Wheel
    speeds are saturated keeping the curvature, and the truth moves with them.
-   Every robot, the leader too, also gives way (``"camera"``) to any robot in the lane
-   ahead of it, which it knows of from that robot's broadcast (every robot
-   hears every broadcast), and a follower given way to steps aside: the
+   Every robot, the leader too, also gives way (``"camera"``) to any robot in
+   the lane ahead of it, which it knows of from that robot's broadcast (every
+   robot hears every broadcast), and a follower given way to steps aside: the
    figure eight crosses itself, and a convoy can double back after a long stop.
    The simulator's referee compares the *true* gaps with ``safe_distance``
    (events ``safe_distance_violated`` and ``safe_distance_restored``); no robot
@@ -180,7 +181,7 @@ SAFETY_TIME = 1.0
 BLIND_STOP_TIME = 2.0
 #: Standard deviations (:func:`gap_std`) the safety layer takes off an estimated gap (no camera reading).
 GAP_SIGMAS = 2.0
-#: Speed (m/s) at which a follower steps out of its predecessor's way (:func:`step_aside`).
+#: Speed (m/s) at which a follower steps out of another robot's way (:func:`step_aside`).
 STEP_ASIDE_SPEED = 0.3
 
 #: The random streams of each robot, in the order they are spawned (:func:`robot_streams`).
