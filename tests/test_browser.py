@@ -112,6 +112,21 @@ _ALL_RAN = """([panel, n]) => {
 }"""
 
 
+def _save(page, lab, name, attempts: int = 3):
+    """File > Save Notebook until the server holds every cell's output. On a busy machine the first
+    click on the menu can be lost (the menu opens while the panel is still re-rendering outputs, as
+    seen once in CI with notebook 12): so click again, ``attempts`` times in all, within the timeout."""
+    for attempt in range(attempts):
+        _menu(page, "File", "Save Notebook")
+        try:
+            return _wait(page, lambda: _all_saved(lab, name), f"saving {name}",
+                         timeout_ms=TIMEOUT_MS // attempts)
+        except AssertionError:
+            if attempt == attempts - 1:
+                raise
+            page.keyboard.press("Escape")        # close a menu left open by a lost click
+
+
 def _saved_outputs(lab, name):
     """The saved notebook's code cells, or None while the server is still writing the file (a read
     of a half-written notebook is answered with 500, or with 400 "Unreadable Notebook" when what is
@@ -172,8 +187,7 @@ def test_notebook_works_in_jupyterlab(slug, lab, browser, screenshots, record_pr
         # every cell finished without an error
         text = panel.inner_text()
         assert "Traceback (most recent call last)" not in text, f"{name}: an error is shown"
-        _menu(page, "File", "Save Notebook")
-        _wait(page, lambda: _all_saved(lab, name), f"saving {name}")
+        _save(page, lab, name)
         saved = _saved_outputs(lab, name) or []
         errors = [o for c in saved for o in c["outputs"] if o["output_type"] == "error"]
         assert not errors, f"{name}: error outputs {[(e['ename'], e['evalue']) for e in errors]}"
