@@ -54,6 +54,7 @@ __all__ = [
     "encoder_process_noise",
     "encoder_reading_valid",
     "encoder_to_body",
+    "gps_fix_to_fuse",
     "gps_fix_valid",
     "gps_jacobian",
     "gps_model",
@@ -262,6 +263,51 @@ def gps_fix_valid(z, map_size: float | None = None, margin: float = 10.0):
             m = check_nonnegative("margin", margin)
             ok &= ((z >= -m) & (z <= size + m)).all(axis=-1)
     return bool_or_array(ok)
+
+
+def gps_fix_to_fuse(z, xy_estimate, map_size: float | None = None) -> np.ndarray:
+    """The part of a valid fix that tells the filter something: a clamped coordinate past the edge removed.
+
+    Implements Eq. (33) as part of the measurement model: ``h(x) = clamp(x, 0, map_size)``.
+
+    The clamp of Eq. (33) puts every fix of a robot outside the map on the map's
+    edge. A coordinate *on* an edge says only "here or past it". Linearised
+    where the filter puts the robot, the clamp has slope 1 on the map and 0 past
+    its edge: if the estimate too lies at or past that edge, the coordinate
+    carries no information and is left out (NaN: the EKF fuses the other one,
+    a 1-D update). Fusing it as a plain Eq. (32) reading instead would pull a
+    robot that stands 5 m off the map to the edge, 5 m from where its camera
+    and encoders put it, and the two would fight. A coordinate on an edge while
+    the estimate is inside the map is kept: there the clamp's slope is 1.
+
+    Parameters
+    ----------
+    z : array_like, shape (..., 2)
+        A fix in metres (valid: see :func:`gps_fix_valid`).
+    xy_estimate : array_like, shape (..., 2) or (..., n)
+        Where the filter puts the robot (only the first two entries are used), m.
+    map_size : float, optional
+        Side of the square map, m; None (no clamp) leaves every fix whole.
+
+    Returns
+    -------
+    ndarray, shape (..., 2)
+        ``z`` with NaN for each coordinate that says nothing.
+
+    Examples
+    --------
+    >>> gps_fix_to_fuse([0.0, 7.5], [-5.0, 7.0], map_size=40.0)   # 5 m off the map: x says nothing
+    array([nan, 7.5])
+    >>> gps_fix_to_fuse([0.0, 7.5], [0.4, 7.0], map_size=40.0)    # on the map: the clamp's slope is 1
+    array([0. , 7.5])
+    """
+    z = np.asarray(z, dtype=float)
+    xy = np.asarray(xy_estimate, dtype=float)[..., :2]
+    if map_size is None:
+        return z.copy()
+    size = check_positive("map_size", map_size)
+    silent = ((z <= 0.0) & (xy <= 0.0)) | ((z >= size) & (xy >= size))
+    return np.where(silent, np.nan, z)
 
 
 # ---------------------------------------------------------------------- encoders

@@ -372,9 +372,13 @@ def sense_gps(run, r: _Robot, k: int, t: float):
     """GPS: validity, the chi-square gate, the re-seed after a lock-out, the monitor (§VII).
 
     Returns ``(fix, nis, mode)`` for the log. A fix that is not finite or off the
-    map is rejected; a valid one is fused through the gate. After
-    ``reseed_after_rejections`` gated fixes in a row (a filter too sure of a
-    drifted estimate) the position is re-seeded from the fix. The monitor
+    map is rejected; a valid one is fused through the gate, less a coordinate
+    clamped to the map's edge where the filter puts the robot at or past that
+    edge too (:func:`lfteach.sensors.gps_fix_to_fuse`: it says nothing, and a
+    follower that starts behind the map's edge would otherwise be pulled onto
+    it, against its camera). After ``reseed_after_rejections`` gated fixes in a
+    row (a filter too sure of a drifted estimate) the position is re-seeded from
+    the fix (a coordinate left out keeps the estimate's). The monitor
     declares an outage persistent after ``gps_outage_timeout`` without a fix.
     """
     ops, sc = run.ops, run.sc
@@ -386,13 +390,17 @@ def sense_gps(run, r: _Robot, k: int, t: float):
     run.event(k, t, r, GPS_INVALID, ops.no(out) & ops.no(fix_ok))
     nis = ops.fill(math.nan)
     if ops.any(fix_ok):
-        nis, accepted = r.est.gps(z, fix_ok, run.R_gps, run.gate2, run.gate1)
-        gated = fix_ok & ops.no(accepted)
+        estimate = r.est.pose()
+        z_fuse = ops.gps_fix_to_fuse(z, ops.position(estimate), sc.simulation.map_size)
+        nis, accepted = r.est.gps(z_fuse, fix_ok, run.R_gps, run.gate2, run.gate1)
+        gated = fix_ok & ops.no(accepted) & ops.isfinite(nis)  # not a fix clamped where the filter is too
         r.rejections = ops.where(accepted, 0, r.rejections + gated)
         run.event(k, t, r, GPS_GATED, gated, nis)
         reseed = gated & (r.rejections >= est.reseed_after_rejections)
         if ops.any(reseed):
-            r.est.reseed(reseed, ops.position_rows(z), sen.gps_noise_std**2)
+            (zx, zy), (ex, ey) = ops.position_rows(z_fuse), ops.position_rows(estimate)
+            xy = (ops.where(ops.isfinite(zx), zx, ex), ops.where(ops.isfinite(zy), zy, ey))
+            r.est.reseed(reseed, xy, sen.gps_noise_std**2)
             r.rejections = ops.where(reseed, 0, r.rejections)
             run.event(k, t, r, GPS_RESEEDED, reseed)
     r.gps_mon, status = ops.gps_monitor_step(r.gps_mon, t, fix_ok, sen.gps_outage_timeout, r.name,

@@ -83,11 +83,13 @@ HALF_A_TURN_OFF = {
     ],
 }
 
-#: Found by the long fuzzing run, not solved (a strict xfail in tests/test_safety.py): a camera 80
-#: times more precise than the GPS (0.01 m against 0.8 m) makes the followers' GPS and camera
-#: re-seeds fight (``gps_reseeded`` and ``camera_reseeded`` every half second), and their heading
-#: estimates go astray. follower_5, its predecessor out of camera range (32 m), steers by its
-#: estimate, faces backwards and drives into follower_6, which cannot reverse (2.51 m, safe 2.96 m).
+#: Found by the long fuzzing run: a camera 80 times more precise than the GPS (0.01 m against 0.8 m),
+#: and eight followers 4.5 m apart in a line behind the circle's start, the last ones up to 16 m off
+#: the map, where the GPS clamps every fix to x = 0 (Eq. 33). Fusing those fixes whole, the filters'
+#: GPS and camera re-seeds fought (``gps_reseeded`` and ``camera_reseeded`` every half second) and the
+#: heading estimates went astray; follower_5, its predecessor out of camera range (32 m), steered by its
+#: estimate, faced backwards and drove into follower_6 (2.51 m, safe 2.96 m). HEADING_ASTRAY and
+#: HALF_A_TURN_OFF start off the map too. Fixed by ``sensors.gps_fix_to_fuse``.
 RESEEDS_FIGHT = {
     "simulation": {"dt": 0.1, "duration": 111.4, "map_size": 40.0, "seed": 1879293},
     "leader": {"path": "circle", "speed": 0.5696405151445273, "laps": 1},

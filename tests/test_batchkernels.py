@@ -131,6 +131,27 @@ def test_gps_update_is_the_textbook_update_gated_or_not(rng):
     assert_update_is_textbook(u, ref, x, P, fuse)
 
 
+def test_gps_update_with_one_axis_left_out_is_the_textbook_1d_update(rng):
+    """A fix with one coordinate NaN (``sensors.gps_fix_to_fuse``: clamped where the filter is past the
+    edge) is the 1-D update of the other axis, gated at one degree of freedom, as ``ekf.update`` does."""
+    x, P = poses(rng, B), random_covs(rng, B)
+    far = rng.random(B) < 0.15
+    z = x[:, :2] + rng.standard_normal((B, 2)) * np.where(far, 6.0, 0.6)[:, None]
+    which = rng.integers(0, 4, B)              # 0: whole fix, 1: x left out, 2: y left out, 3: no fix
+    z[which == 1, 0] = np.nan
+    z[which == 2, 1] = np.nan
+    z[which == 3] = np.nan
+    fuse = which < 3
+    R = (0.25, 0.01, 0.2)
+    u = bk.gps_update(bk.rows(x), bk.rows(P), (z[:, 0], z[:, 1]), R, ekf.chi2_gate_threshold(GATE_P, 2),
+                      fuse=fuse, gate1=ekf.chi2_gate_threshold(GATE_P, 1))
+    ref = ekf.update(x, P, z, gps_model, gps_jacobian, np.array([[R[0], R[1]], [R[1], R[2]]]),
+                     gate_probability=GATE_P)
+    for case in (1, 2):
+        assert 0 < (~ref.accepted[which == case]).sum() < (which == case).sum() // 2, "gated 1-D fixes too"
+    assert_update_is_textbook(u, ref, x, P, fuse)
+
+
 def test_update2_is_the_textbook_update_for_any_H(rng):
     x, P = poses(rng, B), random_covs(rng, B)
     H = rng.standard_normal((B, 2, 3))

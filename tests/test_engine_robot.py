@@ -143,6 +143,17 @@ def test_engine_gps_fix_valid_equals_the_textbook(rng, map_size, margin):
             assert got is sensors.gps_fix_valid(z, map_size, margin)
 
 
+@pytest.mark.parametrize("map_size", [None, MAP])
+def test_engine_gps_fix_to_fuse_equals_the_textbook(rng, map_size):
+    zs = np.clip(rng.uniform(-20.0, MAP + 20.0, (400, 2)), 0.0, MAP)   # a third on an edge, clamped
+    xys = rng.uniform(-10.0, MAP + 10.0, (400, 2))
+    xys[::7] = np.where(rng.random((58, 2)) < 0.5, 0.0, MAP)          # the estimate exactly on an edge
+    for z, xy in zip(zs, xys, strict=True):
+        for given in ((z, xy), (z.tolist(), tuple(xy.tolist()))):
+            got = robot.gps_fix_to_fuse(*given, map_size)
+            np.testing.assert_array_equal(got, sensors.gps_fix_to_fuse(z, xy, map_size))
+
+
 def test_engine_encoder_reading_valid_equals_the_textbook(rng):
     zs = _with_edges(rng, rng.uniform(-40.0, 40.0, (400, 2)), p=0.5)
     for z in zs:

@@ -438,13 +438,18 @@ def test_a_robot_gives_way_within_the_distance_its_braking_rule_needs():
             assert s.t < e.t and _seconds(e) == pytest.approx(e.t - s.t, abs=0.051)
 
 
-# ------------------------------------------------------------------ a known limit (reported, not fixed here)
-@pytest.mark.xfail(strict=True, reason="reported: when the GPS and camera re-seeds of the followers' filters "
-                   "fight, a heading estimate goes astray; a follower out of camera range of its predecessor "
-                   "steers by it, drives backwards into its own follower, which cannot reverse")
-def test_a_follower_whose_heading_estimate_is_lost_does_not_back_into_its_follower():
-    """``RESEEDS_FIGHT`` (found by the long fuzzing run): the estimator's part, not the safety layer's.
-    The fix lies in the filter (the two re-seeds should not undo each other) or in a robot that
-    knows when its heading is lost (steer by nothing it cannot measure)."""
+# ------------------------------------------------------------------ behind the map's edge
+def test_followers_that_start_behind_the_map_edge_keep_their_heading_and_their_gaps():
+    """``RESEEDS_FIGHT`` (found by the long fuzzing run): eight followers 4.5 m apart start in a line
+    behind the circle's start, the last ones up to 16 m past the map's edge, where the GPS clamps
+    every fix to x = 0 (Eq. 33). Fused whole, those fixes pulled the filters onto the edge, the camera
+    pulled them back, GPS and camera re-seeded by turns every half second, a heading went a radian
+    astray and follower_5 backed into follower_6. With the clamped coordinate left out
+    (``sensors.gps_fix_to_fuse``) no filter re-seeds at all, every heading stays within 0.3 rad and
+    every gap is kept."""
     sc = _scenario(RESEEDS_FIGHT)
-    check_safety(sc, simulate(sc))
+    res = simulate(sc)
+    check_safety(sc, res)
+    assert not [e for e in res.events if e.kind in ("gps_reseeded", "camera_reseeded")]
+    err = np.abs(np.angle(np.exp(1j * (res.estimate[..., 2] - res.truth[..., 2]))))
+    assert err.max() < 0.3, f"a heading estimate {err.max():.2f} rad off"

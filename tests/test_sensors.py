@@ -45,6 +45,31 @@ def test_gps_clamp_to_map_and_its_bias(rng):
     assert abs(z[:, 1].mean() - 25.0) < 0.01
 
 
+def test_a_clamped_fix_past_the_edge_leaves_a_robot_off_the_map_where_it_is(rng):
+    """``gps_fix_to_fuse``: a robot 5 m off the map gets fixes clamped to x = 0 (Eq. 33). Fused whole,
+    they drag its estimate onto the edge; with the clamped coordinate left out (the clamp's slope is
+    0 past the edge) the estimate stays off the map and is honest, and y is still fused. A robot
+    inside the map near its edge keeps every coordinate (slope 1 there)."""
+    from lfteach import ekf
+    truth, R = np.array([-5.0, 20.0, 0.0]), 0.5**2 * np.eye(2)
+    ends = {}
+    for name, pick in (("whole", lambda z, x: z), ("fused part", lambda z, x: s.gps_fix_to_fuse(z, x, 40.0))):
+        x, P = truth + [0.3, -0.4, 0.0], np.diag([0.5, 0.5, 0.01])
+        for _ in range(200):
+            z = s.read_gps(truth, rng, noise_std=0.5, map_size=40.0)
+            u = ekf.update(x, P, pick(z, x), s.gps_model, s.gps_jacobian, R)
+            x, P = (u.x, u.P) if u.accepted else (x, P)
+        ends[name] = x, P
+    (x_whole, _), (x_part, P_part) = ends["whole"], ends["fused part"]
+    assert x_whole[0] > -1.0                                  # pulled 4+ m, onto the edge
+    assert abs(x_part[0] - truth[0]) < 3 * np.sqrt(P_part[0, 0])   # where it is, within its own sigma
+    assert abs(x_part[1] - truth[1]) < 0.15 and P_part[1, 1] < 0.01   # y fused all along
+    assert P_part[0, 0] > 0.1                                 # x learnt nothing from the clamped fixes
+    near = s.gps_fix_to_fuse([[0.0, 20.0], [40.0, 3.0]], [[0.4, 20.0], [39.0, 3.0]], 40.0)
+    np.testing.assert_array_equal(near, [[0.0, 20.0], [40.0, 3.0]])   # the estimate on the map: kept
+    np.testing.assert_array_equal(s.gps_fix_to_fuse([40.0, 7.0], [41.0, 7.0], None), [40.0, 7.0])
+
+
 def test_gps_fix_validity():
     assert s.gps_fix_valid([10.0, 10.0], map_size=50.0)
     assert s.gps_fix_valid([30.0, 10.0], map_size=50.0)  # a jump is for the gate

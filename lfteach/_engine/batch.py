@@ -83,7 +83,7 @@ class RowsPoseEKF(PoseEKF):
             self.N = (zero,) * 9
 
     def gps(self, z, fuse, R, gate, gate1):
-        u = rk.gps_update(self.x, self.P, (z[:, 0], z[:, 1]), R, gate, fuse=fuse)
+        u = rk.gps_update(self.x, self.P, (z[:, 0], z[:, 1]), R, gate, fuse=fuse, gate1=gate1)
         self.x, self.P = u.x, u.P
         if self.track:
             self.M = rk.where(u.accepted, mm3(error_transition(u.K, _H_GPS), self.M), self.M)

@@ -28,6 +28,7 @@ __all__ = [
     "body_to_wheel",
     "camera_reading_valid",
     "encoder_reading_valid",
+    "gps_fix_to_fuse",
     "gps_fix_valid",
     "read_camera",
     "read_encoders",
@@ -82,6 +83,18 @@ def gps_fix_valid(z, map_size: float | None = None, margin: float = 10.0) -> boo
         if map_size is not None and not (-margin <= c <= map_size + margin):
             return False
     return True
+
+
+def gps_fix_to_fuse(z, xy_estimate, map_size: float | None = None) -> np.ndarray:
+    """:func:`lfteach.sensors.gps_fix_to_fuse` for one fix."""
+    z0, z1 = _floats(z)
+    if map_size is None:
+        return np.array([z0, z1])
+    e = _floats(xy_estimate)
+    out = []
+    for c, x in ((z0, e[0]), (z1, e[1])):
+        out.append(math.nan if (c <= 0.0 and x <= 0.0) or (c >= map_size and x >= map_size) else c)
+    return np.array(out)
 
 
 # ---------------------------------------------------------------------- encoders

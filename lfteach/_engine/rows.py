@@ -238,33 +238,40 @@ def update2(x, P, y, H, R, gate: float = np.inf, fuse=None) -> RowUpdate:
         return _finish(x, P, x_new, n, nis, ok, k)
 
 
-def gps_update(x, P, z, R, gate: float = np.inf, fuse=None) -> RowUpdate:
-    """:func:`lfteach._engine.floats.gps_update` for every run, for whole fixes (``fuse``: the runs with one).
+def gps_update(x, P, z, R, gate: float = np.inf, fuse=None, gate1: float = np.inf) -> RowUpdate:
+    """:func:`lfteach._engine.floats.gps_update` for every run (``fuse``: the runs with a fix).
 
     ``H = [[1, 0, 0], [0, 1, 0]]`` multiplied out, Joseph form; a run without a fix
-    keeps its prior with a NaN NIS. (The batch never fuses a fix with one axis
-    missing: the GPS validity check rejects it whole.)
+    keeps its prior with a NaN NIS. A run whose fix has one axis (the other NaN,
+    :func:`lfteach.sensors.gps_fix_to_fuse`) gets the 1-D update of that axis,
+    gated by ``gate1``: the same formulas with that axis's row of ``S^-1`` only
+    (``1 / S_ii``) and the other innovation zero, which makes the other column of
+    ``K`` zero.
     """
     px, py, th = x
     p00, p01, p02, _, p11, p12, _, _, p22 = P
     z0, z1 = z
     r00, r01, r11 = R
     with np.errstate(all="ignore"):
-        y0, y1 = z0 - px, z1 - py
+        has0, has1 = np.isfinite(z0), np.isfinite(z1)
+        both, only0, only1 = has0 & has1, has0 & ~has1, has1 & ~has0
+        y0, y1 = np.where(has0, z0 - px, 0.0), np.where(has1, z1 - py, 0.0)
         S00, S01, S11 = p00 + r00, p01 + r01, p11 + r11
         det = S00 * S11 - S01 * S01
-        i00, i01, i11 = S11 / det, -S01 / det, S00 / det
+        i00 = np.where(both, S11 / det, np.where(only0, 1.0 / S00, 0.0))
+        i01 = np.where(both, -S01 / det, 0.0)
+        i11 = np.where(both, S00 / det, np.where(only1, 1.0 / S11, 0.0))
         nis = y0 * (i00 * y0 + i01 * y1) + y1 * (i01 * y0 + i11 * y1)
         k00, k01 = p00 * i00 + p01 * i01, p00 * i01 + p01 * i11
         k10, k11 = p01 * i00 + p11 * i01, p01 * i01 + p11 * i11
         k20, k21 = p02 * i00 + p12 * i01, p02 * i01 + p12 * i11
         x_new = (px + k00 * y0 + k01 * y1, py + k10 * y0 + k11 * y1, wrap_angle(th + k20 * y0 + k21 * y1))
         n = gps_joseph(p00, p01, p02, p11, p12, p22, r00, r01, r11, k00, k01, k10, k11, k20, k21)
-        good = det > 0.0
+        good = (both & (det > 0.0)) | (only0 & (S00 > 0.0)) | (only1 & (S11 > 0.0))
         if fuse is not None:
             good = good & fuse
         nis = np.where(good, nis, np.nan)
-        ok = good & (nis <= gate) & (nis != np.inf)
+        ok = good & (nis <= np.where(both, gate, gate1)) & (nis != np.inf)
         return _finish(x, P, x_new, n, nis, ok, (k00, k01, k10, k11, k20, k21))
 
 

@@ -142,6 +142,7 @@ class Single:
     encoder_reading_valid = staticmethod(robot.encoder_reading_valid)
     read_gps = staticmethod(robot.read_gps)
     gps_fix_valid = staticmethod(robot.gps_fix_valid)
+    gps_fix_to_fuse = staticmethod(robot.gps_fix_to_fuse)
     read_camera = staticmethod(robot.read_camera)
     camera_reading_valid = staticmethod(robot.camera_reading_valid)
     hold_step = staticmethod(monitors.hold_step)

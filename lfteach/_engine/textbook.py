@@ -28,6 +28,7 @@ class Textbook:
     encoder_reading_valid = staticmethod(sensors.encoder_reading_valid)
     read_gps = staticmethod(sensors.read_gps)
     gps_fix_valid = staticmethod(sensors.gps_fix_valid)
+    gps_fix_to_fuse = staticmethod(sensors.gps_fix_to_fuse)
     read_camera = staticmethod(sensors.read_camera)
     camera_reading_valid = staticmethod(sensors.camera_reading_valid)
     hold_step = staticmethod(outages.hold_step)
