@@ -27,9 +27,10 @@ __all__ = ["JacobianMismatch", "check_jacobian", "numerical_jacobian"]
 
 
 class JacobianMismatch(AssertionError):
-    """An analytic Jacobian disagrees with finite differences.
+    """A Jacobian (yours, or the library's) disagrees with finite differences.
 
-    Attributes ``row``, ``col``, ``analytic`` and ``numeric`` name the worst entry.
+    Attributes ``row``, ``col``, ``analytic`` (the value given) and ``numeric``
+    (finite differences) name the first wrong entry.
     """
 
     def __init__(self, message: str, row: int, col: int, analytic: float, numeric: float):
@@ -129,8 +130,10 @@ def check_jacobian(
     Raises
     ------
     JacobianMismatch
-        Naming the worst entry (say, "d alpha / d x"), its analytic and numeric
-        values, and whether it looks like a flipped sign.
+        Naming the first wrong entry in row-major order (say, "d alpha / d x
+        is wrong (entry [1, 0])"), your value and the finite-difference one, whether it
+        looks like a flipped sign or a should-be zero, and how many other
+        entries differ; never the whole matrix.
 
     Examples
     --------
@@ -140,7 +143,7 @@ def check_jacobian(
     >>> check_jacobian(f, lambda x: np.array([[-2 * x[0]]]), [3.0])
     Traceback (most recent call last):
     ...
-    lfteach.testing.JacobianMismatch: d f0 / d x0 is wrong: analytic -6, finite differences 6 (the sign is ...
+    lfteach.testing.JacobianMismatch: d f0 / d x0 is wrong (entry [0, 0]): yours -6, finite differences 6 ...
     """
     x = np.array(x, dtype=float)
     numeric = numerical_jacobian(f, x, args=args, eps=eps, angular_outputs=angular_outputs)
@@ -154,8 +157,7 @@ def check_jacobian(
     err = np.abs(analytic - numeric)
     bad = ~(err <= atol + rtol * np.abs(numeric))  # NaN counts as bad
     if bad.any():
-        score = np.where(np.isnan(err), np.inf, err) * bad
-        idx = np.unravel_index(int(np.argmax(score)), err.shape)
+        idx = tuple(int(v) for v in np.argwhere(bad)[0])  # the first wrong entry, in row-major order
         i, j = idx[-2], idx[-1]
         a, nval = float(analytic[idx]), float(numeric[idx])
         out_name = output_names[i] if output_names else f"f{i}"
@@ -167,9 +169,11 @@ def check_jacobian(
         else:
             why = ""
         at = x[idx[:-2]] if x.ndim > 1 else x
+        n_bad, n_all = int(bad[idx[:-2]].sum()), bad.shape[-2] * bad.shape[-1]
+        others = f"; {n_bad - 1} more of the {n_all} entries differ" if n_bad > 1 else ""
         raise JacobianMismatch(
-            f"d {out_name} / d {in_name} is wrong: analytic {a:.6g}, finite differences "
-            f"{nval:.6g}{why} at x = {np.round(at, 6).tolist()}",
+            f"d {out_name} / d {in_name} is wrong (entry [{i}, {j}]): yours {a:.6g}, finite differences "
+            f"{nval:.6g}{why} at x = {np.round(at, 6).tolist()}{others}",
             int(i), int(j), a, nval,
         )
     return float(np.nanmax(err, initial=0.0))

@@ -124,7 +124,7 @@ def test_motion_jacobian_check():
     mistakes = {
         "-v sin(theta) dt. (A flipped sign": with_entry(0, 2, lambda F, x, u, dt: -F[0, 2]),
         "+v cos(theta) dt": with_entry(1, 2, lambda F, x, u, dt: -F[1, 2]),
-        "looks transposed": lambda x, u, dt: my_F(x, u, dt).T,
+        "is the transpose of the Jacobian": lambda x, u, dt: my_F(x, u, dt).T,
         "d theta' / d theta = 1": with_entry(2, 2, lambda F, x, u, dt: 0.0),
         "d x' / d x = 1": with_entry(0, 0, lambda F, x, u, dt: 0.0),
         "x' does not depend on y": with_entry(0, 1, lambda F, x, u, dt: 0.5),

@@ -101,6 +101,44 @@ def test_check_jacobian_attempt_catches_the_papers_camera_sign(rng):
     assert bad.message.endswith("with respect to x again")
 
 
+def test_a_wrong_matrix_answer_is_shown_by_its_first_differing_entry_not_dumped_whole():
+    """A 3x3 answer wrong in two entries: the message gives the first one in row-major order, its index
+    and both values, and how many others differ; no array is printed. Small answers stay whole."""
+    P = np.arange(9.0).reshape(3, 3)
+
+    def wrong(x):
+        out = x * P
+        out[1, 2], out[2, 0] = -out[1, 2], 99.0
+        return out
+
+    fb = exercises.check_function(wrong, lambda x: x * P, [(2.0,)], name="P")
+    assert "entry [1, 2] of the (3, 3) result: expected 10, got -10; 1 more of the 9 entries differ" \
+        in fb.message
+    assert "[[" not in fb.message
+    fb = exercises.check_value(np.eye(3), np.diag([1.0, 2.0, 1.0]), name="I")
+    assert "entry [1, 1] of the (3, 3) result: expected 2, got 1 (the only one that differs)" in fb.message
+    assert "expected [3., 6.], got [6., 3.]" in exercises.check_function(
+        lambda x: 3.0 * np.asarray(x)[::-1], _ref, [(np.array([1.0, 2.0]),)], name="t").message
+
+
+def test_a_wrong_jacobian_is_called_yours_with_its_index_and_a_transposed_one_is_named():
+    points, leader = [np.array([1.0, 2.0, 0.3])], (np.array([4.0, 5.0]),)
+    kw = dict(name="H", args=leader, angular_outputs=(1,), output_names=("d", "alpha"),
+              input_names=("x", "y", "theta"))
+    fb = exercises.check_jacobian_attempt(paper_camera_jacobian, camera_model, points, **kw)
+    assert re.search(r"d alpha / d x is wrong \(entry \[1, 0\]\): yours -?[\d.]+, finite differences",
+                     fb.message)
+    assert "analytic" not in fb.message and "[[" not in fb.message
+    f = lambda x: np.array([x[0] + 2 * x[1], 3 * x[1], x[0] * x[2]])      # noqa: E731
+    J = lambda x: np.array([[1.0, 2.0, 0.0], [0.0, 3.0, 0.0], [x[2], 0.0, x[0]]])      # noqa: E731
+    x = [np.array([1.0, 2.0, 4.0])]
+    assert exercises.check_jacobian_attempt(J, f, x, name="J").ok
+    fb = exercises.check_jacobian_attempt(lambda x: J(x).T, f, x, name="J")
+    assert "is the transpose of the Jacobian" in fb.message
+    fb = exercises.check_jacobian_attempt(lambda x: -J(x), f, x, name="J")
+    assert "is wrong (entry [0, 0])" in fb.message and "4 more of the 9 entries differ" in fb.message
+
+
 def test_feedback_displays():
     fb = exercises.incorrect("ex <1>", "a < b\nsecond line")
     html = fb._repr_html_()

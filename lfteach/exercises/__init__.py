@@ -176,6 +176,24 @@ def _args_text(args: Sequence) -> str:
     return ", ".join(_fmt(a) for a in args)
 
 
+#: An array answer with more entries than this is not printed whole: its first difference is.
+WHOLE_UP_TO = 4
+
+
+def _difference_text(got, expected, rtol: float, atol: float) -> str:
+    """``expected ..., got ...``: both whole when small, else the first differing entry and its index."""
+    g, e = np.asarray(got, dtype=float), np.asarray(expected, dtype=float)
+    if e.size <= WHOLE_UP_TO:
+        return f"expected {_fmt(expected)}, got {_fmt(got)}"
+    with np.errstate(invalid="ignore"):
+        bad = ~np.isclose(g, e, rtol=rtol, atol=atol, equal_nan=True)
+    idx = tuple(int(v) for v in np.argwhere(bad)[0])
+    n_bad = int(bad.sum())
+    more = (f"; {n_bad - 1} more of the {e.size} entries differ" if n_bad > 1
+            else " (the only one that differs)")
+    return f"entry {list(idx)} of the {e.shape} result: expected {e[idx]:.6g}, got {g[idx]:.6g}{more}"
+
+
 def matches(got, candidate, rtol: float = 1e-6, atol: float = 1e-9) -> bool:
     """Whether an answer equals a candidate (same shape, ``numpy.allclose``); False if not numeric.
 
@@ -311,7 +329,7 @@ def check_function(
                 f"expected shape {e.shape} ({_fmt(expected)})",
             )
         if not np.allclose(g, e, rtol=rtol, atol=atol, equal_nan=True):
-            msg = f"for ({_args_text(args)}) expected {_fmt(expected)}, got {_fmt(got)}."
+            msg = f"for ({_args_text(args)}) {_difference_text(got, expected, rtol, atol)}."
             hint = diagnose(got, expected, args) if diagnose is not None else None
             if hint:
                 msg += f"\n{hint}"
@@ -348,9 +366,24 @@ def check_value(
     except (TypeError, ValueError):
         return incorrect(name, f"expected a number like {_fmt(expected)}, got {value!r}")
     if not ok:
-        msg = f"expected {_fmt(expected)}, got {_fmt(value)}."
+        if np.shape(value) != np.shape(expected):
+            msg = f"expected shape {np.shape(expected)} ({_fmt(expected)}), got shape {np.shape(value)}."
+        else:
+            msg = f"{_difference_text(value, expected, rtol, atol)}."
         return incorrect(name, msg + (f"\n{hint}" if hint else ""))
     return correct(name, what or f"{_fmt(value)} is right.")
+
+
+def _is_transposed(model, J, x, args, angular_outputs) -> bool:
+    """Whether a square matrix that fails the check would pass transposed (rows and columns swapped)."""
+    J = np.asarray(J, dtype=float)
+    if J.ndim != 2 or J.shape[0] != J.shape[1] or np.allclose(J, J.T):
+        return False
+    try:
+        check_jacobian(model, lambda x_, *a: J.T, x, args=tuple(args), angular_outputs=tuple(angular_outputs))
+    except (JacobianMismatch, ValueError):
+        return False
+    return True
 
 
 def check_jacobian_attempt(
@@ -368,8 +401,9 @@ def check_jacobian_attempt(
     """Check a learner's Jacobian against central finite differences of ``model``.
 
     Uses :func:`lfteach.testing.check_jacobian`; on a mismatch the feedback
-    names the entry, says whether its sign is flipped, and adds ``hints[(row,
-    col)]`` when there is one for that entry.
+    names the first wrong entry with its index and both values, says whether its
+    sign is flipped, and adds ``hints[(row, col)]`` when there is one for that
+    entry; a square matrix that is right transposed is called so.
     """
     pts = [np.asarray(p, dtype=float) for p in points]
     for x in pts:
@@ -390,6 +424,10 @@ def check_jacobian_attempt(
                 input_names=input_names,
             )
         except JacobianMismatch as exc:
+            if _is_transposed(model, J, x, args, angular_outputs):
+                return incorrect(name, f"at x = {_fmt(x)}: your matrix is the transpose of the Jacobian. "
+                                       "Row i belongs to output i and column j to input j: entry [i, j] is "
+                                       "d output_i / d input_j.")
             msg = f"at x = {_fmt(x)}: {exc}"
             extra = (hints or {}).get((exc.row, exc.col))
             if extra:

@@ -16,7 +16,7 @@ Examples
 ...     F[0, 2] = -F[0, 2]
 ...     return F
 >>> print(check_motion_jacobian(flipped).message)
-at x = [1. , 2. , 0.6]: d x' / d theta is wrong: analytic 0.0677571, finite differences -0.0677571 (the ...
+at x = [1. , 2. , 0.6]: d x' / d theta is wrong (entry [0, 2]): yours 0.0677571, finite differences ... (the ...
 x' = x + v cos(theta) dt, and d cos(theta) / d theta = -sin(theta): the entry is -v sin(theta) dt. ...
 """
 
@@ -69,6 +69,92 @@ _JACOBIAN_HINTS = {
 }
 
 
+def _with_heading_column(first, second) -> Callable:
+    """F of Eq. (2) with its heading column replaced, ``first(v, omega, theta, dt)`` on row 0 and
+    ``second(...)`` on row 1: the known wrong versions of the two entries that are not 0 or 1."""
+    def F(x, u, dt):
+        out = unicycle_jacobian_x(x, u, dt)
+        v, w, th = float(u[0]), float(u[1]), float(x[2])
+        out[0, 2] = first(v, w, th, dt) if first is not None else out[0, 2]
+        out[1, 2] = second(v, w, th, dt) if second is not None else out[1, 2]
+        return out
+    return F
+
+
+_OMEGA_FOR_V = ("omega is where v belongs: x' = x + v cos(theta) dt and y' = y + v sin(theta) dt contain v, "
+                "not omega, so the heading column is -v sin(theta) dt and +v cos(theta) dt (u = [v, omega]: "
+                "v is u[0]). omega enters only theta' = theta + omega dt, whose row is [0, 0, 1].")
+_MOTION_JACOBIAN_MISTAKES = [
+    (_with_heading_column(lambda v, w, th, dt: -w * np.sin(th) * dt, lambda v, w, th, dt: w * np.cos(th) * dt),
+     _OMEGA_FOR_V),
+    (_with_heading_column(lambda v, w, th, dt: -w * np.sin(th) * dt, None), _OMEGA_FOR_V),
+    (_with_heading_column(None, lambda v, w, th, dt: w * np.cos(th) * dt), _OMEGA_FOR_V),
+    (_with_heading_column(lambda v, w, th, dt: w * np.sin(th) * dt, lambda v, w, th, dt: w * np.cos(th) * dt),
+     _OMEGA_FOR_V + " (The sign of d x' / d theta is flipped as well.)"),
+    (_with_heading_column(lambda v, w, th, dt: -v * np.sin(th), lambda v, w, th, dt: v * np.cos(th)),
+     "dt is missing from the heading column: in one step x' moves by v cos(theta) dt, so d x' / d theta "
+     "= -v sin(theta) dt (and d y' / d theta = v cos(theta) dt)."),
+    (_with_heading_column(lambda v, w, th, dt: -v * np.cos(th) * dt, lambda v, w, th, dt: v * np.sin(th) * dt),
+     "sin and cos are swapped in the heading column: d cos(theta) / d theta = -sin(theta) and "
+     "d sin(theta) / d theta = cos(theta), so the column is [-v sin(theta) dt, v cos(theta) dt, 1]."),
+    (_with_heading_column(lambda v, w, th, dt: -v * np.cos(th) * dt, None),
+     "d x' / d theta holds cos where sin belongs: d cos(theta) / d theta = -sin(theta), so the entry is "
+     "-v sin(theta) dt."),
+    (lambda x, u, dt: unicycle_jacobian_x(x, u, dt).T,
+     "the matrix looks transposed: row i is output i (x', y', theta'), column j is input j (x, y, theta), "
+     "so the two heading entries belong in the LAST COLUMN."),
+]
+
+
+def _jacobian_feedback(fn, model, cases, *, name, shape, angular_outputs, output_names, input_names,
+                       hints, mistakes, shape_hints=None, where=None) -> Feedback:
+    """Check a learner's Jacobian at each ``(x, args)`` of ``cases``, naming known wrong matrices.
+
+    The learner's matrix is compared with central finite differences of ``model`` (through
+    :func:`lfteach.exercises.check_jacobian_attempt`). Where it differs, each ``(wrong, message)``
+    of ``mistakes`` is evaluated at the same point; a whole wrong matrix that matches is named
+    (a mistake that spreads over several entries, such as omega in place of v, is then named as
+    itself, not as one wrong entry). Otherwise the entry hints of ``hints`` apply. Never raises.
+    """
+    where = where or (lambda x, args: f"at x = {format_value(x)}")
+    for k, (x, args) in enumerate(cases):
+        x = np.array(x, dtype=float)
+        prefix = "" if k == 0 or args is cases[0][1] else where(x, args) + ": "
+        try:
+            J = call_attempt(fn, x.copy(), *[a.copy() if isinstance(a, np.ndarray) else a for a in args])
+        except NotAttempted:
+            return not_attempted(name)
+        except Exception as exc:
+            return incorrect(name, f"{where(x, args)} it raised {type(exc).__name__}: {exc}")
+        try:
+            J = np.array(J, dtype=float)
+        except (TypeError, ValueError):
+            return incorrect(name, f"{where(x, args)} it returned {J!r}, which is not a matrix of numbers; "
+                                   f"return an array of shape {shape}.")
+        if J.shape != shape:
+            extra = (shape_hints or {}).get(J.shape, "")
+            return incorrect(name, f"{where(x, args)} the Jacobian has shape {J.shape}; expected shape {shape} "
+                                   "(one row per output, one column per state entry)." + (f"\n{extra}" if extra else ""))
+        common = {"name": name, "args": tuple(args), "angular_outputs": angular_outputs,
+                  "output_names": output_names, "input_names": input_names}
+        fb = check_jacobian_attempt(lambda *_, J=J: J, model, [x], **common)
+        if fb.ok:
+            continue
+        known = None
+        for wrong, message in mistakes:
+            try:
+                if matches(J, wrong(x, *args), rtol=1e-6, atol=1e-12):
+                    known = message
+                    break
+            except Exception:  # a variant that cannot be evaluated here names nothing
+                continue
+        if known is None:
+            fb = check_jacobian_attempt(lambda *_, J=J: J, model, [x], hints=hints, **common)
+            return fb._replace(message=prefix + fb.message)
+        return incorrect(name, f"{prefix}{fb.message}\n{known}")
+    return correct(name, "")
+
+
 def check_motion_jacobian(fn: Callable) -> Feedback:
     """Check ``fn(x, u, dt) -> F``, the 3x3 Jacobian of the Euler step with respect to the pose.
 
@@ -82,18 +168,22 @@ def check_motion_jacobian(fn: Callable) -> Feedback:
     -------
     Feedback
         Names the wrong entry (and whether its sign is flipped), with a hint on
-        how to differentiate it; checked at 4 poses for 2 different inputs.
+        how to differentiate it; checked at 4 poses for 2 different inputs. Whole
+        wrong matrices are named as what they are: omega in place of v, a missing
+        ``dt``, sin and cos swapped, the transpose.
     """
     name = "motion_jacobian"
-    for args in _JACOBIAN_ARGS:
-        fb = check_jacobian_attempt(
-            fn, unicycle_step, _JACOBIAN_POINTS, name=name, args=args, angular_outputs=(2,),
-            output_names=("x'", "y'", "theta'"), input_names=("x", "y", "theta"), hints=_JACOBIAN_HINTS,
-        )
-        if not fb.ok:
-            if fb.status == "incorrect" and args is not _JACOBIAN_ARGS[0]:
-                fb = fb._replace(message=f"with u = {format_value(args[0])}, dt = {args[1]}: {fb.message}")
-            return fb
+    cases = [(x, args) for args in _JACOBIAN_ARGS for x in _JACOBIAN_POINTS]
+    fb = _jacobian_feedback(
+        fn, unicycle_step, cases, name=name, shape=(3, 3), angular_outputs=(2,),
+        output_names=("x'", "y'", "theta'"), input_names=("x", "y", "theta"), hints=_JACOBIAN_HINTS,
+        mistakes=_MOTION_JACOBIAN_MISTAKES,
+        shape_hints={(3, 2): "A 3x2 matrix is G = df/du, the Jacobian with respect to u = [v, omega]; F "
+                             "differentiates with respect to the pose."},
+        where=lambda x, args: f"with u = {format_value(args[0])}, dt = {args[1]}",
+    )
+    if not fb.ok:
+        return fb
     return correct(name, f"agrees with central finite differences of unicycle_step at "
                          f"{len(_JACOBIAN_POINTS)} poses for {len(_JACOBIAN_ARGS)} inputs.")
 
