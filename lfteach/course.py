@@ -27,7 +27,9 @@ class Lesson(NamedTuple):
     Attributes
     ----------
     number : str
-        Two digits, ``"00"`` to ``"12"``; the notebook files start with it.
+        Two digits, and a letter for a notebook inserted later (``"02b"``, between
+        ``"02"`` and ``"03"``: the course is never renumbered); the notebook files
+        start with it.
     slug : str
         File stem, e.g. ``"01-kinematics"`` (``notebooks/solutions/01-kinematics.ipynb``).
     title : str
@@ -83,6 +85,14 @@ COURSE: tuple[Lesson, ...] = (
         "integrating noisy encoders drifts, and the uncertainty grows",
         "Sec. II, Eqs. (1)-(2), (6)",
         ("lfteach.dead_reckoning",),
+    ),
+    Lesson(
+        "02b",
+        "02b-kalman-in-one-dimension",
+        "The Kalman filter in one dimension",
+        "two Gaussians multiplied: the gain that minimises the variance; what Q and R mean",
+        "Eqs. (3)-(4), (9)-(13) in one dimension",
+        (),
     ),
     Lesson(
         "03",

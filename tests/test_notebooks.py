@@ -54,8 +54,8 @@ def test_every_lesson_of_the_course_map_has_both_notebooks():
 def test_names_are_numbered_and_unique():
     for s in SETS:
         stems = [p.stem for p in (ROOT / "notebooks" / s).glob("*.ipynb")]
-        numbers = [re.match(r"^(\d\d)-[a-z0-9-]+$", stem) for stem in stems]
-        assert all(numbers), f"notebook names must look like '07-low-pass-filter': {stems}"
+        numbers = [re.match(r"^(\d\d[a-z]?)-[a-z0-9-]+$", stem) for stem in stems]
+        assert all(numbers), f"notebook names must look like '07-low-pass-filter' or '02b-...': {stems}"
         nums = [m.group(1) for m in numbers]
         assert len(nums) == len(set(nums)), f"two notebooks share a number in {s}: {sorted(nums)}"
 
