@@ -10,6 +10,7 @@ from lfteach.exercises import gps as ex
 from lfteach.kinematics import unicycle_jacobian_x, unicycle_step
 from lfteach.lessons import gps
 from lfteach.sensors import encoder_to_body, gps_jacobian, gps_model, noise_covariance
+from lfteach.testing import numerical_jacobian
 
 R_W, B_W = 0.05, 0.30
 
@@ -252,9 +253,12 @@ def test_kalman_gain_check():
         assert fb.status == "incorrect" and text in fb.message, (text, fb)
     fb = ex.check_kalman_gain(lambda P, H, R: _gain_by_solve(P, H, R).T)
     assert fb.status == "incorrect" and "shape" in fb.message
-    # a gain that only works when H selects x and y fails on the camera case
+    # a gain that only works when H selects x and y fails on the camera case, and is named
     fb = ex.check_kalman_gain(lambda P, H, R: P[:, :2] @ np.linalg.inv(P[:2, :2] + R))
-    assert fb.status == "incorrect"
+    assert fb.status == "incorrect" and "ignores the H it is given" in fb.message, fb
+    assert "camera" in fb.message
+    fb = ex.check_kalman_gain(lambda P, H, R: _gain_by_solve(P, H_GPS, R))     # H hard-coded inside
+    assert fb.status == "incorrect" and "ignores the H it is given" in fb.message, fb
 
 
 def _joseph_expanded(P, K, H, R):
@@ -277,4 +281,142 @@ def test_joseph_check():
         fb = ex.check_joseph(fn)
         assert fb.status == "incorrect" and text in fb.message, (text, fb)
     fb = ex.check_joseph(lambda P, K, H, R: 1 / 0)
+    assert fb.status == "incorrect" and "ZeroDivisionError" in fb.message
+
+
+# ------------------------------------------------------------------ the transfer exercises
+
+
+def _only_on(case, wrong, right):
+    """A learner whose mistake shows on this one case only: right everywhere else."""
+    def fn(*args):
+        same = all(np.array_equal(np.asarray(a), np.asarray(b)) for a, b in zip(args, case, strict=True))
+        return (wrong if same else right)(*args)
+    return fn
+
+
+def _differs(a, b):
+    if isinstance(a, tuple):
+        return any(_differs(u, v) for u, v in zip(a, b, strict=True))
+    return np.shape(a) != np.shape(b) or not np.allclose(a, b, rtol=1e-6, atol=1e-9)
+
+
+def _named_on_every_case(check, cases, right, wrong, text):
+    """The mistake is named on every case where it changes the answer, and there are at least two."""
+    shown = [c for c in cases if _differs(wrong(*c), right(*c))]
+    assert len(shown) >= 2, (text, len(shown))
+    for case in shown:
+        fb = check(_only_on(case, wrong, right))
+        assert fb.status == "incorrect" and text in fb.message, (text, fb)
+
+
+def _compass_by_scalars(x, P, z, sigma):
+    # the update of a scalar measurement of theta, written out: S = P22 + sigma^2, K = P[:, 2] / S
+    y = math.remainder(z - x[2], 2 * math.pi)
+    s = P[2, 2] + sigma**2
+    k = P[:, 2] / s
+    x_new = x + k * y
+    x_new[2] = math.remainder(x_new[2], 2 * math.pi)
+    return x_new, P - np.outer(k, k) * s
+
+
+def _compass(x, P, z, sigma, *, r=None, sign=1.0, wrap_y=True, wrap_theta=True, only_theta=False,
+             krk=True, update_P=True):
+    H = np.array([[0.0, 0.0, 1.0]])
+    R = np.array([[sigma**2 if r is None else r(sigma)]])
+    y = sign * ((z - x[2] + np.pi) % (2 * np.pi) - np.pi if wrap_y else z - x[2])
+    K = P @ H.T @ np.linalg.inv(H @ P @ H.T + R)
+    if only_theta:
+        K = K * np.array([[0.0], [0.0], [1.0]])
+    x_new = x + K[:, 0] * y
+    if wrap_theta:
+        x_new[2] = (x_new[2] + np.pi) % (2 * np.pi) - np.pi
+    A = np.eye(3) - K @ H
+    P_new = A @ P @ A.T + (K @ R @ K.T if krk else 0.0)
+    return x_new, (P_new if update_P else P)
+
+
+COMPASS_MISTAKES = {
+    "residual z - theta is not wrapped": dict(wrap_y=False),
+    "R holds a variance": dict(r=lambda s: s),
+    "measured minus predicted": dict(sign=-1.0),
+    "only the heading was corrected": dict(only_theta=True),
+    "corrected heading has left [-pi, pi)": dict(wrap_theta=False),
+    "K R K^T term of the Joseph form is missing": dict(krk=False),
+    "P_new is the prior": dict(update_P=False),
+}
+
+
+def test_compass_update_check():
+    assert ex.check_compass_update(_compass_by_scalars).ok
+    assert ex.check_compass_update(_compass).ok
+    assert ex.check_compass_update(_todo).status == "not attempted"
+    assert ex.check_compass_update(None).status == "not attempted"
+    for text, kw in COMPASS_MISTAKES.items():
+        def wrong(*a, kw=kw):
+            return _compass(*a, **kw)
+        fb = ex.check_compass_update(wrong)
+        assert fb.status == "incorrect" and text in fb.message, (text, fb)
+        _named_on_every_case(ex.check_compass_update, ex._compass_cases(), _compass, wrong, text)
+
+
+def test_compass_update_check_catches_a_hard_coded_answer_and_explains_other_failures():
+    first = ex._compass_cases()[0]
+    fixed = _compass(*first)
+    fb = ex.check_compass_update(lambda *a: fixed)
+    assert fb.status == "incorrect" and "same as for test case 1" in fb.message, fb
+    # a wrong answer with no known mistake: the case, expected against got
+    fb = ex.check_compass_update(lambda x, P, z, s: (_compass(x, P, z, s)[0] + 0.01, P))
+    assert fb.status == "incorrect" and "for x = [10." in fb.message and "expected x_new" in fb.message
+    assert "got" in fb.message and "H = [[0, 0, 1]]" in fb.message
+    for bad, text in [(lambda *a: 1 / 0, "ZeroDivisionError"), (lambda *a: "x", "return two things"),
+                      (lambda *a: (np.zeros(2), np.eye(3)), "shape (2,)"),
+                      (lambda x, P, z, s: _compass(x, P, z, s)[0], "return two things")]:
+        fb = ex.check_compass_update(bad)
+        assert fb.status == "incorrect" and text in fb.message, (text, fb)
+
+
+def _beacon_by_fd(x, beacon):
+    return numerical_jacobian(lambda s: np.array([math.dist(s[:2], beacon)]), np.asarray(x, dtype=float))
+
+
+def _beacon(x, b, *, f=lambda dx, dy, d: (dx / d, dy / d, 0.0)):
+    dx, dy = x[0] - b[0], x[1] - b[1]
+    return np.array([f(dx, dy, math.hypot(dx, dy))])
+
+
+BEACON_MISTAKES = {
+    "the sign is flipped": lambda dx, dy, d: (-dx / d, -dy / d, 0.0),
+    "derivative of d**2": lambda dx, dy, d: (2 * dx, 2 * dy, 0.0),
+    "divide by d, not d**2": lambda dx, dy, d: (dx / d**2, dy / d**2, 0.0),
+    "x and y are swapped": lambda dx, dy, d: (dy / d, dx / d, 0.0),
+    "does not depend on the heading": lambda dx, dy, d: (dx / d, dy / d, -1.0),
+}
+
+
+def test_beacon_jacobian_check():
+    assert ex.check_beacon_jacobian(_beacon_by_fd).ok
+    assert ex.check_beacon_jacobian(_todo).status == "not attempted"
+    assert ex.check_beacon_jacobian(None).status == "not attempted"
+    cases = ex._beacon_cases()
+    for text, f in BEACON_MISTAKES.items():
+        def wrong(x, b, f=f):
+            return _beacon(x, b, f=f)
+        fb = ex.check_beacon_jacobian(wrong)
+        assert fb.status == "incorrect" and text in fb.message, (text, fb)
+        assert "with the beacon at" in fb.message
+        _named_on_every_case(ex.check_beacon_jacobian, cases, _beacon, wrong, text)
+
+
+def test_beacon_jacobian_check_catches_a_hard_coded_answer_a_shape_and_others():
+    fb = ex.check_beacon_jacobian(lambda x, b: np.array([[0.6, 0.8, 0.0]]))   # right for case 1 only
+    assert fb.status == "incorrect" and "same as for test case 1" in fb.message, fb
+    for wrong in (lambda x, b: np.array([0.6, 0.8, 0.0]), lambda x, b: _beacon(x, b)[:, :2]):
+        fb = ex.check_beacon_jacobian(wrong)
+        assert fb.status == "incorrect" and "shape" in fb.message and "1x3" in fb.message, fb
+    # no known mistake: which entry, yours against the finite differences, at which pose and beacon
+    fb = ex.check_beacon_jacobian(lambda x, b: _beacon(x, b) * 1.1)
+    assert fb.status == "incorrect" and "d d / d x" in fb.message and "at x = [3." in fb.message, fb
+    assert "beacon at [0., 0.]" in fb.message
+    fb = ex.check_beacon_jacobian(lambda x, b: 1 / 0)
     assert fb.status == "incorrect" and "ZeroDivisionError" in fb.message
