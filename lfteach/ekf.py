@@ -10,9 +10,9 @@ pure functions move it:
   innovation ``y = z - h(x)`` (Eq. 9, with a residual function so an angle is
   wrapped, erratum 4), ``S = H P H^T + R`` (Eq. 10), ``K = P H^T S^-1``
   (Eq. 11), ``x = x + K y`` (Eq. 12) and the covariance in **Joseph form**
-  ``P = (I - K H) P (I - K H)^T + K R K^T`` (erratum 5: Eq. 13 as printed loses
-  symmetry and positive definiteness to round-off, and is wrong for any gain
-  other than the optimal one), then symmetrised.
+  ``P = (I - K H) P (I - K H)^T + K R K^T`` (erratum 5, a numerical caution: Eq. 13
+  as printed is exact for the optimal gain, but loses symmetry and positive
+  definiteness to round-off, and is wrong for any other gain), then symmetrised.
 
 Nothing is stored on an object: :func:`update` returns the new belief with its
 diagnostics (innovation, S, K, NIS). Both functions broadcast over leading batch

@@ -50,8 +50,8 @@ ERRATA: tuple[Erratum, ...] = (
             "lfteach.pure_pursuit.pure_pursuit_curvature"),
     Erratum(4, "(14), (21)", "bearing and its residual not wrapped",
             "wrap alpha and z_alpha - h_alpha(x) to [-pi, pi)", "lfteach.sensors.camera_residual"),
-    Erratum(5, "(13)", "short-form covariance update",
-            "Joseph form (I - K H) P (I - K H)^T + K R K^T, then symmetrise",
+    Erratum(5, "(13)", "short-form covariance update: right for the optimal gain, fragile in floating point",
+            "Joseph form (I - K H) P (I - K H)^T + K R K^T, then symmetrise (a numerical caution)",
             "lfteach.ekf.joseph_update"),
     Erratum(6, "(14)-(21)", "leader position fused as if exact",
             "fold the leader's covariance into R; never fuse a stale position as exact",
@@ -144,7 +144,8 @@ def paper_encoder_model(x) -> np.ndarray:
 def paper_covariance_update(P, K, H) -> np.ndarray:
     """The covariance update as printed, Eq. (13): ``(I - K H) P``.
 
-    Printed form of Eq. (13) (right only for the optimal gain: erratum 5).
+    Printed form of Eq. (13): exact for the optimal gain, wrong for any other, and fragile under
+    round-off (erratum 5, a numerical caution).
 
     Parameters
     ----------
