@@ -175,6 +175,14 @@ COURSE: tuple[Lesson, ...] = (
         ("lfteach.scenario", "lfteach.sim", "lfteach.result", "lfteach.cli"),
     ),
     Lesson(
+        "12b",
+        "12b-the-chain",
+        "The chain: string stability",
+        "how a change of the leader's speed travels down 1-10 followers; feeding forward the command",
+        "Eqs. (23)-(25), Sec. VIII",
+        (),
+    ),
+    Lesson(
         "13",
         "13-is-the-filter-honest",
         "Is the filter honest?",
