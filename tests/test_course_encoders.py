@@ -137,6 +137,15 @@ def test_input_jacobian_check():
         assert fb.status == "incorrect" and text in fb.message, (text, fb)
     fb = ex.check_input_jacobian(lambda x, dt, r, b: _V(x, dt, r, b).T)
     assert fb.status == "incorrect" and "shape" in fb.message
+    # the Jacobian with respect to [v, omega] instead of the wheel speeds is named
+    fb = ex.check_input_jacobian(lambda x, dt, r, b: _G(x, dt))
+    assert fb.status == "incorrect" and "G = df/d[v, omega]" in fb.message, fb
+    assert "V = df/d[omega_l, omega_r] = G W" in fb.message
+
+
+def _G(x, dt):
+    c, s = np.cos(x[2]), np.sin(x[2])
+    return np.array([[c * dt, 0.0], [s * dt, 0.0], [0.0, dt]])
 
 
 def _h_by_body_to_wheel(x, r, b):
@@ -183,3 +192,140 @@ def test_encoder_jacobian_check():
 
     fb = ex.check_encoder_jacobian(lambda x, r, b: H[:, :3])
     assert fb.status == "incorrect" and "shape" in fb.message
+
+
+# ------------------------------------------------------------------ the transfer exercises
+
+
+def _only_on(case, wrong, right):
+    """A learner whose mistake shows on this one case only: right everywhere else."""
+    def fn(*args):
+        same = all(np.array_equal(np.asarray(a), np.asarray(b)) for a, b in zip(args, case, strict=True))
+        return (wrong if same else right)(*args)
+    return fn
+
+
+def _named_on_every_case(check, cases, right, wrong, text):
+    """The mistake is named on every case where it changes the answer, and there are at least two."""
+    shown = [c for c in cases if not np.allclose(wrong(*c), right(*c), rtol=1e-6, atol=1e-12)]
+    assert len(shown) >= 2, (text, len(shown))
+    for case in shown:
+        fb = check(_only_on(case, wrong, right))
+        assert fb.status == "incorrect" and text in fb.message, (text, fb)
+
+
+def _V_lr_by_finite_differences(x, dt, r_l, r_r, b):
+    def f(w):
+        v, om = (r_l * w[0] + r_r * w[1]) / 2, (r_r * w[1] - r_l * w[0]) / b
+        return unicycle_step(x, [v, om], dt)
+
+    return numerical_jacobian(f, np.array([10.0, 12.0]))
+
+
+def _V_lr(x, dt, r_l, r_r, b, *, swap=False, radius=None, heading=1.0, use_dt=True, half=0.5, cs=False):
+    if swap:
+        r_l, r_r = r_r, r_l
+    if radius is not None:
+        r_l = r_r = radius(r_l, r_r)
+    c, s = np.cos(x[2]), np.sin(x[2])
+    if cs:
+        c, s = s, c
+    k = dt if use_dt else 1.0
+    return np.array([[half * r_l * c * k, half * r_r * c * k], [half * r_l * s * k, half * r_r * s * k],
+                     [-heading * r_l / b * k, heading * r_r / b * k]])
+
+
+def test_unequal_wheels_input_jacobian_check():
+    assert ex.check_input_jacobian_unequal(_V_lr_by_finite_differences).ok
+    assert ex.check_input_jacobian_unequal(_todo).status == "not attempted"
+    assert ex.check_input_jacobian_unequal(None).status == "not attempted"
+    mistakes = {
+        "the radii are swapped": dict(swap=True),
+        "there is no single r": dict(radius=lambda a, b: (a + b) / 2),
+        "no single r: the left column": dict(radius=lambda a, b: a),
+        "the left column carries r_l": dict(radius=lambda a, b: b),
+        "heading row has the wrong sign": dict(heading=-1.0),
+        "dt is missing": dict(use_dt=False),
+        "half its rim speed": dict(half=1.0),
+        "cos and sin are swapped": dict(cs=True),
+    }
+    cases = ex._unequal_cases()
+    for text, kw in mistakes.items():
+        def wrong(*a, kw=kw):
+            return _V_lr(*a, **kw)
+        fb = ex.check_input_jacobian_unequal(wrong)
+        assert fb.status == "incorrect" and text in fb.message, (text, fb)
+        _named_on_every_case(ex.check_input_jacobian_unequal, cases, _V_lr, wrong, text)
+    fb = ex.check_input_jacobian_unequal(lambda x, dt, r_l, r_r, b: _G(x, dt))
+    assert fb.status == "incorrect" and "G = df/d[v, omega]" in fb.message, fb
+
+
+def test_unequal_wheels_check_catches_a_hard_coded_answer_and_explains_other_failures():
+    V1 = _V_lr(*ex._unequal_cases()[0])
+    fb = ex.check_input_jacobian_unequal(lambda *a: V1)
+    assert fb.status == "incorrect" and "same as for test case 1" in fb.message, fb
+    fb = ex.check_input_jacobian_unequal(lambda *a: _V_lr(*a) * 1.1)       # no known mistake
+    assert fb.status == "incorrect" and "expected" in fb.message and "got" in fb.message
+    assert "0.05, 0.06, 0.3" in fb.message                                    # the case is named
+    fb = ex.check_input_jacobian_unequal(lambda *a: _V_lr(*a).T)
+    assert fb.status == "incorrect" and "shape" in fb.message
+    fb = ex.check_input_jacobian_unequal(lambda *a: 1 / 0)
+    assert fb.status == "incorrect" and "ZeroDivisionError" in fb.message
+
+
+def _V_gyro_by_finite_differences(x, dt, r):
+    def f(u):
+        return unicycle_step(x, [r * (u[0] + u[1]) / 2, u[2]], dt)
+
+    return numerical_jacobian(f, np.array([10.0, 12.0, 0.3]))
+
+
+def _V_gyro(x, dt, r, *, wheel_b=None, gyro=True, use_dt=True, gyro_dt=True, half=0.5, cs=False):
+    c, s = np.cos(x[2]), np.sin(x[2])
+    if cs:
+        c, s = s, c
+    k = dt if use_dt else 1.0
+    V = np.array([[half * r * c * k, half * r * c * k, 0.0], [half * r * s * k, half * r * s * k, 0.0],
+                  [0.0, 0.0, (k if gyro_dt else 1.0) if gyro else 0.0]])
+    if wheel_b is not None:
+        V[2, :2] = [-r / wheel_b * k, r / wheel_b * k]
+    return V
+
+
+def test_gyro_input_jacobian_check():
+    assert ex.check_input_jacobian_gyro(_V_gyro_by_finite_differences).ok
+    assert ex.check_input_jacobian_gyro(_todo).status == "not attempted"
+    assert ex.check_input_jacobian_gyro(None).status == "not attempted"
+    mistakes = {
+        "the heading now comes from the gyro alone": dict(wheel_b=0.30),
+        "wheel base b is not in V at all": dict(wheel_b=0.45, gyro=False),       # any b, no gyro entry
+        "dt is missing: V says": dict(use_dt=False),
+        "dt is missing in the gyro's column": dict(gyro_dt=False),
+        "each wheel contributes r / 2": dict(half=1.0),
+        "cos and sin are swapped": dict(cs=True),
+    }
+    cases = ex._gyro_cases()
+    for text, kw in mistakes.items():
+        def wrong(*a, kw=kw):
+            return _V_gyro(*a, **kw)
+        fb = ex.check_input_jacobian_gyro(wrong)
+        assert fb.status == "incorrect" and text in fb.message, (text, fb)
+        _named_on_every_case(ex.check_input_jacobian_gyro, cases, _V_gyro, wrong, text)
+    for three_by_two in (lambda x, dt, r: _V_gyro(x, dt, r)[:, :2], lambda x, dt, r: _G(x, dt),
+                         lambda x, dt, r: _V(x, dt, r, 0.30)):
+        fb = ex.check_input_jacobian_gyro(three_by_two)
+        assert fb.status == "incorrect" and "shape (3, 2)" in fb.message, fb
+        assert "gyro's omega_g" in fb.message
+
+
+def test_gyro_check_catches_a_hard_coded_answer_and_explains_other_failures():
+    V1 = _V_gyro(*ex._gyro_cases()[0])
+    fb = ex.check_input_jacobian_gyro(lambda *a: V1)
+    assert fb.status == "incorrect" and "same as for test case 1" in fb.message, fb
+    fb = ex.check_input_jacobian_gyro(lambda *a: _V_gyro(*a) + 0.01)        # no known mistake
+    assert fb.status == "incorrect" and "expected" in fb.message and "got" in fb.message
+    assert "0.1, 0.05" in fb.message
+    fb = ex.check_input_jacobian_gyro(lambda *a: np.eye(2))
+    assert fb.status == "incorrect" and "shape" in fb.message
+    fb = ex.check_input_jacobian_gyro(lambda *a: 1 / 0)
+    assert fb.status == "incorrect" and "ZeroDivisionError" in fb.message

@@ -5,7 +5,13 @@
 * :func:`check_encoder_model`: ``h_enc(x, r, b)`` on the augmented state
   ``[x, y, theta, v, omega]`` (design b);
 * :func:`check_encoder_jacobian`: ``H_enc(x, r, b)`` against finite differences
-  of the library's ``h_enc``, with a hint for each entry that learners get wrong.
+  of the library's ``h_enc``, with a hint for each entry that learners get wrong;
+* :func:`check_input_jacobian_unequal` (transfer): ``V(x, dt, r_l, r_r, b)`` for
+  a robot whose two wheels have different radii, an odometry the notebook did
+  not work;
+* :func:`check_input_jacobian_gyro` (transfer): ``V(x, dt, r) -> (3, 3)`` for a
+  robot that takes its speed from the encoders and its turn rate from a gyro,
+  ``u = [omega_l, omega_r, omega_g]``.
 
 Examples
 --------
@@ -24,10 +30,25 @@ from __future__ import annotations
 
 import numpy as np
 
-from lfteach.exercises import Feedback, check_function, check_jacobian_attempt
+from lfteach.exercises import (
+    Feedback,
+    NotAttempted,
+    call_attempt,
+    check_function,
+    check_jacobian_attempt,
+    incorrect,
+    not_attempted,
+)
+from lfteach.exercises.gps import _diagnose_with_variants
 from lfteach.sensors import encoder_input_jacobian, encoder_model
 
-__all__ = ["check_encoder_jacobian", "check_encoder_model", "check_input_jacobian"]
+__all__ = [
+    "check_encoder_jacobian",
+    "check_encoder_model",
+    "check_input_jacobian",
+    "check_input_jacobian_gyro",
+    "check_input_jacobian_unequal",
+]
 
 
 def _close(a, b) -> bool:
@@ -51,6 +72,8 @@ def _diagnose_input(got, expected, args) -> str | None:
     G = np.asarray(got, dtype=float)
     if G.shape != E.shape:
         return None
+    if _close(G, _body_velocity_jacobian(args[0], dt)):
+        return _WRT_V_OMEGA
     if _close(G[:2], E[:2]) and _close(G[2], -E[2]):
         return ("the heading row has the wrong sign: the right wheel turning faster turns the robot "
                 "left (counter-clockwise), so d theta / d omega_r = +r dt / b.")
@@ -64,6 +87,17 @@ def _diagnose_input(got, expected, args) -> str | None:
         return ("cos and sin are swapped: moving forward changes x by v cos(theta) dt "
                 "and y by v sin(theta) dt.")
     return None
+
+
+_WRT_V_OMEGA = ("that is G = df/d[v, omega], the Jacobian with respect to the body velocities (notebook 03). "
+                "The encoders read the wheel speeds, so V = df/d[omega_l, omega_r] = G W, with "
+                "W = d[v, omega]/d[omega_l, omega_r], the radii and the wheel base in it.")
+
+
+def _body_velocity_jacobian(x, dt) -> np.ndarray:
+    """G = df/d[v, omega] of Eq. (2) at the pose x (3,)."""
+    c, s = np.cos(x[2]), np.sin(x[2])
+    return np.array([[c * dt, 0.0], [s * dt, 0.0], [0.0, dt]])
 
 
 def check_input_jacobian(V) -> Feedback:
@@ -167,3 +201,203 @@ def check_encoder_jacobian(H_enc) -> Feedback:
         H_enc, encoder_model, points, name="encoder Jacobian H_enc", args=(R_WHEEL, B_WHEEL),
         output_names=("omega_l", "omega_r"), input_names=_STATE_NAMES, hints=_HINTS,
     )
+
+
+# ---------------------------------------------------------------- transfer: wheels of two sizes
+
+
+def _input_jacobian_unequal(x, dt, r_l, r_r, b) -> np.ndarray:
+    """V = G W for v = (r_l omega_l + r_r omega_r) / 2, omega = (r_r omega_r - r_l omega_l) / b."""
+    W = np.array([[r_l / 2, r_r / 2], [-r_l / b, r_r / b]])
+    return _body_velocity_jacobian(x, dt) @ W
+
+
+def _unequal_cases():
+    rng = np.random.default_rng(5055)
+    cases = [(np.array([1.0, 2.0, 0.6]), 0.1, 0.05, 0.06, 0.30)]      # a spare wheel, 1 cm larger
+    for _ in range(4):
+        x = np.array([*rng.uniform(0, 50, 2), rng.uniform(-np.pi, np.pi)])
+        r_l, r_r = rng.uniform(0.03, 0.1, 2)
+        cases.append((x, float(rng.uniform(0.02, 0.5)), float(r_l), float(r_r), float(rng.uniform(0.2, 0.6))))
+    return cases
+
+
+def _unequal_variants():
+    ref = _input_jacobian_unequal
+
+    def sign_flip(x, dt, r_l, r_r, b):
+        V = ref(x, dt, r_l, r_r, b)
+        V[2] *= -1
+        return V
+
+    def whole_radius(x, dt, r_l, r_r, b):
+        V = ref(x, dt, r_l, r_r, b)
+        V[:2] *= 2
+        return V
+
+    def cos_sin_swapped(x, dt, r_l, r_r, b):
+        return ref(x, dt, r_l, r_r, b)[[1, 0, 2]]
+
+    one_r = ("with two different wheels there is no single r: the left column carries r_l and the right "
+             "column r_r, because omega_l moves the left rim at r_l omega_l and omega_r the right at "
+             "r_r omega_r.")
+    return [
+        (lambda x, dt, r_l, r_r, b: ref(x, dt, r_r, r_l, b),
+         "the radii are swapped: column 0 is the left wheel, so it carries r_l (v = (r_l omega_l + "
+         "r_r omega_r) / 2), and column 1 carries r_r."),
+        (lambda x, dt, r_l, r_r, b: encoder_input_jacobian(x, dt, (r_l + r_r) / 2, b), one_r),
+        (lambda x, dt, r_l, r_r, b: encoder_input_jacobian(x, dt, r_l, b), one_r),
+        (lambda x, dt, r_l, r_r, b: encoder_input_jacobian(x, dt, r_r, b), one_r),
+        (lambda x, dt, r_l, r_r, b: _body_velocity_jacobian(x, dt), _WRT_V_OMEGA),
+        (sign_flip, "the heading row has the wrong sign: omega = (r_r omega_r - r_l omega_l) / b, so the "
+                    "right wheel turns the robot left: d theta / d omega_r = +r_r dt / b."),
+        (lambda x, dt, r_l, r_r, b: ref(x, dt, r_l, r_r, b) / dt,
+         "dt is missing: V says how far one step moves the pose per rad/s of wheel speed."),
+        (whole_radius, "the forward speed is v = (r_l omega_l + r_r omega_r) / 2: each wheel contributes "
+                       "half its rim speed, r_l / 2 and r_r / 2."),
+        (cos_sin_swapped, "cos and sin are swapped: moving forward changes x by v cos(theta) dt and y by "
+                          "v sin(theta) dt."),
+    ]
+
+
+def check_input_jacobian_unequal(V) -> Feedback:
+    """Check ``V(x, dt, r_l, r_r, b) -> (3, 2)`` for wheels of different radii ``r_l != r_r``.
+
+    With ``v = (r_l omega_l + r_r omega_r) / 2`` and ``omega = (r_r omega_r - r_l
+    omega_l) / b`` in Eq. (2), ``V = G W`` with ``W = [[r_l/2, r_r/2], [-r_l/b,
+    r_r/b]]``. Five cases with their own radii, so a matrix written out for one
+    robot fails; the named mistakes are swapped radii, a single radius, the
+    Jacobian with respect to ``[v, omega]``, the heading row's sign, a missing
+    ``dt``, whole radii for halves, and cos/sin swapped. Never raises.
+
+    Parameters
+    ----------
+    V : callable
+        ``V(x (3,), dt (s), r_l (m), r_r (m), b (m)) -> ndarray (3, 2)``: columns
+        ``omega_l``, ``omega_r``.
+
+    Returns
+    -------
+    Feedback
+
+    Examples
+    --------
+    >>> check_input_jacobian_unequal(_input_jacobian_unequal).status
+    'correct'
+    >>> check_input_jacobian_unequal(lambda x, dt, r_l, r_r, b: encoder_input_jacobian(x, dt, r_l, b)).status
+    'incorrect'
+    """
+    cases = _unequal_cases()
+    return check_function(
+        V, _input_jacobian_unequal, cases, name="input Jacobian V, two wheel sizes",
+        diagnose=_diagnose_with_variants(V, cases, _input_jacobian_unequal, _unequal_variants()),
+        what="V = G W with the left wheel's r_l and the right wheel's r_r, for five robots.",
+    )
+
+
+# ------------------------------------------------------------- transfer: a gyro for the heading
+
+
+_GYRO_WHEELS = ("the heading now comes from the gyro alone: omega = omega_g, so the wheel speeds do not turn "
+                "the robot in this model, d theta / d omega_l = d theta / d omega_r = 0 (the wheel base b "
+                "is not in V at all).")
+
+
+def _input_jacobian_gyro(x, dt, r) -> np.ndarray:
+    """V = G W for v = r (omega_l + omega_r) / 2 from the encoders and omega = omega_g from a gyro."""
+    W = np.array([[r / 2, r / 2, 0.0], [0.0, 0.0, 1.0]])
+    return _body_velocity_jacobian(x, dt) @ W
+
+
+def _gyro_cases():
+    rng = np.random.default_rng(5500)
+    cases = [(np.array([1.0, 2.0, 0.6]), 0.1, 0.05)]
+    for _ in range(4):
+        x = np.array([*rng.uniform(0, 50, 2), rng.uniform(-np.pi, np.pi)])
+        cases.append((x, float(rng.uniform(0.02, 0.5)), float(rng.uniform(0.03, 0.1))))
+    return cases
+
+
+def _gyro_variants():
+    ref = _input_jacobian_gyro
+    wheels = _GYRO_WHEELS
+
+    def with_wheel_heading(keep_gyro):
+        def V(x, dt, r):
+            M = ref(x, dt, r)
+            M[2, :2] = [-r / B_WHEEL * dt, r / B_WHEEL * dt]
+            if not keep_gyro:
+                M[2, 2] = 0.0
+            return M
+        return V
+
+    def whole_radius(x, dt, r):
+        M = ref(x, dt, r)
+        M[:2] *= 2
+        return M
+
+    return [
+        (with_wheel_heading(True), wheels),
+        (with_wheel_heading(False), wheels),
+        (lambda x, dt, r: ref(x, dt, r) / dt,
+         "dt is missing: V says how far one step moves the pose per unit of each reading."),
+        (lambda x, dt, r: np.column_stack([ref(x, dt, r)[:, :2], [0.0, 0.0, 1.0]]),
+         "dt is missing in the gyro's column: one step turns the robot by omega_g dt, so "
+         "d theta / d omega_g = dt."),
+        (whole_radius, "the forward speed is v = r (omega_l + omega_r) / 2: each wheel contributes "
+                       "r / 2, not r."),
+        (lambda x, dt, r: ref(x, dt, r)[[1, 0, 2]],
+         "cos and sin are swapped: moving forward changes x by v cos(theta) dt and y by v sin(theta) dt."),
+    ]
+
+
+def check_input_jacobian_gyro(V) -> Feedback:
+    """Check ``V(x, dt, r) -> (3, 3)``: Eq. (2) with ``v`` from the encoders and ``omega`` from a gyro.
+
+    The input is ``u = [omega_l, omega_r, omega_g]``; ``V = G W`` with ``W =
+    [[r/2, r/2, 0], [0, 0, 1]]``. Named mistakes: a heading row still taken from
+    the wheels, the gyro's column left out (a 3x2 answer), ``dt`` missing (in all
+    of V or in the gyro's entry), ``r`` for ``r / 2``, cos and sin swapped, and an
+    answer written out for one case. Never raises.
+
+    Parameters
+    ----------
+    V : callable
+        ``V(x (3,), dt (s), r (m)) -> ndarray (3, 3)``: columns ``omega_l``,
+        ``omega_r``, ``omega_g``.
+
+    Returns
+    -------
+    Feedback
+
+    Examples
+    --------
+    >>> check_input_jacobian_gyro(_input_jacobian_gyro).status
+    'correct'
+    >>> check_input_jacobian_gyro(lambda x, dt, r: _input_jacobian_gyro(x, dt, r)[:, :2]).status
+    'incorrect'
+    """
+    name = "input Jacobian V with a gyro"
+    cases = _gyro_cases()
+    try:
+        first = np.asarray(call_attempt(V, *cases[0]), dtype=float)
+    except NotAttempted:
+        return not_attempted(name)
+    except Exception:  # check_function below reports what went wrong, with the case
+        first = None
+    if first is not None and first.shape == (3, 2):
+        x, dt, r = cases[0]
+        return incorrect(name, f"for x = {x.tolist()}, dt = {dt}, r = {r} your V has shape (3, 2); it needs "
+                               "(3, 3): one column per reading, and the gyro's omega_g is the third. A 3x2 V "
+                               "is the wheels-only V of the notebook, or G = df/d[v, omega].")
+    by_variant = _diagnose_with_variants(V, cases, _input_jacobian_gyro, _gyro_variants())
+
+    def diagnose(got, expected, args):
+        g = np.asarray(got, dtype=float)
+        gyro_entry_ok = g.shape == (3, 3) and (_close(g[2, 2], expected[2, 2]) or g[2, 2] == 0.0)
+        if gyro_entry_ok and _close(g[:2], expected[:2]) and g[2, 0] != 0 and _close(g[2, 0], -g[2, 1]):
+            return _GYRO_WHEELS                 # -r/b dt and +r/b dt, whatever b the learner took
+        return by_variant(got, expected, args)
+
+    return check_function(V, _input_jacobian_gyro, cases, name=name, diagnose=diagnose,
+                          what="V = G W with W = [[r/2, r/2, 0], [0, 0, 1]] at five poses and time steps.")
