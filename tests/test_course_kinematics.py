@@ -265,3 +265,165 @@ def test_turn_radius_check():
     assert ex.check_turn_radius(0.0, omega_l=-3.0, omega_r=3.0).ok
     with pytest.raises(ValueError, match=r"^omega_r"):
         ex.check_turn_radius(1.0, omega_l=3.0, omega_r=3.0)
+
+
+# ------------------------------------------------------------------ transfer: the centre of the turn
+def assert_named_on_several_cases(mistakes, cases, reference, diagnose):
+    """Each known mistake is named on at least two of the check's cases.
+
+    The diagnosis runs on whichever case fails first, so a mistake must be recognised on every case
+    where it shows; on a case where two mistakes give the same numbers (a dropped sign and the wrong
+    side, for a right turn) the first of them is named, which is then right too.
+    """
+    for wrong, message in mistakes:
+        named = 0
+        for args in cases:
+            try:
+                got = wrong(*args)
+            except ZeroDivisionError:       # e.g. the curvature of a spin on the spot
+                continue
+            expected = reference(*args)
+            if np.allclose(got, expected):
+                continue
+            said = diagnose(got, expected, args)
+            if said != message:
+                earlier = [w for w, m in mistakes if m == said]
+                assert earlier and np.allclose(earlier[0](*args), got), (message, args, said)
+                continue
+            named += 1
+        assert named >= 2, message
+def my_turn_centre(pose, wheels, r, b):
+    v, w = wheel_to_body(wheels[0], wheels[1], r, b)
+    R = v / w
+    return np.array([pose[0] - R * np.sin(pose[2]), pose[1] + R * np.cos(pose[2])])
+
+
+def test_turn_centre_reference_is_the_centre_of_the_exact_arc():
+    from lfteach.kinematics import unicycle_exact_step
+
+    for pose, wheels, r, b in ex._CENTRE_CASES:
+        u = np.array(wheel_to_body(wheels[0], wheels[1], r, b))
+        centre = ex._turn_centre(pose, wheels, r, b)
+        path = np.array([unicycle_exact_step(pose, u, t) for t in np.linspace(0.5, 5.0, 10)])
+        np.testing.assert_allclose(np.linalg.norm(path[:, :2] - centre, axis=1), abs(u[0] / u[1]), atol=1e-12)
+
+
+def test_turn_centre_check():
+    assert ex.check_turn_centre(my_turn_centre).ok
+    assert ex.check_turn_centre(todo).status == "not attempted"
+    assert ex.check_turn_centre(lambda *a: None).status == "not attempted"
+    assert ex.check_turn_centre(None).status == "not attempted"
+
+    def radius(w, r, b):
+        v, om = wheel_to_body(w[0], w[1], r, b)
+        return v / om
+
+    def left(p):
+        return np.array([-np.sin(p[2]), np.cos(p[2])])
+
+    mistakes = {
+        "sign of R = v / omega was dropped": lambda p, w, r, b: p[:2] + abs(radius(w, r, b)) * left(p),
+        "on the wrong side": lambda p, w, r, b: p[:2] - radius(w, r, b) * left(p),
+        "robot's own frame": lambda p, w, r, b: p[:2] + np.array([0.0, radius(w, r, b)]),
+        "add the robot's position": lambda p, w, r, b: radius(w, r, b) * left(p),
+        "AHEAD of the robot": lambda p, w, r, b: p[:2] + radius(w, r, b) * np.array(
+            [np.cos(p[2]), np.sin(p[2])]),
+        "the curvature (1/m)": lambda p, w, r, b: p[:2] + left(p) / radius(w, r, b),
+        "twice as far": lambda p, w, r, b: p[:2] + 2 * radius(w, r, b) * left(p),
+        "half as far": lambda p, w, r, b: p[:2] + radius(w, r, b) / 2 * left(p),
+    }
+    for phrase, fn in mistakes.items():
+        fb = ex.check_turn_centre(fn)
+        assert fb.status == "incorrect" and phrase in fb.message, (phrase, fb.message)
+
+
+def test_turn_centre_mistakes_are_named_on_more_than_one_case():
+    # the diagnosis is computed for whichever case fails, so a mistake is named wherever it shows
+    assert_named_on_several_cases(ex._CENTRE_MISTAKES, ex._CENTRE_CASES, ex._turn_centre,
+                                  ex._diagnose_centre)
+
+
+def test_turn_centre_check_without_a_known_mistake_shows_the_case():
+    fb = ex.check_turn_centre(lambda *a: np.array([7.0, 7.0]))
+    assert fb.status == "incorrect"
+    assert "expected [0.64043, 2.65819]" in fb.message and "got [7., 7.]" in fb.message
+    assert "find the signed radius R = v / omega first" in fb.message
+    fb = ex.check_turn_centre(lambda *a: 1 / 0)
+    assert fb.status == "incorrect" and "ZeroDivisionError" in fb.message
+    fb = ex.check_turn_centre(lambda *a: "here")
+    assert fb.status == "incorrect" and "not a number" in fb.message
+    fb = ex.check_turn_centre(lambda p, *a: p)
+    assert fb.status == "incorrect" and "shape" in fb.message
+
+
+def test_turn_centre_check_is_not_fooled_by_an_attempt_that_changes_its_input():
+    def in_place(pose, wheels, r, b):
+        pose[2] = 0.0               # changes the learner's copy only
+        return my_turn_centre(pose, wheels, r, b)
+
+    assert ex.check_turn_centre(in_place).status == "incorrect"
+    assert ex.check_turn_centre(my_turn_centre).ok
+    assert ex._CENTRE_CASES[0][0][2] == 0.5
+
+
+# ------------------------------------------------------------------ transfer: a car-like robot
+def my_bicycle_step(pose, u, dt, L):
+    v, delta = u
+    w = v * np.tan(delta) / L
+    return np.array([pose[0] + v * np.cos(pose[2]) * dt, pose[1] + v * np.sin(pose[2]) * dt,
+                     wrap_angle(pose[2] + w * dt)])
+
+
+def test_bicycle_reference_turns_at_the_yaw_rate_of_the_pure_pursuit_notebook():
+    from lfteach.kinematics import unicycle_step
+    from lfteach.pure_pursuit import bicycle_yaw_rate
+
+    for pose, u, dt, L in ex._BICYCLE_CASES:
+        want = unicycle_step(pose, [u[0], bicycle_yaw_rate(u[0], u[1], L)], dt)
+        np.testing.assert_allclose(ex._bicycle_step(pose, u, dt, L), want, atol=1e-15)
+
+
+def test_bicycle_step_check():
+    assert ex.check_bicycle_step(my_bicycle_step).ok
+    assert ex.check_bicycle_step(todo).status == "not attempted"
+    assert ex.check_bicycle_step(lambda *a: None).status == "not attempted"
+
+    def step(rate=None, move=None, wrap=True):
+        def fn(p, u, dt, L):
+            v, d = u
+            w = v * np.tan(d) / L if rate is None else rate(v, d, L)
+            th = p[2] if move is None else move(p[2], w, d, dt)
+            th_new = p[2] + w * dt
+            return np.array([p[0] + v * np.cos(th) * dt, p[1] + v * np.sin(th) * dt,
+                             wrap_angle(th_new) if wrap else th_new])
+        return fn
+
+    mistakes = {
+        "not wrapped": step(wrap=False),
+        "FRONT wheel": step(rate=lambda v, d, L: v * np.sin(d) / L),
+        "small steering angles": step(rate=lambda v, d, L: v * d / L),
+        "already in radians": step(rate=lambda v, d, L: v * np.tan(np.deg2rad(d)) / L),
+        "wheelbase L is missing": step(rate=lambda v, d, L: v * np.tan(d)),
+        "curvature of the path": step(rate=lambda v, d, L: np.tan(d) / L),
+        "theta + delta": step(move=lambda th, w, d, dt: th + d),
+        "NEW heading": step(move=lambda th, w, d, dt: th + w * dt),
+        "turns the wrong way": step(rate=lambda v, d, L: -v * np.tan(d) / L),
+    }
+    for phrase, fn in mistakes.items():
+        fb = ex.check_bicycle_step(fn)
+        assert fb.status == "incorrect" and phrase in fb.message, (phrase, fb.message)
+
+
+def test_bicycle_mistakes_are_named_on_more_than_one_case():
+    assert_named_on_several_cases(ex._BICYCLE_MISTAKES, ex._BICYCLE_CASES, ex._bicycle_step,
+                                  ex._diagnose_bicycle)
+
+
+def test_bicycle_step_check_without_a_known_mistake_shows_the_case():
+    fb = ex.check_bicycle_step(lambda p, u, dt, L: np.asarray(p) + 1.0)
+    assert fb.status == "incorrect" and "expected" in fb.message and "got [1." in fb.message
+    assert "find the centre of the turn" in fb.message
+    fb = ex.check_bicycle_step(lambda *a: 1 / 0)
+    assert fb.status == "incorrect" and "ZeroDivisionError" in fb.message
+    fb = ex.check_bicycle_step(lambda p, u, dt, L: p[:2])
+    assert fb.status == "incorrect" and "shape" in fb.message
