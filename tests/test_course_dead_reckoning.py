@@ -203,3 +203,79 @@ def test_lateral_std_check():
         assert fb.status == "incorrect" and phrase in fb.message, (phrase, fb.message)
     assert ex.check_lateral_std(lambda *a: 1.0).status == "incorrect"
     assert ex.check_lateral_std(lambda *a: "far").status == "incorrect"
+
+
+# ------------------------------------------------------------------ transfer: one wheel 1 % too big
+def radius_drift(t, v, eps, b):
+    return eps * v**2 * t**2 / (2 * b)
+
+
+def test_radius_drift_reference_is_the_simulated_circle():
+    # constant wheel speeds drive a circle: the exact arc of radius v_true / omega_true, against the
+    # check's simulation in Euler steps of 0.01 s, which lag the arc by about dt / t (0.25 % at 4 s);
+    # and the simulation does not depend on the wheel radius
+    for t, v, eps, b in ex._RADIUS_CASES:
+        v_true, w_true = v * (1 + eps / 2), eps * v / b
+        exact = v_true / w_true * (1 - math.cos(w_true * t))
+        assert ex._radius_drift(t, v, eps, b) == pytest.approx(exact, rel=4e-3)
+    told = np.tile([10.0, 10.0], (500, 1))
+    for r in (0.03, 0.08):
+        truth = integrate_encoders(np.zeros(3), told * [1.0, 1.01] * 0.05 / r, 0.01, r, 0.3)
+        assert truth[-1, 1] == pytest.approx(ex._radius_drift(5.0, 0.5, 0.01, 0.3), rel=1e-12)
+
+
+def test_radius_drift_check():
+    assert ex.check_radius_drift(radius_drift).ok
+    assert ex.check_radius_drift(ex._radius_drift).ok             # the simulation itself
+    def circle(t, v, eps, b):
+        return b * (1 + eps / 2) / eps * (1 - math.cos(eps * v * t / b))
+
+    assert ex.check_radius_drift(circle).ok
+    assert ex.check_radius_drift(todo).status == "not attempted"
+    assert ex.check_radius_drift(lambda *a: None).status == "not attempted"
+    mistakes = {
+        "the sign is flipped": lambda t, v, eps, b: -radius_drift(t, v, eps, b),
+        "twice the simulated offset": lambda t, v, eps, b: (eps * v * t / b) * v * t,
+        "or the turn rate used b / 2": lambda t, v, eps, b: radius_drift(t, v, eps, b / 2),
+        "heading error in radians": lambda t, v, eps, b: eps * v * t / b,
+        "one factor of v is missing": lambda t, v, eps, b: eps * v * t**2 / (2 * b),
+        "do not multiply it by 100": lambda t, v, eps, b: radius_drift(t, v, 100 * eps, b),
+        "do not divide it by 100": lambda t, v, eps, b: radius_drift(t, v, eps / 100, b),
+        "it grows like t^1.5": lambda t, v, eps, b: eps * v**2 * t**1.5 / (2 * b),
+        "it grows like t^3.0": lambda t, v, eps, b: eps * v**2 * t**3 / (2 * b),
+    }
+    for phrase, fn in mistakes.items():
+        fb = ex.check_radius_drift(fn)
+        assert fb.status == "incorrect" and phrase in fb.message, (phrase, fb.message)
+    # a dropped sign passes the drives with eps > 0 and is named on the one with eps < 0
+    fb = ex.check_radius_drift(lambda t, v, eps, b: abs(radius_drift(t, v, eps, b)))
+    assert fb.status == "incorrect" and fb.message.startswith("for (30, 0.2, -0.01, 0.3)")
+    assert "the sign is flipped" in fb.message
+
+
+def test_radius_drift_mistakes_are_named_on_every_case():
+    wrong = {
+        "the sign is flipped": lambda t, v, eps, b: -radius_drift(t, v, eps, b),
+        "twice the simulated offset": lambda t, v, eps, b: 2 * radius_drift(t, v, eps, b),
+        "heading error in radians": lambda t, v, eps, b: eps * v * t / b,
+        "one factor of v is missing": lambda t, v, eps, b: eps * v * t**2 / (2 * b),
+        "do not multiply it by 100": lambda t, v, eps, b: 100 * radius_drift(t, v, eps, b),
+        "do not divide it by 100": lambda t, v, eps, b: radius_drift(t, v, eps, b) / 100,
+        "it grows like t^1.5": lambda t, v, eps, b: eps * v**2 * t**1.5 / (2 * b),
+    }
+    for phrase, fn in wrong.items():
+        for args in ex._RADIUS_CASES:
+            said = ex._diagnose_radius(fn(*args), ex._radius_drift(*args), args)
+            assert phrase in said, (phrase, args, said)
+
+
+def test_radius_drift_check_without_a_known_mistake_shows_the_case():
+    fb = ex.check_radius_drift(lambda *a: 1.0)
+    assert fb.status == "incorrect" and "expected 0.267336, got 1." in fb.message
+    assert "grow like t; the sideways offset" in fb.message
+    fb = ex.check_radius_drift(lambda *a: "far")
+    assert fb.status == "incorrect" and "not a number" in fb.message
+    fb = ex.check_radius_drift(lambda *a: 1 / 0)
+    assert fb.status == "incorrect" and "ZeroDivisionError" in fb.message
+    fb = ex.check_radius_drift(lambda *a: -1.0)     # the wrong sign and no power law: no crash
+    assert fb.status == "incorrect"

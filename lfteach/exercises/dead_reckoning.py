@@ -5,7 +5,9 @@
 * :func:`check_heading_std`: the heading's standard deviation after N steps of
   noisy encoders, a random walk that grows like ``sqrt(N)``;
 * :func:`check_lateral_std`: the sideways standard deviation after N steps of a
-  straight drive, which grows like ``N ** 1.5``.
+  straight drive, which grows like ``N ** 1.5``;
+* :func:`check_radius_drift`: the sideways drift from a wheel radius that is off by a
+  fraction, a systematic error that grows like ``t ** 2``.
 
 Examples
 --------
@@ -23,6 +25,7 @@ it grows like N, not sqrt(N): ...
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 
@@ -41,7 +44,7 @@ from lfteach.exercises import (
 )
 from lfteach.kinematics import wheel_to_body
 
-__all__ = ["check_heading_std", "check_integrate_encoders", "check_lateral_std"]
+__all__ = ["check_heading_std", "check_integrate_encoders", "check_lateral_std", "check_radius_drift"]
 
 
 # ------------------------------------------------------------------ integrating encoder readings
@@ -245,4 +248,109 @@ def check_lateral_std(fn: Callable) -> Feedback:
         fn, _lateral_std, _LATERAL_CASES, name="lateral_std", rtol=_LATERAL_RTOL, atol=0.0,
         diagnose=_diagnose_lateral,
         what="v dt^2 sigma_omega sqrt(sum of k^2) ~ v dt^2 sigma_omega N^1.5 / sqrt(3) on 3 cases.",
+    )
+
+
+# ------------------------------------------------------------------ a systematic error: one wheel too big
+_RADIUS_CASES = [
+    # duration (s), speed (m/s), eps (the right wheel's radius is (1 + eps) r), wheel base b (m)
+    (10.0, 0.4, 0.01, 0.30),
+    (20.0, 0.3, 0.005, 0.30),
+    (4.0, 1.5, 0.02, 0.50),
+    (30.0, 0.2, -0.01, 0.30),     # the right wheel is the smaller one: the robot curves right
+]
+_RADIUS_RTOL = 0.02
+_RADIUS_DT = 0.01                 # the simulation's step (s)
+_RADIUS_R = 0.05                  # the simulation's wheel radius (m); the answer does not depend on it
+
+
+@functools.lru_cache(maxsize=16)
+def _radius_drift(duration, speed, eps, wheel_base) -> float:
+    """The sideways offset (m) of the true robot from its dead-reckoned path, by simulation.
+
+    Both encoders read ``speed / r``; dead reckoning, which takes both radii to be ``r``, says
+    the robot drives straight along +x. The truth is a robot whose right rim moves ``1 + eps``
+    times as fast: the same readings with the right one scaled by ``1 + eps``.
+    """
+    n = round(duration / _RADIUS_DT)
+    wheel = speed / _RADIUS_R
+    told = np.tile([wheel, wheel], (n, 1))
+    truth = integrate_encoders(np.zeros(3), told * [1.0, 1.0 + eps], _RADIUS_DT, _RADIUS_R, wheel_base)
+    estimate = integrate_encoders(np.zeros(3), told, _RADIUS_DT, _RADIUS_R, wheel_base)
+    return float(truth[-1, 1] - estimate[-1, 1])
+
+
+def _radius_leading(duration, speed, eps, wheel_base) -> float:
+    """The small-angle closed form, ``eps v^2 t^2 / (2 b)``."""
+    return eps * speed**2 * duration**2 / (2.0 * wheel_base)
+
+
+def _diagnose_radius(got, expected, args) -> str | None:
+    t, v, eps, b = args
+    lead = _radius_leading(*args)
+    known = known_mistake(got, [
+        (-lead, "the sign is flipped: a larger right wheel (eps > 0) rolls further, so the robot curves "
+                "LEFT, to +y (and to -y for eps < 0). Return the true y minus the estimate's, which is 0."),
+        (2 * lead, "twice the simulated offset. Either the final heading error was multiplied by the whole "
+                   "distance (the heading error grows from 0, so on average it is half its final value), "
+                   "or the turn rate used b / 2 (omega = (difference of the rim speeds) / b)."),
+        (eps * v * t / b, "that is the heading error in radians, eps v t / b. The sideways offset, in "
+                          "metres, adds up the sideways speed v theta over the drive."),
+        (lead / v, "one factor of v is missing: the turn rate eps v / b grows with the speed, and a heading "
+                   "error theta moves the robot sideways at v theta."),
+        (100 * lead, "100 times too large: eps is a fraction (0.01 for 1 %), already; do not multiply it by "
+                     "100."),
+        (lead / 100, "100 times too small: eps is a fraction (0.01 for 1 %), already; do not divide it by "
+                     "100."),
+    ], rtol=2 * _RADIUS_RTOL)
+    if known:
+        return known
+    try:
+        g = float(got)
+        power = math.log(g / (eps * v**2 / (2.0 * b))) / math.log(t) if g * eps > 0 else None
+    except (TypeError, ValueError, OverflowError, ZeroDivisionError):
+        power = None
+    if power is not None and abs(power - round(power * 2) / 2) < 0.02 and round(power * 2) != 4:
+        return (f"it grows like t^{power:.1f}; a constant error grows the heading like t and the "
+                "sideways offset like t^2. (Random noise gave sqrt(t) and t^1.5: this error does "
+                "not average out.)")
+    return ("a constant turn rate eps v / b makes the heading error grow like t; the sideways offset "
+            "is the sum of v theta dt over the drive.")
+
+
+def check_radius_drift(fn: Callable) -> Feedback:
+    """Check ``fn(duration, speed, eps, wheel_base) -> offset``, the drift from a wheel that is too big (m).
+
+    The robot's right wheel has radius ``(1 + eps) r``, but dead reckoning takes it to be ``r``.
+    Both encoders read ``speed / r``: the estimate drives straight along +x, the robot a
+    curve. The answer is the true ``y`` after ``duration`` seconds (the estimate's is 0),
+    compared with a simulation of both (Eq. 2 in steps of 0.01 s) to within 2 %, so the
+    small-angle form ``eps v^2 t^2 / (2 b)`` passes.
+
+    Parameters
+    ----------
+    fn : callable
+        The learner's closed form; ``duration`` in s, ``speed`` in m/s, ``eps`` a fraction
+        (0.01 for 1 %), ``wheel_base`` in m; returns a float in m.
+
+    Returns
+    -------
+    Feedback
+        Names the mistake for a flipped sign, a factor 2 (the final heading error times the
+        distance, or b / 2), the heading error for the offset, a missing factor of v, eps
+        taken as a percentage, and a wrong power of t.
+
+    Examples
+    --------
+    >>> check_radius_drift(lambda t, v, eps, b: eps * v**2 * t**2 / (2 * b)).status
+    'correct'
+    >>> print(check_radius_drift(lambda t, v, eps, b: eps * v * t / b).message)
+    for (10, 0.4, 0.01, 0.3) expected 0.267336, got 0.133333.
+    that is the heading error in radians, ...
+    """
+    return check_function(
+        fn, _radius_drift, _RADIUS_CASES, name="radius_drift", rtol=_RADIUS_RTOL, atol=0.0,
+        diagnose=_diagnose_radius,
+        what="agrees within 2 % with a simulation of the true robot and its dead reckoning on 4 drives, "
+             "one with the right wheel the smaller: eps v^2 t^2 / (2 b), growing like t^2.",
     )
