@@ -133,10 +133,12 @@ def test_motion_jacobian_check():
     for phrase, fn in mistakes.items():
         fb = ex.check_motion_jacobian(fn)
         assert fb.status == "incorrect" and phrase in fb.message, (phrase, fb.message)
-    # sin and cos swapped: the message names the entry and gives the derivative
-    swapped = with_entry(0, 2, lambda F, x, u, dt: -u[0] * np.cos(x[2]) * dt)
-    fb = ex.check_motion_jacobian(swapped)
-    assert fb.status == "incorrect" and "d x' / d theta is wrong" in fb.message
+    # sin and cos swapped, in one entry or in both: named as that
+    fb = ex.check_motion_jacobian(with_entries({(0, 2): lambda x, u, dt: -u[0] * np.cos(x[2]) * dt}))
+    assert fb.status == "incorrect" and "holds cos where sin belongs" in fb.message
+    fb = ex.check_motion_jacobian(with_entries({(0, 2): lambda x, u, dt: -u[0] * np.cos(x[2]) * dt,
+                                                (1, 2): lambda x, u, dt: u[0] * np.sin(x[2]) * dt}))
+    assert fb.status == "incorrect" and "sin and cos are swapped in the heading column" in fb.message
 
 
 def test_motion_jacobian_check_tries_a_second_input():
@@ -148,6 +150,51 @@ def test_motion_jacobian_check_tries_a_second_input():
     assert fb.status == "incorrect" and fb.message.startswith("with u = [-0.7,  1.5], dt = 0.25:")
     fb = ex.check_motion_jacobian(lambda x, u, dt: 1 / 0)
     assert fb.status == "incorrect" and "ZeroDivisionError" in fb.message
+
+
+def with_entries(entries):
+    """my_F with entries replaced: ``{(i, j): fn(x, u, dt)}``."""
+    def F(x, u, dt):
+        out = my_F(x, u, dt)
+        for (i, j), fn in entries.items():
+            out[i, j] = fn(x, u, dt)
+        return out
+    return F
+
+
+OMEGA_X = {(0, 2): lambda x, u, dt: -u[1] * np.sin(x[2]) * dt}
+OMEGA_Y = {(1, 2): lambda x, u, dt: u[1] * np.cos(x[2]) * dt}
+
+
+def test_motion_jacobian_check_names_omega_in_place_of_v():
+    """The blind spot of 03.1: -omega dt sin(theta) in place of -v dt sin(theta) was taken for a slip in
+    differentiating one entry; it is named as what it is, in one entry or both, on every input."""
+    for entries in (OMEGA_X | OMEGA_Y, OMEGA_X, OMEGA_Y):
+        fb = ex.check_motion_jacobian(with_entries(entries))
+        assert fb.status == "incorrect" and "omega is where v belongs" in fb.message, fb.message
+        assert "the entry is -v sin(theta) dt" not in fb.message          # the old misdiagnosis
+        assert "the entry is +v cos(theta) dt" not in fb.message
+    # named at every pose and for both inputs of the check, not only where it first fails
+    for args in ex._JACOBIAN_ARGS:
+        for x in ex._JACOBIAN_POINTS:
+            fb = ex._jacobian_feedback(
+                with_entries(OMEGA_X | OMEGA_Y), unicycle_step, [(x, args)], name="F", shape=(3, 3),
+                angular_outputs=(2,), output_names=None, input_names=None, hints={},
+                mistakes=ex._MOTION_JACOBIAN_MISTAKES)
+            assert "omega is where v belongs" in fb.message, (x, args, fb.message)
+
+
+def test_motion_jacobian_check_names_a_missing_dt():
+    fb = ex.check_motion_jacobian(with_entries({(0, 2): lambda x, u, dt: -u[0] * np.sin(x[2]),
+                                                (1, 2): lambda x, u, dt: u[0] * np.cos(x[2])}))
+    assert fb.status == "incorrect" and "dt is missing from the heading column" in fb.message
+
+
+def test_motion_jacobian_check_never_raises_on_odd_answers():
+    for odd, phrase in [({"F": 1}, "not a matrix of numbers"), ("F", "not a matrix of numbers"),
+                        (np.full((3, 3), np.nan), "d x' / d x = 1"), (np.eye(3)[:, :2], "G = df/du")]:
+        fb = ex.check_motion_jacobian(lambda x, u, dt, odd=odd: odd)
+        assert fb.status == "incorrect" and phrase in fb.message, (odd, fb.message)
 
 
 def my_V(x, dt, r, b):
@@ -253,3 +300,164 @@ def test_det_without_noise_check():
     for _ in range(100):
         x, P = predict(x, P, unicycle_step, unicycle_jacobian_x, np.zeros((3, 3)), args=([1.5, 0.7], 0.1))
     assert np.linalg.det(P) == pytest.approx(3.6e-5, rel=1e-9)
+
+
+# ------------------------------------------------------------------ transfer: F of a car with its speed
+def my_car_F(x, u, dt, L):
+    th, v, delta = x[2], x[3], u[1]
+    return np.array([[1.0, 0.0, -v * np.sin(th) * dt, np.cos(th) * dt],
+                     [0.0, 1.0, v * np.cos(th) * dt, np.sin(th) * dt],
+                     [0.0, 0.0, 1.0, np.tan(delta) * dt / L],
+                     [0.0, 0.0, 0.0, 1.0]])
+
+
+def car_with(entries):
+    def F(x, u, dt, L):
+        out = my_car_F(x, u, dt, L)
+        for (i, j), fn in entries.items():
+            out[i, j] = fn(x, u, dt, L)
+        return out
+    return F
+
+
+def test_car_model_is_notebook_01s_bicycle_with_the_speed_in_the_state():
+    from lfteach.exercises.kinematics import _bicycle_step
+    from lfteach.testing import check_jacobian
+
+    for x in ex._CAR_POINTS:
+        for u, dt, L in ex._CAR_ARGS:
+            nxt = ex._car_step(x, u, dt, L)
+            car = _bicycle_step(np.array(x[:3]), [x[3], u[1]], dt, L)
+            np.testing.assert_allclose(nxt[:3], car, atol=1e-15)
+            assert nxt[3] == pytest.approx(x[3] + u[0] * dt)
+            check_jacobian(ex._car_step, ex._car_jacobian, x, args=(u, dt, L), angular_outputs=(2,))
+
+
+def test_car_jacobian_check():
+    assert ex.check_car_jacobian(my_car_F).ok
+    assert ex.check_car_jacobian(todo).status == "not attempted"
+    assert ex.check_car_jacobian(lambda *a: None).status == "not attempted"
+
+    def zero(*a):
+        return 0.0
+
+    mistakes = {
+        "the column of v is empty": car_with({(0, 3): zero, (1, 3): zero, (2, 3): zero}),
+        "d theta' / d v is missing": car_with({(2, 3): zero}),
+        "derivative with respect to the steering INPUT": car_with(
+            {(2, 3): lambda x, u, dt, L: x[3] * dt / (L * np.cos(u[1]) ** 2)}),
+        "sin(delta) where tan(delta) belongs": car_with({(2, 3): lambda x, u, dt, L: np.sin(u[1]) * dt / L}),
+        "delta where tan(delta) belongs": car_with({(2, 3): lambda x, u, dt, L: u[1] * dt / L}),
+        "d x' / d theta has the wrong sign": car_with({(0, 2): lambda x, u, dt, L: x[3] * np.sin(x[2]) * dt}),
+        "sin and cos are swapped in the column of v": car_with(
+            {(0, 3): lambda x, u, dt, L: np.sin(x[2]) * dt, (1, 3): lambda x, u, dt, L: np.cos(x[2]) * dt}),
+        "the acceleration a, where the speed belongs": car_with(
+            {(0, 2): lambda x, u, dt, L: -u[0] * np.sin(x[2]) * dt,
+             (1, 2): lambda x, u, dt, L: u[0] * np.cos(x[2]) * dt}),
+        "d v' / d v is 1": car_with({(3, 3): lambda x, u, dt, L: 1 + u[0] * dt}),
+        "size of Exercise 1's F": lambda x, u, dt, L: my_car_F(x, u, dt, L)[:3, :3],
+    }
+    for phrase, fn in mistakes.items():
+        fb = ex.check_car_jacobian(fn)
+        assert fb.status == "incorrect" and phrase in fb.message, (phrase, fb.message)
+
+
+def test_car_jacobian_mistakes_are_named_at_every_state_and_input():
+    for wrong, message in ex._CAR_MISTAKES:
+        for args in ex._CAR_ARGS:
+            for x in ex._CAR_POINTS:
+                fb = ex._jacobian_feedback(
+                    wrong, ex._car_step, [(x, args)], name="F", shape=(4, 4), angular_outputs=(2,),
+                    output_names=None, input_names=None, hints={}, mistakes=ex._CAR_MISTAKES)
+                assert fb.status == "incorrect" and message in fb.message, (message, x, args, fb.message)
+
+
+def test_car_jacobian_check_without_a_known_mistake_names_the_entry():
+    fb = ex.check_car_jacobian(car_with({(1, 3): lambda *a: 5.0}))
+    assert fb.status == "incorrect" and "d y' / d v" in fb.message
+    assert "y' = y + v sin(theta) dt: d y' / d v = sin(theta) dt." in fb.message
+    fb = ex.check_car_jacobian(car_with({(3, 1): lambda *a: 0.2}))
+    assert fb.status == "incorrect" and "v' = v + a dt does not depend on the pose" in fb.message
+    # a hard-coded second input fails there, and the message says which input
+    fb = ex.check_car_jacobian(lambda x, u, dt, L: my_car_F(x, ex._CAR_ARGS[0][0], 0.1, 0.5))
+    assert fb.status == "incorrect" and fb.message.startswith("with u = [-1. , -0.4], dt = 0.25, L = 1.2:")
+    fb = ex.check_car_jacobian(lambda *a: 1 / 0)
+    assert fb.status == "incorrect" and "ZeroDivisionError" in fb.message
+    fb = ex.check_car_jacobian(lambda x, *a: my_car_F(x, *a).T)
+    assert fb.status == "incorrect" and "transpose" in fb.message
+
+
+# ------------------------------------------------------------------ transfer: noise growing with speed
+def my_speed_Q(pose, wheels, dt, kappa, r, b):
+    M = np.diag([(kappa * wheels[0]) ** 2, (kappa * wheels[1]) ** 2])
+    V = my_V(pose, dt, r, b)
+    return V @ M @ V.T
+
+
+def test_speed_noise_Q_is_the_spread_of_a_simulated_step():
+    # Monte Carlo: wheel readings with noise kappa |omega|, one Euler step each, against V M V^T
+    from lfteach.kinematics import wheel_to_body
+
+    rng = np.random.default_rng(7)
+    pose, wheels, dt, kappa, r, b = ex._SPEED_NOISE_CASES[1]
+    noisy = wheels + kappa * np.abs(wheels) * rng.standard_normal((200_000, 2))
+    u = np.column_stack(wheel_to_body(noisy[:, 0], noisy[:, 1], r, b))
+    ends = unicycle_step(np.broadcast_to(pose, (len(u), 3)), u, dt)
+    Q = ex._speed_noise_Q(pose, wheels, dt, kappa, r, b)
+    np.testing.assert_allclose(np.cov(ends.T), Q, rtol=0.02, atol=1e-3 * np.abs(Q).max())
+
+
+def test_speed_noise_Q_check():
+    assert ex.check_speed_noise_Q(my_speed_Q).ok
+    assert ex.check_speed_noise_Q(todo).status == "not attempted"
+    assert ex.check_speed_noise_Q(lambda *a: None).status == "not attempted"
+
+    def with_M(M_fn=None, V_fn=None):
+        def Q(pose, wheels, dt, kappa, r, b):
+            M = M_fn(np.asarray(wheels, dtype=float), kappa)
+            V = my_V(pose, dt, r, b) if V_fn is None else V_fn(pose, dt, r, b)
+            return V @ M @ V.T
+        return Q
+
+    def G(pose, dt):
+        return np.array([[np.cos(pose[2]) * dt, 0.0], [np.sin(pose[2]) * dt, 0.0], [0.0, dt]])
+
+    right = with_M(lambda w, k: np.diag((k * w) ** 2))
+    mistakes = {
+        "M holds VARIANCES": with_M(lambda w, k: np.diag(k * np.abs(w))),
+        "only kappa was squared": with_M(lambda w, k: np.diag(k**2 * w)),
+        "the two variances are swapped": with_M(lambda w, k: np.diag((k * w[::-1]) ** 2)),
+        "noise of their mean speed": with_M(lambda w, k: (k * (w[0] + w[1]) / 2) ** 2 * np.eye(2)),
+        "put through G = df/du": lambda p, w, dt, k, r, b: G(p, dt) @ np.diag((k * w) ** 2) @ G(p, dt).T,
+        "W is transposed": with_M(lambda w, k: np.diag((k * w) ** 2), lambda p, dt, r, b: G(p, dt) @ np.array(
+            [[r / 2, r / 2], [-r / b, r / b]]).T),
+        "dt is missing": lambda p, w, dt, k, r, b: right(p, w, 1.0, k, r, b),
+    }
+    for phrase, fn in mistakes.items():
+        fb = ex.check_speed_noise_Q(fn)
+        assert fb.status == "incorrect" and phrase in fb.message, (phrase, fb.message)
+
+
+def test_speed_noise_Q_mistakes_are_named_on_more_than_one_case():
+    for wrong, message in ex._SPEED_NOISE_MISTAKES:
+        named = 0
+        for args in ex._SPEED_NOISE_CASES:
+            got, expected = wrong(*args), ex._speed_noise_Q(*args)
+            if np.allclose(got, expected, rtol=1e-9, atol=1e-15):
+                continue
+            said = ex._diagnose_speed_noise(got, expected, args)
+            assert said == message, (message, args, said)
+            named += 1
+        assert named >= 2, message
+
+
+def test_speed_noise_Q_check_without_a_known_mistake_shows_the_case():
+    fb = ex.check_speed_noise_Q(lambda *a: np.eye(3))
+    assert fb.status == "incorrect" and "entry [0, 0]" in fb.message and "got 1" in fb.message
+    assert "only M changes" in fb.message
+    fb = ex.check_speed_noise_Q(lambda *a: 1 / 0)
+    assert fb.status == "incorrect" and "ZeroDivisionError" in fb.message
+    fb = ex.check_speed_noise_Q(lambda *a: np.eye(2))
+    assert fb.status == "incorrect" and "shape" in fb.message
+    fb = ex.check_speed_noise_Q(lambda *a: "Q")
+    assert fb.status == "incorrect" and "not a number" in fb.message

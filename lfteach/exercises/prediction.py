@@ -4,7 +4,11 @@
   central finite differences of :func:`lfteach.kinematics.unicycle_step`;
 * :func:`check_predict_step`: one prediction step driven by noisy encoders,
   ``(x, P) -> (f(x, u), F P F^T + V M V^T)``, against :func:`lfteach.ekf.predict`;
-* :func:`check_det_without_noise`: ``det P`` after many steps with ``Q = 0``.
+* :func:`check_det_without_noise`: ``det P`` after many steps with ``Q = 0``;
+* :func:`check_car_jacobian`: ``F`` of another model, a car-like robot whose state
+  ``[x, y, theta, v]`` carries its speed, against central finite differences;
+* :func:`check_speed_noise_Q`: ``Q = V M V^T`` for encoder noise that grows with the
+  wheel speed, ``M = diag((kappa omega_l)^2, (kappa omega_r)^2)``.
 
 Examples
 --------
@@ -16,7 +20,7 @@ Examples
 ...     F[0, 2] = -F[0, 2]
 ...     return F
 >>> print(check_motion_jacobian(flipped).message)
-at x = [1. , 2. , 0.6]: d x' / d theta is wrong (entry [0, 2]): yours 0.0677571, finite differences ... (the ...
+at x = [1. , 2. , 0.6]: d x' / d theta is wrong (entry [0, 2]): yours 0.0677571, finite differences ...
 x' = x + v cos(theta) dt, and d cos(theta) / d theta = -sin(theta): the entry is -v sin(theta) dt. ...
 """
 
@@ -33,19 +37,29 @@ from lfteach.exercises import (
     NotAttempted,
     attempted,
     call_attempt,
+    check_function,
     check_jacobian_attempt,
     check_value,
     correct,
+    diagnose_by_variants,
     format_value,
     incorrect,
     known_mistake,
     matches,
     not_attempted,
 )
+from lfteach.exercises.kinematics import _on_copies
 from lfteach.kinematics import unicycle_jacobian_u, unicycle_jacobian_x, unicycle_step, wheel_jacobian
 from lfteach.sensors import encoder_process_noise, encoder_to_body
 
-__all__ = ["DET_EXERCISE_P0", "check_det_without_noise", "check_motion_jacobian", "check_predict_step"]
+__all__ = [
+    "DET_EXERCISE_P0",
+    "check_car_jacobian",
+    "check_det_without_noise",
+    "check_motion_jacobian",
+    "check_predict_step",
+    "check_speed_noise_Q",
+]
 
 # ------------------------------------------------------------------ F, the Jacobian of Eq. (2)
 _JACOBIAN_POINTS = [[1.0, 2.0, 0.6], [-3.0, 0.5, 2.4], [0.0, 0.0, -1.2], [2.0, -1.0, 3.1]]
@@ -84,30 +98,35 @@ def _with_heading_column(first, second) -> Callable:
 _OMEGA_FOR_V = ("omega is where v belongs: x' = x + v cos(theta) dt and y' = y + v sin(theta) dt contain v, "
                 "not omega, so the heading column is -v sin(theta) dt and +v cos(theta) dt (u = [v, omega]: "
                 "v is u[0]). omega enters only theta' = theta + omega dt, whose row is [0, 0, 1].")
+def _minus_omega_sin(v, w, th, dt):
+    return -w * np.sin(th) * dt
+
+
+def _omega_cos(v, w, th, dt):
+    return w * np.cos(th) * dt
+
+
 _MOTION_JACOBIAN_MISTAKES = [
-    (_with_heading_column(lambda v, w, th, dt: -w * np.sin(th) * dt, lambda v, w, th, dt: w * np.cos(th) * dt),
-     _OMEGA_FOR_V),
-    (_with_heading_column(lambda v, w, th, dt: -w * np.sin(th) * dt, None), _OMEGA_FOR_V),
-    (_with_heading_column(None, lambda v, w, th, dt: w * np.cos(th) * dt), _OMEGA_FOR_V),
-    (_with_heading_column(lambda v, w, th, dt: w * np.sin(th) * dt, lambda v, w, th, dt: w * np.cos(th) * dt),
+    (_with_heading_column(_minus_omega_sin, _omega_cos), _OMEGA_FOR_V),
+    (_with_heading_column(_minus_omega_sin, None), _OMEGA_FOR_V),
+    (_with_heading_column(None, _omega_cos), _OMEGA_FOR_V),
+    (_with_heading_column(lambda v, w, th, dt: w * np.sin(th) * dt, _omega_cos),
      _OMEGA_FOR_V + " (The sign of d x' / d theta is flipped as well.)"),
     (_with_heading_column(lambda v, w, th, dt: -v * np.sin(th), lambda v, w, th, dt: v * np.cos(th)),
      "dt is missing from the heading column: in one step x' moves by v cos(theta) dt, so d x' / d theta "
      "= -v sin(theta) dt (and d y' / d theta = v cos(theta) dt)."),
-    (_with_heading_column(lambda v, w, th, dt: -v * np.cos(th) * dt, lambda v, w, th, dt: v * np.sin(th) * dt),
+    (_with_heading_column(lambda v, w, th, dt: -v * np.cos(th) * dt,
+                          lambda v, w, th, dt: v * np.sin(th) * dt),
      "sin and cos are swapped in the heading column: d cos(theta) / d theta = -sin(theta) and "
      "d sin(theta) / d theta = cos(theta), so the column is [-v sin(theta) dt, v cos(theta) dt, 1]."),
     (_with_heading_column(lambda v, w, th, dt: -v * np.cos(th) * dt, None),
      "d x' / d theta holds cos where sin belongs: d cos(theta) / d theta = -sin(theta), so the entry is "
      "-v sin(theta) dt."),
-    (lambda x, u, dt: unicycle_jacobian_x(x, u, dt).T,
-     "the matrix looks transposed: row i is output i (x', y', theta'), column j is input j (x, y, theta), "
-     "so the two heading entries belong in the LAST COLUMN."),
 ]
 
 
 def _jacobian_feedback(fn, model, cases, *, name, shape, angular_outputs, output_names, input_names,
-                       hints, mistakes, shape_hints=None, where=None) -> Feedback:
+                       hints, mistakes, shape_hints=None, context=None) -> Feedback:
     """Check a learner's Jacobian at each ``(x, args)`` of ``cases``, naming known wrong matrices.
 
     The learner's matrix is compared with central finite differences of ``model`` (through
@@ -116,25 +135,29 @@ def _jacobian_feedback(fn, model, cases, *, name, shape, angular_outputs, output
     (a mistake that spreads over several entries, such as omega in place of v, is then named as
     itself, not as one wrong entry). Otherwise the entry hints of ``hints`` apply. Never raises.
     """
-    where = where or (lambda x, args: f"at x = {format_value(x)}")
-    for k, (x, args) in enumerate(cases):
+    context = context or (lambda args: "")
+    first_args = cases[0][1]
+    for x, args in cases:
         x = np.array(x, dtype=float)
-        prefix = "" if k == 0 or args is cases[0][1] else where(x, args) + ": "
+        ctx = context(args)
+        at = f"at x = {format_value(x)}" + (f", {ctx}," if ctx else "")
+        prefix = "" if args is first_args or not ctx else f"{ctx}: "
         try:
             J = call_attempt(fn, x.copy(), *[a.copy() if isinstance(a, np.ndarray) else a for a in args])
         except NotAttempted:
             return not_attempted(name)
         except Exception as exc:
-            return incorrect(name, f"{where(x, args)} it raised {type(exc).__name__}: {exc}")
+            return incorrect(name, f"{at} it raised {type(exc).__name__}: {exc}")
         try:
             J = np.array(J, dtype=float)
         except (TypeError, ValueError):
-            return incorrect(name, f"{where(x, args)} it returned {J!r}, which is not a matrix of numbers; "
+            return incorrect(name, f"{at} it returned {J!r}, which is not a matrix of numbers; "
                                    f"return an array of shape {shape}.")
         if J.shape != shape:
             extra = (shape_hints or {}).get(J.shape, "")
-            return incorrect(name, f"{where(x, args)} the Jacobian has shape {J.shape}; expected shape {shape} "
-                                   "(one row per output, one column per state entry)." + (f"\n{extra}" if extra else ""))
+            msg = (f"{at} the Jacobian has shape {J.shape}; expected shape {shape} (one row per output, "
+                   "one column per state entry).")
+            return incorrect(name, msg + (f"\n{extra}" if extra else ""))
         common = {"name": name, "args": tuple(args), "angular_outputs": angular_outputs,
                   "output_names": output_names, "input_names": input_names}
         fb = check_jacobian_attempt(lambda *_, J=J: J, model, [x], **common)
@@ -170,7 +193,8 @@ def check_motion_jacobian(fn: Callable) -> Feedback:
         Names the wrong entry (and whether its sign is flipped), with a hint on
         how to differentiate it; checked at 4 poses for 2 different inputs. Whole
         wrong matrices are named as what they are: omega in place of v, a missing
-        ``dt``, sin and cos swapped, the transpose.
+        ``dt``, sin and cos swapped (a transposed matrix is named by
+        :func:`lfteach.exercises.check_jacobian_attempt`).
     """
     name = "motion_jacobian"
     cases = [(x, args) for args in _JACOBIAN_ARGS for x in _JACOBIAN_POINTS]
@@ -180,7 +204,7 @@ def check_motion_jacobian(fn: Callable) -> Feedback:
         mistakes=_MOTION_JACOBIAN_MISTAKES,
         shape_hints={(3, 2): "A 3x2 matrix is G = df/du, the Jacobian with respect to u = [v, omega]; F "
                              "differentiates with respect to the pose."},
-        where=lambda x, args: f"with u = {format_value(args[0])}, dt = {args[1]}",
+        context=lambda args: f"with u = {format_value(args[0])}, dt = {args[1]}",
     )
     if not fb.ok:
         return fb
@@ -343,3 +367,231 @@ def check_det_without_noise(value, P0=DET_EXERCISE_P0) -> Feedback:
     return check_value(value, det0, name="det P with Q = 0", rtol=1e-6, atol=0.0, hint=hint,
                        what=f"{det0:.4g} = det P0: with det F = 1 and no Q, the volume of the "
                             "uncertainty ellipsoid never changes, however the ellipse is sheared.")
+
+
+# ------------------------------------------------------------------ F of a car that carries its speed
+_CAR_POINTS = [[1.0, 2.0, 0.6, 1.5], [-3.0, 0.5, 2.4, 0.8], [0.0, 0.0, -1.2, -0.6], [2.0, -1.0, 3.1, 2.0]]
+_CAR_ARGS = [(np.array([0.5, 0.3]), 0.1, 0.5), (np.array([-1.0, -0.4]), 0.25, 1.2)]
+
+
+def _car_step(x, u, dt, wheelbase):
+    """The car of notebook 01 (Exercise 5) with its speed in the state: ``x = [x, y, theta, v]``,
+    ``u = [a, delta]``: ``[x + v cos(theta) dt, y + v sin(theta) dt, wrap(theta + v tan(delta) dt / L),
+    v + a dt]``."""
+    px, py, th, v = np.asarray(x, dtype=float)
+    a, delta = np.asarray(u, dtype=float)
+    return np.array([px + v * np.cos(th) * dt, py + v * np.sin(th) * dt,
+                     wrap_angle(th + v * np.tan(delta) * dt / wheelbase), v + a * dt])
+
+
+def _car_jacobian(x, u, dt, wheelbase, *, turn=np.tan):
+    """``F = d(_car_step) / dx``: Eq. (2)'s F plus the column of v; ``turn`` switches tan for a mistake."""
+    _, _, th, v = np.asarray(x, dtype=float)
+    delta = float(u[1])
+    return np.array([[1.0, 0.0, -v * np.sin(th) * dt, np.cos(th) * dt],
+                     [0.0, 1.0, v * np.cos(th) * dt, np.sin(th) * dt],
+                     [0.0, 0.0, 1.0, turn(delta) * dt / wheelbase],
+                     [0.0, 0.0, 0.0, 1.0]])
+
+
+def _car_with(**entries) -> Callable:
+    """The car's F with some entries replaced: ``e02=fn(x, u, dt, L)`` sets F[0, 2], and so on."""
+    def F(x, u, dt, wheelbase):
+        out = _car_jacobian(x, u, dt, wheelbase)
+        for key, value in entries.items():
+            out[int(key[1]), int(key[2])] = value(x, u, dt, wheelbase)
+        return out
+    return F
+
+
+def _zero(*_):
+    return 0.0
+
+
+_CAR_MISTAKES = [
+    (_car_with(e03=_zero, e13=_zero, e23=_zero),
+     "the column of v is empty: v is part of the state now, so every line of the model that contains v "
+     "depends on it. d x' / d v = cos(theta) dt, d y' / d v = sin(theta) dt, d theta' / d v = "
+     "tan(delta) dt / L."),
+    (_car_with(e23=_zero),
+     "d theta' / d v is missing: the car turns at omega = v tan(delta) / L, so theta' = theta + "
+     "v tan(delta) dt / L contains v, and its derivative is tan(delta) dt / L."),
+    (_car_with(e23=lambda x, u, dt, L: x[3] * dt / (L * np.cos(u[1]) ** 2)),
+     "the theta' entry of the last column is d theta' / d delta, the derivative with respect to the "
+     "steering INPUT (it belongs in G = df/du). F differentiates with respect to the state: d theta' / d v "
+     "= tan(delta) dt / L."),
+    (lambda x, u, dt, L: _car_jacobian(x, u, dt, L, turn=np.sin),
+     "sin(delta) where tan(delta) belongs: v is the speed of the rear axle, which turns about a centre "
+     "L / tan(delta) away, so omega = v tan(delta) / L (notebook 01, Exercise 5)."),
+    (lambda x, u, dt, L: _car_jacobian(x, u, dt, L, turn=lambda d: d),
+     "delta where tan(delta) belongs: they agree only for small steering angles; omega = v tan(delta) / L."),
+    (_car_with(e02=lambda x, u, dt, L: x[3] * np.sin(x[2]) * dt),
+     "d x' / d theta has the wrong sign: d cos(theta) / d theta = -sin(theta), so the entry is "
+     "-v sin(theta) dt, as in Exercise 1."),
+    (_car_with(e03=lambda x, u, dt, L: np.sin(x[2]) * dt, e13=lambda x, u, dt, L: np.cos(x[2]) * dt),
+     "sin and cos are swapped in the column of v: x' moves by cos(theta) dt per unit of v, y' by "
+     "sin(theta) dt."),
+    (_car_with(e02=lambda x, u, dt, L: -u[0] * np.sin(x[2]) * dt,
+               e12=lambda x, u, dt, L: u[0] * np.cos(x[2]) * dt),
+     "the heading column uses u[0], the acceleration a, where the speed belongs: the speed is the state's "
+     "fourth entry now, x[3], so d x' / d theta = -x[3] sin(theta) dt."),
+    (_car_with(e33=lambda x, u, dt, L: 1.0 + u[0] * dt),
+     "d v' / d v is 1: v' = v + a dt, and a is an input, not a multiple of v."),
+]
+_CAR_HINTS = {
+    **_JACOBIAN_HINTS,
+    (0, 3): "x' = x + v cos(theta) dt: d x' / d v = cos(theta) dt.",
+    (1, 3): "y' = y + v sin(theta) dt: d y' / d v = sin(theta) dt.",
+    (2, 3): "theta' = theta + v tan(delta) dt / L: d theta' / d v = tan(delta) dt / L.",
+    (3, 3): "v' = v + a dt: d v' / d v = 1.",
+    (3, 0): "v' = v + a dt does not depend on the pose: the last row is [0, 0, 0, 1].",
+    (3, 1): "v' = v + a dt does not depend on the pose: the last row is [0, 0, 0, 1].",
+    (3, 2): "v' = v + a dt does not depend on the pose: the last row is [0, 0, 0, 1].",
+    (2, 2): "theta' = theta + v tan(delta) dt / L: d theta' / d theta = 1.",
+}
+
+
+def check_car_jacobian(fn: Callable) -> Feedback:
+    """Check ``fn(x, u, dt, wheelbase) -> F``, the 4x4 Jacobian of a car whose state carries its speed.
+
+    The state is ``x = [x, y, theta, v]`` (m, m, rad, m/s) at the middle of the rear axle,
+    the input ``u = [a, delta]`` an acceleration (m/s^2) and the steering angle (rad),
+    ``wheelbase`` the distance ``L`` (m) from the rear to the front axle. The model is
+    Eq. (2) with the car's turn rate ``v tan(delta) / L``, and ``v' = v + a dt``.
+
+    Parameters
+    ----------
+    fn : callable
+        The learner's Jacobian; returns an array of shape (4, 4).
+
+    Returns
+    -------
+    Feedback
+        Checked against central finite differences at 4 states for 2 inputs. Names the
+        mistake for an empty column of v (v treated as an input), a missing d theta' / d v,
+        d theta' / d delta in its place, sin(delta) or delta for tan(delta), the flipped
+        sign of -v sin(theta) dt, sin and cos swapped in the column of v, the acceleration
+        for the speed, a v' row that depends on a, and the 3x3 F of Exercise 1 (a transposed
+        matrix is named by :func:`lfteach.exercises.check_jacobian_attempt`).
+
+    Examples
+    --------
+    >>> check_car_jacobian(_car_jacobian).status
+    'correct'
+    >>> print(check_car_jacobian(_car_with(e23=_zero)).message)  # doctest: +ELLIPSIS
+    at x = [1. , 2. , 0.6, 1.5]: d theta' / d v is wrong ...
+    d theta' / d v is missing: the car turns at omega = v tan(delta) / L, ...
+    """
+    name = "car_jacobian"
+    cases = [(x, args) for args in _CAR_ARGS for x in _CAR_POINTS]
+    fb = _jacobian_feedback(
+        fn, _car_step, cases, name=name, shape=(4, 4), angular_outputs=(2,),
+        output_names=("x'", "y'", "theta'", "v'"), input_names=("x", "y", "theta", "v"), hints=_CAR_HINTS,
+        mistakes=_CAR_MISTAKES,
+        shape_hints={(3, 3): "That is the size of Exercise 1's F. The state has four entries now, "
+                             "[x, y, theta, v], and so does the model's output: F is 4x4."},
+        context=lambda args: f"with u = {format_value(args[0])}, dt = {args[1]}, L = {args[2]}",
+    )
+    if not fb.ok:
+        return fb
+    return correct(name, f"agrees with central finite differences of the car's model at {len(_CAR_POINTS)} "
+                         f"states for {len(_CAR_ARGS)} inputs (steering left and right, driving and "
+                         "reversing).")
+
+
+# ------------------------------------------------------------------ encoder noise that grows with speed
+_SPEED_NOISE_CASES = [
+    # pose, wheels [omega_l, omega_r] (rad/s), dt (s), kappa, r, b (m)
+    (np.array([1.0, 2.0, 0.6]), np.array([8.0, 12.0]), 0.1, 0.02, 0.05, 0.30),
+    (np.array([-2.0, 0.5, -2.0]), np.array([14.0, 6.0]), 0.5, 0.05, 0.08, 0.40),
+    (np.array([0.0, 0.0, 3.0]), np.array([-10.0, 10.0]), 0.2, 0.03, 0.05, 0.30),    # a spin on the spot
+    (np.array([0.5, -1.0, 1.2]), np.array([0.0, 20.0]), 0.1, 0.02, 0.05, 0.30),     # the left wheel stands
+]
+
+
+def _speed_noise_Q(pose, wheels, dt, kappa, wheel_radius, wheel_base, *, M=None, V=None):
+    """``V M V^T``, ``M = diag((kappa omega_l)^2, (kappa omega_r)^2)``; ``M``, ``V`` switch in a mistake."""
+    V = _V(pose, dt, wheel_radius, wheel_base) if V is None else V
+    M = np.diag((kappa * np.asarray(wheels, dtype=float)) ** 2) if M is None else M
+    return V @ M @ V.T
+
+
+def _Q_with(M=None, V=None) -> Callable:
+    def Q(pose, wheels, dt, kappa, r, b):
+        return _speed_noise_Q(pose, wheels, dt, kappa, r, b,
+                              M=None if M is None else M(wheels, kappa),
+                              V=None if V is None else V(pose, dt, r, b))
+    return Q
+
+
+def _G(pose, dt) -> np.ndarray:
+    return unicycle_jacobian_u(pose, [0.0, 0.0], dt)
+
+
+_SPEED_NOISE_MISTAKES = [
+    (_Q_with(M=lambda w, k: np.diag(k * np.abs(w))),
+     "M holds VARIANCES: a wheel's standard deviation is kappa |omega|, so its variance is "
+     "(kappa omega)^2."),
+    (_Q_with(M=lambda w, k: np.diag(k**2 * np.asarray(w, dtype=float))),
+     "only kappa was squared: the variance is (kappa omega)^2 = kappa^2 omega^2. (kappa^2 omega is not "
+     "even positive for a wheel turning backwards: a covariance with a negative variance.)"),
+    (_Q_with(M=lambda w, k: np.diag((k * np.asarray(w, dtype=float)[::-1]) ** 2)),
+     "the two variances are swapped: the first column of W (and of V) belongs to the LEFT wheel, so "
+     "M[0, 0] = (kappa omega_l)^2."),
+    (_Q_with(M=lambda w, k: (k * np.mean(w)) ** 2 * np.eye(2)),
+     "both wheels got the noise of their mean speed; each wheel's reading has its own noise, "
+     "kappa |omega_l| and kappa |omega_r|."),
+    (_Q_with(M=lambda w, k: (k * np.mean(np.abs(w))) ** 2 * np.eye(2)),
+     "both wheels got the noise of their mean speed; each wheel's reading has its own noise, "
+     "kappa |omega_l| and kappa |omega_r|."),
+    (lambda p, w, dt, k, r, b: _G(p, dt) @ np.diag((k * np.asarray(w, dtype=float)) ** 2) @ _G(p, dt).T,
+     "the wheel-speed variances were put through G = df/du, whose inputs are v and omega. Chain the "
+     "Jacobians first, V = G W, then Q = V M V^T."),
+    (_Q_with(V=lambda p, dt, r, b: _G(p, dt) @ wheel_jacobian(r, b).T),
+     "W is transposed: W = d[v, omega] / d[omega_l, omega_r] has the row of v, [r/2, r/2], on top and "
+     "the row of omega, [-r/b, r/b], below."),
+    (_Q_with(V=lambda p, dt, r, b: _V(p, 1.0, r, b)),
+     "dt is missing: one step moves the pose by the wheel-speed error times dt, so V = G W has dt in "
+     "every entry."),
+]
+_diagnose_speed_noise = diagnose_by_variants(_SPEED_NOISE_MISTAKES, rtol=1e-6, atol=1e-15)
+
+
+def _diagnose_speed_noise_or_explain(got, expected, args) -> str:
+    return _diagnose_speed_noise(got, expected, args) or (
+        "Q = V M V^T with V = G W as in Exercise 2 and M = diag((kappa omega_l)^2, (kappa omega_r)^2): "
+        "only M changes."
+    )
+
+
+def check_speed_noise_Q(fn: Callable) -> Feedback:
+    """Check ``fn(pose, wheels, dt, kappa, wheel_radius, wheel_base) -> Q``, encoder noise growing with speed.
+
+    Each encoder's noise has standard deviation ``kappa |omega|`` (rad/s) for a wheel turning
+    at ``omega``, so ``M = diag((kappa omega_l)^2, (kappa omega_r)^2)`` and the process noise of
+    one step is ``Q = V M V^T`` with ``V = G W`` at the pose (erratum 2, design a).
+
+    Parameters
+    ----------
+    fn : callable
+        The learner's function: ``pose`` (3,), ``wheels = [omega_l, omega_r]`` (rad/s), ``dt``
+        in s, ``kappa`` (no unit), ``r`` and ``b`` in m; returns ``Q``, shape (3, 3).
+
+    Returns
+    -------
+    Feedback
+        Names the mistake for standard deviations in M, only kappa squared, the two wheels'
+        variances swapped, one noise for both wheels, G in place of V, W transposed and
+        a missing dt.
+
+    Examples
+    --------
+    >>> check_speed_noise_Q(_speed_noise_Q).status
+    'correct'
+    """
+    return check_function(
+        _on_copies(fn), _speed_noise_Q, _SPEED_NOISE_CASES, name="speed_noise_Q", rtol=1e-9,
+        atol=1e-15, diagnose=_diagnose_speed_noise_or_explain,
+        what=f"matches V M V^T with M = diag((kappa omega_l)^2, (kappa omega_r)^2) on all "
+             f"{len(_SPEED_NOISE_CASES)} cases, among them a spin on the spot and a wheel standing still.",
+    )
