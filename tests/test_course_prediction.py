@@ -174,6 +174,8 @@ def test_motion_jacobian_check_names_omega_in_place_of_v():
         assert fb.status == "incorrect" and "omega is where v belongs" in fb.message, fb.message
         assert "the entry is -v sin(theta) dt" not in fb.message          # the old misdiagnosis
         assert "the entry is +v cos(theta) dt" not in fb.message
+    fb = ex.check_motion_jacobian(with_entries({(0, 2): lambda x, u, dt: u[1] * np.sin(x[2]) * dt} | OMEGA_Y))
+    assert "omega is where v belongs" in fb.message and "flipped as well" in fb.message
     # named at every pose and for both inputs of the check, not only where it first fails
     for args in ex._JACOBIAN_ARGS:
         for x in ex._JACOBIAN_POINTS:
