@@ -277,5 +277,5 @@ def test_radius_drift_check_without_a_known_mistake_shows_the_case():
     assert fb.status == "incorrect" and "not a number" in fb.message
     fb = ex.check_radius_drift(lambda *a: 1 / 0)
     assert fb.status == "incorrect" and "ZeroDivisionError" in fb.message
-    fb = ex.check_radius_drift(lambda *a: -1.0)     # the wrong sign and no power law: no crash
-    assert fb.status == "incorrect"
+    for odd in (-1.0, math.inf, -math.inf, math.nan, 1e308, 0.0, 1j, [1.0, 2.0]):   # never raises
+        assert ex.check_radius_drift(lambda *a, odd=odd: odd).status == "incorrect", odd

@@ -427,3 +427,14 @@ def test_bicycle_step_check_without_a_known_mistake_shows_the_case():
     assert fb.status == "incorrect" and "ZeroDivisionError" in fb.message
     fb = ex.check_bicycle_step(lambda p, u, dt, L: p[:2])
     assert fb.status == "incorrect" and "shape" in fb.message
+
+
+@pytest.mark.parametrize("check", [ex.check_turn_centre, ex.check_bicycle_step])
+def test_transfer_checks_never_raise(check):
+    odd = [np.inf, np.nan, 1e308, 1j, "x", {}, [], [[1, 2], [3]], object(), np.zeros(0),
+           np.full(3, np.inf), True]
+    for value in odd:
+        assert check(lambda *a, value=value: value).status == "incorrect", value
+    for fn in (5, "f", np.eye(3)):
+        assert check(fn).status == "incorrect", fn
+    assert check(None).status == check(...).status == "not attempted"

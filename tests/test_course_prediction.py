@@ -463,3 +463,14 @@ def test_speed_noise_Q_check_without_a_known_mistake_shows_the_case():
     assert fb.status == "incorrect" and "shape" in fb.message
     fb = ex.check_speed_noise_Q(lambda *a: "Q")
     assert fb.status == "incorrect" and "not a number" in fb.message
+
+
+@pytest.mark.parametrize("check", [ex.check_motion_jacobian, ex.check_car_jacobian, ex.check_speed_noise_Q])
+def test_checks_never_raise(check):
+    odd = [np.inf, np.nan, 1e308, 1j, "x", {}, [], [[1, 2], [3]], object(), np.zeros(0),
+           np.full((4, 4), np.inf), np.full((3, 3), 1e308), np.full((3, 3), np.nan), True]
+    for value in odd:
+        assert check(lambda *a, value=value: value).status == "incorrect", value
+    for fn in (5, "f", np.eye(3)):
+        assert check(fn).status == "incorrect", fn
+    assert check(None).status == check(...).status == "not attempted"

@@ -310,6 +310,8 @@ def _diagnose_radius(got, expected, args) -> str | None:
         power = math.log(g / (eps * v**2 / (2.0 * b))) / math.log(t) if g * eps > 0 else None
     except (TypeError, ValueError, OverflowError, ZeroDivisionError):
         power = None
+    if power is not None and not math.isfinite(power):
+        power = None
     if power is not None and abs(power - round(power * 2) / 2) < 0.02 and round(power * 2) != 4:
         return (f"it grows like t^{power:.1f}; a constant error grows the heading like t and the "
                 "sideways offset like t^2. (Random noise gave sqrt(t) and t^1.5: this error does "
