@@ -308,3 +308,164 @@ def test_diagnose_by_variants_names_the_first_matching_mistake():
                                     (lambda x: 2 * x, "second")])
     assert diag(4.0, 2.0, (2.0,)) == "doubled"
     assert diag("text", 2.0, (2.0,)) is None
+
+
+# ------------------------------------------------------------------ exercise 4: the persistent interval
+
+
+def _named_on_cases(reference, cases, mistakes, hint, rtol):
+    """For each known mistake: on how many cases it differs from the reference, and is named."""
+    out = []
+    for wrong, message in mistakes:
+        differ = named = 0
+        for args in cases:
+            got, expected = wrong(*args), reference(*args)
+            if np.allclose(got, expected, rtol=rtol, atol=0.0):
+                continue
+            differ += 1
+            named += hint(got, expected, args) == message
+        out.append((message, differ, named))
+    return out
+
+
+def _interval_by_hand(p_start, mean_duration, dt, timeout, *, n_steps=None, share_up=True, exponent=-1,
+                      cont=None, p_end=None, unit=None):
+    p_e = dt / mean_duration if p_end is None else p_end
+    n = outages.steps_to_timeout(timeout, dt) if n_steps is None else n_steps(timeout, dt)
+    q = ((1 - p_e) if cont is None else cont(p_e)) ** (n + exponent)
+    up = {True: p_e / (p_start + p_e), False: 1.0, "out": p_start / (p_start + p_e)}[share_up]
+    return (dt if unit is None else unit) / (up * p_start * q)
+
+
+def test_persistent_interval_reference_by_hand_and_against_a_long_bursty_run():
+    # the default: p_end 0.1, P(up) = 0.1 / 0.105, one outage in 0.9**19 turns persistent
+    by_hand = 0.1 * 0.105 / (0.005 * 0.1 * 0.9**19)
+    assert ex.persistent_interval(0.005, 1.0, 0.1, 2.0) == pytest.approx(by_hand)
+    assert ex.persistent_interval(0.005, 1.0, 0.1, 2.0) == pytest.approx(155.457, abs=1e-3)
+    assert ex.persistent_interval(0.0, 1.0, 0.1, 2.0) == math.inf          # no outage ever starts
+    for p_s, T, dt, timeout in [(0.005, 1.0, 0.1, 2.0), (0.02, 0.5, 0.1, 0.7)]:
+        n_steps = 1_000_000
+        mask = outages.outage_mask_bursty(n_steps, dt, p_s, T, np.random.default_rng(7))
+        lengths = np.array(_runs_by_hand(mask))
+        persistent = int(np.sum(lengths >= outages.steps_to_timeout(timeout, dt)))
+        assert persistent > 400
+        measured = n_steps * dt / persistent
+        assert measured == pytest.approx(ex.persistent_interval(p_s, T, dt, timeout), rel=0.12)
+
+
+def test_persistent_interval_check_passes_a_solution_and_waits_for_an_attempt():
+    assert ex.check_persistent_interval(_interval_by_hand).ok
+    fb = ex.check_persistent_interval(ex.persistent_interval)
+    assert fb.ok and "8 cases" in fb.message
+    assert ex.check_persistent_interval(_not_yet).status == "not attempted"
+    assert ex.check_persistent_interval(lambda *a: None).status == "not attempted"
+    assert ex.check_persistent_interval(None).status == "not attempted"
+
+
+def test_persistent_interval_check_names_each_mistake():
+    mistakes = {
+        "while the GPS is up": lambda ps, T, dt, to: _interval_by_hand(ps, T, dt, to, share_up=False),
+        "multiplied by P(out)": lambda ps, T, dt, to: _interval_by_hand(ps, T, dt, to, share_up="out"),
+        "(1 - p_end)**n.": lambda ps, T, dt, to: _interval_by_hand(ps, T, dt, to, exponent=0),
+        "p_end as the chance that an outage continues":
+            lambda ps, T, dt, to: _interval_by_hand(ps, T, dt, to, cont=lambda pe: pe),
+        "not 1 / mean_duration": lambda ps, T, dt, to: _interval_by_hand(ps, T, dt, to, p_end=1 / T),
+        "int() makes it 6":
+            lambda ps, T, dt, to: _interval_by_hand(ps, T, dt, to, n_steps=lambda t, d: int(t / d)),
+        "math.ceil makes it 8":
+            lambda ps, T, dt, to: _interval_by_hand(ps, T, dt, to, n_steps=lambda t, d: math.ceil(t / d)),
+        "number of STEPS": lambda ps, T, dt, to: _interval_by_hand(ps, T, dt, to, unit=1.0),
+        "That is the rate": lambda ps, T, dt, to: 1 / _interval_by_hand(ps, T, dt, to),
+        "independent outages (Eq. 30": lambda ps, T, dt, to: (
+            (ps ** -outages.steps_to_timeout(to, dt) - 1) / (1 - ps) * dt),
+    }
+    for words, fn in mistakes.items():
+        fb = ex.check_persistent_interval(fn)
+        assert fb.status == "incorrect" and words in fb.message, (words, fb)
+
+
+def test_persistent_interval_check_knows_each_mistake_on_more_than_one_case():
+    table = _named_on_cases(ex.persistent_interval, ex.INTERVAL_CASES, ex._INTERVAL_MISTAKES,
+                            ex._interval_hint, rtol=1e-6)
+    for message, differ, named in table:
+        assert differ >= 2 and named >= 2, (message, differ, named)
+
+
+def test_persistent_interval_check_on_a_hard_coded_or_unknown_answer():
+    fb = ex.check_persistent_interval(lambda ps, T, dt, to: 155.457)           # the default, hard-coded
+    assert fb.status == "incorrect" and "(0.01, 3, 0.1, 1.5)" in fb.message
+    assert "p_end = 0.0333333, n = 15 steps" in fb.message and "P(up) = 0.769231" in fb.message
+    fb = ex.check_persistent_interval(lambda ps, T, dt, to: 2 * ex.persistent_interval(ps, T, dt, to))
+    assert fb.status == "incorrect" and "Compare your intermediate numbers" in fb.message
+    fb = ex.check_persistent_interval(lambda ps, T, dt, to: 1 / 0)
+    assert fb.status == "incorrect" and "ZeroDivisionError" in fb.message
+    fb = ex.check_persistent_interval(lambda ps, T, dt, to: "often")
+    assert fb.status == "incorrect" and "not a number" in fb.message
+
+
+# ------------------------------------------------------------------ exercise 5: the clamp's bias
+
+
+def _bias_by_hand(d, s, *, tail=None, scale=None, a=None, subtract=True, pdf=None):
+    from scipy.stats import norm
+
+    a = d / s if a is None else a
+    scale = s if scale is None else scale
+    density = norm.pdf(a) if pdf is None else pdf(a)
+    clamped = norm.cdf(-a) if tail is None else tail(a)
+    mean_fix = d + scale * density - d * clamped
+    return float(mean_fix - d if subtract else mean_fix)
+
+
+def test_clamp_bias_reference_against_scipy_and_a_simulation():
+    from lfteach import sensors
+
+    assert ex.clamp_bias(0.0, 0.5) == pytest.approx(0.5 / math.sqrt(2 * math.pi))     # the text's edge value
+    rng = np.random.default_rng(11)
+    for d, s in [(0.2, 0.5), (0.5, 1.0), (0.8, 0.5)]:
+        assert ex.clamp_bias(d, s) == pytest.approx(_bias_by_hand(d, s), rel=1e-12)
+        truth = np.column_stack([np.full(200_000, d), np.full(200_000, 25.0)])
+        fixes = sensors.read_gps(truth, rng, noise_std=s, map_size=50.0)
+        assert fixes[:, 0].mean() - d == pytest.approx(ex.clamp_bias(d, s), abs=4 * s / math.sqrt(200_000))
+
+
+def test_clamp_bias_check_passes_a_solution_and_waits_for_an_attempt():
+    assert ex.check_clamp_bias(_bias_by_hand).ok
+    assert ex.check_clamp_bias(ex.clamp_bias).ok
+    assert ex.check_clamp_bias(_not_yet).status == "not attempted"
+    assert ex.check_clamp_bias(lambda d, s: None).status == "not attempted"
+
+
+def test_clamp_bias_check_names_each_mistake():
+    from scipy.stats import norm
+
+    mistakes = {
+        "You left out the clamped fixes": lambda d, s: s * norm.pdf(d / s),
+        "not Phi(d / sigma)": lambda d, s: _bias_by_hand(d, s, tail=norm.cdf),
+        "That is the mean fix": lambda d, s: _bias_by_hand(d, s, subtract=False),
+        "the variance sigma**2 where": lambda d, s: _bias_by_hand(d, s, scale=s**2, a=d / s**2),
+        "not the variance": lambda d, s: _bias_by_hand(d, s, scale=s**2),
+        "the bias at the edge itself": lambda d, s: s / math.sqrt(2 * math.pi),
+        "the 1 / sqrt(2 pi) is missing": lambda d, s: _bias_by_hand(d, s, pdf=lambda a: math.exp(-a * a / 2)),
+        "The sign is flipped": lambda d, s: -_bias_by_hand(d, s),
+        "E[X - d | X > 0]": lambda d, s: s * norm.pdf(d / s) / norm.cdf(d / s),
+    }
+    for words, fn in mistakes.items():
+        fb = ex.check_clamp_bias(fn)
+        assert fb.status == "incorrect" and words in fb.message, (words, fb)
+
+
+def test_clamp_bias_check_knows_each_mistake_on_more_than_one_case():
+    table = _named_on_cases(ex.clamp_bias, ex.CLAMP_CASES, ex._CLAMP_MISTAKES, ex._clamp_hint, rtol=1e-6)
+    for message, differ, named in table:
+        assert differ >= 2 and named >= 2, (message, differ, named)
+
+
+def test_clamp_bias_check_on_a_hard_coded_or_unknown_answer():
+    fb = ex.check_clamp_bias(lambda d, s: 0.1152194184737265)          # the first case, hard-coded
+    assert fb.status == "incorrect" and "(0.5, 1)" in fb.message
+    fb = ex.check_clamp_bias(lambda d, s: d * s)
+    assert fb.status == "incorrect" and "(0.2, 0.5)" in fb.message
+    assert "a = d / sigma = 0.4" in fb.message and "Phi(-a) = 0.344578" in fb.message
+    fb = ex.check_clamp_bias(lambda d, s: math.log(-1.0))
+    assert fb.status == "incorrect" and "ValueError" in fb.message
