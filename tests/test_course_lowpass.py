@@ -7,12 +7,21 @@ import math
 
 import numpy as np
 import pytest
-from scipy.signal import lfilter
+from scipy.signal import freqz, lfilter
 
 from lfteach.angles import angle_diff, wrap_angle
-from lfteach.exercises.lowpass import check_alpha_for_cutoff, check_angle_step, check_lowpass_step
+from lfteach.exercises import lowpass as lowpass_checks
+from lfteach.exercises.lowpass import (
+    check_alpha_for_cutoff,
+    check_angle_step,
+    check_compass_filter,
+    check_lowpass_step,
+    check_sine_delay,
+    compass_filter,
+    sine_delay,
+)
 from lfteach.lessons.lowpass import curve_demo, heading_demo, noise_gain, ramp_lag_steps, smoothing_vs_lag
-from lfteach.lowpass import lowpass_step
+from lfteach.lowpass import lowpass_angle_filter, lowpass_step
 
 
 def _ema(xs, alpha):
@@ -230,3 +239,212 @@ def test_check_alpha_for_cutoff():
     assert check_alpha_for_cutoff("a lot").status == "incorrect"
     # other numbers of the exercise
     assert check_alpha_for_cutoff(0.1 / (1 / (2 * math.pi * 2.0) + 0.1), cutoff_hz=2.0).ok
+
+
+def _wrong_after(n, right, wrong):
+    """A learner's function that is right on the check's first ``n`` cases and wrong from then on."""
+    calls = []
+
+    def fn(*args):
+        calls.append(args)
+        return right(*args) if len(calls) <= n else wrong(*args)
+
+    return fn
+
+
+def _args_text(args):
+    from lfteach.exercises import format_value
+
+    return ", ".join(format_value(a) for a in args)
+
+
+# ------------------------------------------------------------------ Exercise 4: the delay of a sine
+
+
+def _measured_delay(alpha, f, dt, periods=60):
+    """The delay of a sine through Eq. (22), measured on a run: fit a sin + b cos to the settled output."""
+    t = np.arange(round(periods / (f * dt))) * dt
+    y = lfilter([alpha], [1.0, alpha - 1.0], np.sin(2 * np.pi * f * t))
+    keep = t > t[-1] / 2                                    # the start-up transient has died out
+    w = 2 * np.pi * f
+    A = np.column_stack([np.sin(w * t[keep]), np.cos(w * t[keep])])
+    a, b = np.linalg.lstsq(A, y[keep], rcond=None)[0]       # y = g sin(w (t - tau)), a = g cos, b = -g sin
+    return math.atan2(-b, a) / w
+
+
+@pytest.mark.parametrize("alpha, f, dt", lowpass_checks._DELAY_CASES + [(0.3, 0.01, 0.1), (1.0, 1.0, 0.1)])
+def test_sine_delay_is_the_phase_of_the_filter_and_the_delay_of_a_run(alpha, f, dt):
+    _, H = freqz([alpha], [1.0, alpha - 1.0], worN=[f], fs=1 / dt)
+    assert sine_delay(alpha, f, dt) == pytest.approx(-np.angle(H[0]) / (2 * np.pi * f), rel=1e-12, abs=1e-15)
+    assert sine_delay(alpha, f, dt) == pytest.approx(_measured_delay(alpha, f, dt), rel=1e-6, abs=1e-12)
+    # never more than the ramp lag, which it tends to for slow sines
+    assert 0.0 <= sine_delay(alpha, f, dt) <= (1 - alpha) / alpha * dt + 1e-15
+    assert sine_delay(alpha, 1e-6, dt) == pytest.approx((1 - alpha) / alpha * dt, rel=1e-6)
+
+
+def _delay_freqz(alpha, f, dt):
+    _, H = freqz([alpha], [1.0, alpha - 1.0], worN=[f], fs=1 / dt)
+    return -np.angle(H[0]) / (2 * np.pi * f)
+
+
+def _delay_by_hand(alpha, f, dt):
+    H = alpha / (1 - (1 - alpha) * np.exp(-2j * np.pi * f * dt))
+    return -np.angle(H) / (2 * np.pi * f)
+
+
+# What a learner may write wrong, and the words the check must use for it.
+_DELAY_WRONG = {
+    "degrees": (lambda a, f, dt: -np.angle(
+        freqz([a], [1.0, a - 1.0], worN=[f], fs=1 / dt)[1][0], deg=True) / (2 * np.pi * f),
+        "Degrees instead of radians"),
+    "divided by f": (lambda a, f, dt: -np.angle(
+        freqz([a], [1.0, a - 1.0], worN=[f], fs=1 / dt)[1][0]) / f, "You divided the phase by f"),
+    "phase lag": (lambda a, f, dt: -np.angle(freqz([a], [1.0, a - 1.0], worN=[f], fs=1 / dt)[1][0]),
+                  "phase lag in radians, not a time"),
+    "phase": (lambda a, f, dt: np.angle(freqz([a], [1.0, a - 1.0], worN=[f], fs=1 / dt)[1][0]),
+              "phase of H itself"),
+    "sign": (lambda a, f, dt: np.angle(freqz([a], [1.0, a - 1.0], worN=[f], fs=1 / dt)[1][0])
+             / (2 * np.pi * f), "wrong sign"),
+    "ramp lag": (lambda a, f, dt: (1 - a) / a * dt, "ramp lag"),
+    # RC from alpha = dt / (RC + dt), then the circuit's phase atan(2 pi f RC)
+    "RC circuit": (lambda a, f, dt: np.arctan(2 * np.pi * f * dt * (1 - a) / a) / (2 * np.pi * f),
+                   "analogue RC circuit"),
+    "freqz without fs": (lambda a, f, dt: -np.angle(freqz([a], [1.0, a - 1.0], worN=[f])[1][0])
+                         / (2 * np.pi * f), "without fs"),
+}
+
+
+def test_check_sine_delay_passes_the_solution_and_is_kind_to_the_placeholder():
+    for fn in (sine_delay, _delay_freqz, _delay_by_hand):
+        fb = check_sine_delay(fn)
+        assert fb.ok, fb
+        assert "ramp lag of 0.4 s" in fb.message
+    assert check_sine_delay(_todo).status == "not attempted"
+    assert check_sine_delay(lambda a, f, dt: None).status == "not attempted"
+    assert check_sine_delay(None).status == "not attempted"
+
+
+@pytest.mark.parametrize("mistake", list(_DELAY_WRONG))
+def test_check_sine_delay_names_each_mistake_on_every_case(mistake):
+    wrong, words = _DELAY_WRONG[mistake]
+    fb = check_sine_delay(wrong)
+    assert fb.status == "incorrect" and words in fb.message, fb
+    # not only on the first case: right on the first n cases, wrong from case n on
+    named = 0
+    for n, args in enumerate(lowpass_checks._DELAY_CASES):
+        fb = check_sine_delay(_wrong_after(n, _delay_freqz, wrong))
+        assert fb.status == "incorrect", (n, fb)
+        assert _args_text(args) in fb.message, (n, fb)
+        named += words in fb.message
+    assert named >= 3, (mistake, named)
+
+
+def test_check_sine_delay_without_a_known_mistake_and_odd_answers():
+    fb = check_sine_delay(lambda a, f, dt: 0.1)
+    assert fb.status == "incorrect"
+    assert "(0.2, 0.5, 0.1)" in fb.message and "0.255274" in fb.message and "0.1" in fb.message
+    assert "-phase / (2 pi f)" in fb.message                 # what to compute, when no mistake is known
+    fb = check_sine_delay(lambda a, f, dt: freqz([a], [1.0, a - 1.0], worN=[f], fs=1 / dt)[1][0])   # H itself
+    assert fb.status == "incorrect" and "complex" in fb.message and "np.angle" in fb.message
+    fb = check_sine_delay(lambda a, f, dt: np.array([_delay_freqz(a, f, dt)]))   # H not indexed: shape (1,)
+    assert fb.status == "incorrect" and "shape" in fb.message
+    fb = check_sine_delay(lambda a, f, dt: "late")
+    assert fb.status == "incorrect"
+    fb = check_sine_delay(lambda a, f, dt: 1 / 0)
+    assert fb.status == "incorrect" and "ZeroDivisionError" in fb.message
+
+
+# ------------------------------------------------------------------ Exercise 5: a compass in degrees
+
+
+def test_compass_filter_is_the_library_filter_in_degrees():
+    for headings, alpha in lowpass_checks._COMPASS_CASES:
+        ref = np.degrees(lowpass_angle_filter(np.radians(headings), alpha)) % 360.0
+        got = compass_filter(headings, alpha)
+        assert np.all((got >= 0.0) & (got < 360.0))
+        assert np.allclose((got - ref + 180.0) % 360.0 - 180.0, 0.0, atol=1e-9)
+        # no output within 0.1 degree of the cut, so an exact comparison is fair to every right answer
+        assert np.min(np.minimum(got, 360.0 - got)) > 0.1
+    assert compass_filter([350.0, 10.0, 10.0], 0.5).tolist() == pytest.approx([350.0, 0.0, 5.0])
+    # the cases cross north both ways and pass south
+    first = lowpass_checks._COMPASS_CASES[0][0]
+    assert np.any(np.diff(first) < -300) and np.any(np.diff(first) > 300)
+
+
+def _compass_degrees(h, a):
+    out = np.empty(len(h))
+    out[0] = h[0] % 360
+    for k in range(1, len(h)):
+        out[k] = (out[k - 1] + a * ((h[k] - out[k - 1] + 180) % 360 - 180)) % 360
+    return out
+
+
+def _compass_via_radians(h, a):
+    return np.degrees(lowpass_angle_filter(np.radians(h), a)) % 360
+
+
+def _compass_unwrap(h, a):
+    return lfilter([a], [1.0, a - 1.0], np.unwrap(h, period=360), zi=[(1 - a) * h[0]])[0] % 360
+
+
+def _compass_loop(h, a, diff, wrap, first=lambda x: x):
+    out = np.empty(len(h))
+    out[0] = first(h[0])
+    for k in range(1, len(h)):
+        out[k] = wrap(out[k - 1] + a * diff(h[k], out[k - 1]))
+    return out
+
+
+_COMPASS_WRONG = {
+    "plain numbers": (lambda h, a: _compass_loop(h, a, lambda x, p: x - p, lambda v: v), "plain numbers"),
+    "[-180, 180)": (lambda h, a: (_compass_degrees(h, a) + 180) % 360 - 180, "wrong range"),
+    "no final wrap": (lambda h, a: _compass_loop(h, a, lambda x, p: (x - p + 180) % 360 - 180, lambda v: v),
+                      "left [0, 360)"),
+    "radians": (lambda h, a: lowpass_angle_filter(np.radians(h), a) % (2 * np.pi), "converted to radians"),
+    "radians in [-pi, pi)": (lambda h, a: lowpass_angle_filter(np.radians(h), a), "radians in [-pi, pi)"),
+    "radian tools on degrees": (lambda h, a: _compass_loop(h, a, angle_diff, wrap_angle, wrap_angle),
+                                "work in RADIANS"),
+    "np.unwrap without period": (
+        lambda h, a: lfilter([a], [1.0, a - 1.0], np.unwrap(h), zi=[(1 - a) * np.unwrap(h)[0]])[0] % 360,
+        "np.unwrap assumes radians"),
+    "weights swapped": (lambda h, a: _compass_degrees(h, 1 - a), "swapped"),
+    "started from 0": (lambda h, a: _compass_loop(h, a, lambda x, p: (x - p + 180) % 360 - 180,
+                                                  lambda v: v % 360,
+                                                  first=lambda x: (a * ((x + 180) % 360 - 180)) % 360),
+                       "started from 0 degrees"),
+}
+
+
+def test_check_compass_filter_passes_the_solution_and_is_kind_to_the_placeholder():
+    for fn in (compass_filter, _compass_degrees, _compass_via_radians, _compass_unwrap):
+        fb = check_compass_filter(fn)
+        assert fb.ok, fb
+    assert check_compass_filter(_todo).status == "not attempted"
+    assert check_compass_filter(lambda h, a: None).status == "not attempted"
+
+
+@pytest.mark.parametrize("mistake", list(_COMPASS_WRONG))
+def test_check_compass_filter_names_each_mistake_on_more_than_one_case(mistake):
+    wrong, words = _COMPASS_WRONG[mistake]
+    fb = check_compass_filter(wrong)
+    assert fb.status == "incorrect" and words in fb.message, fb
+    named = 0
+    for n, (h, a) in enumerate(lowpass_checks._COMPASS_CASES):
+        if np.allclose(wrong(h, a), compass_filter(h, a), atol=1e-6):
+            continue                                 # this mistake does no harm on this case
+        fb = check_compass_filter(_wrong_after(n, compass_filter, wrong))
+        assert fb.status == "incorrect", (n, fb)
+        named += words in fb.message
+    assert named >= 2, (mistake, named)
+
+
+def test_check_compass_filter_without_a_known_mistake_and_odd_answers():
+    fb = check_compass_filter(lambda h, a: np.full(len(h), 90.0))
+    assert fb.status == "incorrect"
+    assert "[350., 355.," in fb.message                      # the case ...
+    assert "350" in fb.message and "90" in fb.message        # ... expected and got
+    assert "entry by entry" in fb.message                    # how to find the step that goes wrong
+    fb = check_compass_filter(lambda h, a: _compass_degrees(h, a)[1:])
+    assert fb.status == "incorrect" and "shape" in fb.message
+    fb = check_compass_filter(lambda h, a: h.append(0))
+    assert fb.status == "incorrect" and "AttributeError" in fb.message
