@@ -1,10 +1,10 @@
-"""A chain that does not amplify (issue 15, item 7): the measure of ``tools/string_stability.py``.
+"""A chain that does not amplify (issue 15, item 7): the measure of :mod:`lfteach.lessons.chain`.
 
 Ten followers, sensors quiet, the leader starting from rest and stopping at the end
 of an open path: the peak distance error of follower k+1 is at most that of
-follower k (plus 1 % and 1 mm, ``TOLERANCE`` and ``FLOOR`` of the tool, whose
-docstring defines the measure). The measuring functions are the tool's own,
-loaded from its file as ``tests/test_golden.py`` loads its tool.
+follower k (plus 1 % and 1 mm, ``TOLERANCE`` and ``FLOOR``; the module's docstring
+defines the measure). The measuring functions live in the library, once;
+``tools/string_stability.py`` prints their table with the very same functions.
 """
 
 from __future__ import annotations
@@ -16,15 +16,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from lfteach.lessons import chain as ss
+
 ROOT = Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location("string_stability", ROOT / "tools" / "string_stability.py")
-ss = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(ss)
 
 
 @functools.cache
 def chain(path: str) -> dict:
-    """:func:`string_stability.measure` with the scenario's defaults, once per path."""
+    """:func:`lfteach.lessons.chain.measure` with the scenario's defaults, once per path."""
     return ss.measure(path=path)
 
 
@@ -113,3 +112,20 @@ def test_the_linearised_link_amplifies_with_a_late_feedforward_and_not_with_a_pr
 def test_bad_input_names_its_field(call, field):
     with pytest.raises(ValueError, match=f"^{field}"):
         call()
+
+
+def test_the_tool_measures_with_the_librarys_functions_not_a_copy():
+    spec = importlib.util.spec_from_file_location("string_stability", ROOT / "tools" / "string_stability.py")
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    assert tool.measure is ss.measure and tool.linear_peak_gain is ss.linear_peak_gain
+    for name in ("chain_scenario", "event_windows", "peak_errors", "link_ratios", "amplifying_links"):
+        assert not hasattr(tool, name), f"tools/string_stability.py defines or re-exports {name}"
+
+
+def test_measure_is_run_chain_without_the_run():
+    run = ss.run_chain(path="straight", count=2)
+    assert run.result.n_robots == 3 and run.peaks["start"].shape == (2,)
+    assert run.ratios["stop"].shape == (1,) and run.amplifying == {"start": [], "stop": []}
+    m = chain("straight")
+    assert set(m) == {"peaks", "ratios", "amplifying", "estimate_error_m"}
