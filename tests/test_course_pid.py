@@ -10,7 +10,14 @@ import math
 import numpy as np
 import pytest
 
-from lfteach.exercises.pid import check_follower_speed, check_integral_clamp, check_standing_error
+from lfteach.exercises import pid as pid_checks
+from lfteach.exercises.pid import (
+    accel_error_run,
+    check_accel_error,
+    check_follower_speed,
+    check_integral_clamp,
+    check_standing_error,
+)
 from lfteach.lessons.pid import simulate_gap
 from lfteach.pid import PIDConfig, distance_keeping_step, pid_init
 
@@ -167,3 +174,97 @@ def test_check_standing_error():
     assert check_standing_error(None).status == "not attempted"
     assert check_standing_error(...).status == "not attempted"
     assert check_standing_error(2.0, v_leader=1.0, kp=0.5).ok
+
+
+# ------------------------------------------------------------------ Exercise 4: an accelerating leader
+
+
+def _wrong_after(n, right, wrong):
+    """A learner's function that is right on the check's first ``n`` cases and wrong from then on."""
+    calls = []
+
+    def fn(*args):
+        calls.append(args)
+        return right(*args) if len(calls) <= n else wrong(*args)
+
+    return fn
+
+
+def _settled_error_by_hand(a, kp, ki, dt=0.1, steps=3000):
+    """The toy model run by hand, u = kp e + I, I += ki e dt, no feedforward, no bounds."""
+    e, integral, v, u = 0.0, 0.0, 1.0, 0.0
+    for _ in range(steps):
+        integral += ki * e * dt
+        u = kp * e + integral
+        e += (v - u) * dt
+        v += a * dt
+    return e
+
+
+@pytest.mark.parametrize("a, kp, ki", pid_checks._ACCEL_CASES)
+def test_accel_error_is_what_a_run_settles_at(a, kp, ki):
+    assert _settled_error_by_hand(a, kp, ki) == pytest.approx(a / ki, abs=1e-6)
+    if a > 0:
+        assert accel_error_run(a, kp, ki) == pytest.approx(a / ki, abs=1e-4)
+    else:  # a braking leader: start it fast and far enough behind, stop before it stands still
+        run = accel_error_run(a, kp, ki, d_desired=10.0, v0=3.0, duration=28.0)
+        assert run == pytest.approx(a / ki, abs=0.01)
+    # with the feedforward of Eq. (25) the error goes to zero instead (here from 1 m too far)
+    cfg = PIDConfig(kp=kp, ki=ki)
+    state, gap, v = pid_init(cfg), 11.0, 3.0
+    for _ in range(1500):
+        state, terms = distance_keeping_step(cfg, state, 10.0, gap, v, 0.1)
+        gap += (v - terms.u) * 0.1
+        v += a * 0.1
+    assert gap - 10.0 == pytest.approx(0.0, abs=1e-6)
+
+
+# What a learner may write wrong, and the words the check must use for it.
+_ACCEL_WRONG = {
+    "a / kp": (lambda a, kp, ki: a / kp, "a / K_p, the reasoning of Exercise 3"),
+    "zero": (lambda a, kp, ki: 0.0, "Zero is right only for a leader at constant speed"),
+    "sign": (lambda a, kp, ki: -a / ki, "wrong sign"),
+    "upside down": (lambda a, kp, ki: ki / a, "Upside down"),
+    "multiplied": (lambda a, kp, ki: a * ki, "divide by K_i, do not multiply"),
+    "kp in it": (lambda a, kp, ki: a / (kp * ki), "K_p does not enter"),
+}
+
+
+def test_check_accel_error_passes_the_solution_and_is_kind_to_the_placeholder():
+    fb = check_accel_error(lambda a, kp, ki: a / ki)
+    assert fb.ok, fb
+    assert "settles 0.5 m too far" in fb.message               # the run agrees
+    assert check_accel_error(lambda a, kp, ki: np.float64(a) / ki).ok
+    assert check_accel_error(_todo).status == "not attempted"
+    assert check_accel_error(lambda a, kp, ki: None).status == "not attempted"
+    assert check_accel_error(...).status == "not attempted"
+
+
+@pytest.mark.parametrize("mistake", list(_ACCEL_WRONG))
+def test_check_accel_error_names_each_mistake_on_every_case(mistake):
+    wrong, words = _ACCEL_WRONG[mistake]
+    fb = check_accel_error(wrong)
+    assert fb.status == "incorrect" and words in fb.message, fb
+    named = 0
+    for n, args in enumerate(pid_checks._ACCEL_CASES):
+        if math.isclose(wrong(*args), args[0] / args[2]):
+            continue                                 # this mistake does no harm on this case (K_p = 1)
+        fb = check_accel_error(_wrong_after(n, lambda a, kp, ki: a / ki, wrong))
+        assert fb.status == "incorrect" and words in fb.message, (n, fb)
+        assert f"({', '.join(f'{x:g}' for x in args)})" in fb.message, (n, fb)
+        named += 1
+    assert named >= 3
+
+
+def test_check_accel_error_without_a_known_mistake_and_odd_answers():
+    fb = check_accel_error(lambda a, kp, ki: 1.0)
+    assert fb.status == "incorrect"
+    assert "(0.05, 1, 0.1)" in fb.message and "0.5" in fb.message and "1" in fb.message
+    assert "Which term of u = K_p e + I grows" in fb.message
+    # a hard-coded right answer for the notebook's numbers fails on the next leader
+    fb = check_accel_error(lambda a, kp, ki: 0.5)
+    assert fb.status == "incorrect" and "(0.2, 0.5, 0.25)" in fb.message
+    fb = check_accel_error(lambda a, kp, ki: a / 0)
+    assert fb.status == "incorrect" and "ZeroDivisionError" in fb.message
+    fb = check_accel_error(lambda a, kp, ki: "far")
+    assert fb.status == "incorrect"
