@@ -418,3 +418,54 @@ def test_safe_speed_check_reports_a_crash_or_a_non_number():
     assert fb.status == "incorrect" and "return a speed" in fb.message
     fb = ex.check_safe_speed(lambda v, g, s, T: v if g > 2.9 else float("nan"))
     assert fb.status == "incorrect" and "not a finite number" in fb.message
+
+
+# ------------------------------------------------------------------ blind spots of exercises 2 and 3
+
+
+def test_effective_noise_check_names_a_forgotten_r_cam():
+    def J(x, lxy):                                          # d(range, bearing) / d(x_l, y_l), by hand
+        dx, dy = lxy[0] - x[0], lxy[1] - x[1]
+        q = dx * dx + dy * dy
+        return np.array([[dx / math.sqrt(q), dy / math.sqrt(q)], [-dy / q, dx / q]])
+
+    forgot = {
+        (lambda x, lxy, R, P: J(x, lxy) @ P @ J(x, lxy).T): ("R_cam is missing", "only J_l P_l J_l^T"),
+        (lambda x, lxy, R, P: -J(x, lxy) @ P @ -J(x, lxy).T): ("R_cam is missing", "only J_l P_l J_l^T"),
+        (lambda x, lxy, R, P: J(x, lxy).T @ P @ J(x, lxy)): ("R_cam is missing", "wrong way round"),
+        (lambda x, lxy, R, P: np.array(P)): ("R_cam is missing", "P_l, the predecessor's position"),
+        (lambda x, lxy, R, P: np.array(R)): ("R_cam unchanged",),               # the other half, named before
+    }
+    for fn, words in forgot.items():
+        fb = ex.check_effective_noise(fn)
+        assert fb.status == "incorrect" and all(w in fb.message for w in words), fb
+
+
+def test_effective_noise_check_knows_a_forgotten_r_cam_on_more_than_one_case():
+    diagnose = ex.diagnose_by_variants(ex._R_MISTAKES)
+    only_folded = ex._R_MISTAKES[1]
+    assert "R_cam is missing" in only_folded[1]
+    named = [diagnose(only_folded[0](*case), None, case) == only_folded[1] for case in ex._CASES_R]
+    assert sum(named) >= 3                                  # all but P_l = 0, where it returns zeros
+
+
+def test_extrapolation_check_names_every_angle_in_degrees():
+    v, w, T = 1.0, 0.2, 10.0
+    w_deg = math.degrees(w)
+
+    def answer(rho, angle):
+        return math.hypot(v * T - rho * math.sin(angle), rho * (1 - math.cos(angle)))
+
+    in_degrees = {
+        answer(v / w, math.degrees(w * T)): "not the sine of 2 degrees",       # sin of 114.6 (read as rad)
+        answer(v / w, math.radians(w * T)): "you read phi = 2 as degrees",    # np.sin(np.deg2rad(2.0))
+        answer(v / w_deg, w * T): "the radius v / omega is 0.0873 m",         # omega in deg/s for the radius
+        answer(v / w_deg, math.radians(w_deg * T)): "the radius v / omega is 0.0873 m",
+        answer(v / w_deg, w_deg * T): "the radius v / omega is 0.0873 m",     # degrees throughout
+    }
+    for value, words in in_degrees.items():
+        for given in (value, round(value, 3)):               # to 3 decimals, as a learner might type it
+            fb = ex.check_extrapolation_error(given)
+            assert fb.status == "incorrect" and "radians" in fb.message.lower() and words in fb.message, (
+                given, fb)
+

@@ -189,6 +189,15 @@ _R_MISTAKES = [
     (lambda x, lxy, R, P: np.asarray(R, dtype=float),
      "You returned R_cam unchanged: that fuses the predecessor's position as if it were exact. Add "
      "J_l P_l J_l^T, the predecessor's uncertainty seen through the camera model."),
+    (lambda x, lxy, R, P: _J(x, lxy) @ P @ _J(x, lxy).T,
+     "R_cam is missing: you returned only J_l P_l J_l^T, the predecessor's uncertainty. The camera's "
+     "own noise is still there: R_eff = R_cam + J_l P_l J_l^T. (With P_l = 0 yours would say the "
+     "reading is exact.)"),
+    (lambda x, lxy, R, P: _J(x, lxy).T @ P @ _J(x, lxy),
+     "R_cam is missing, and the product is the wrong way round: R_eff = R_cam + J_l P_l J_l^T."),
+    (lambda x, lxy, R, P: np.asarray(P, dtype=float),
+     "You returned P_l, the predecessor's position covariance, alone. R_cam is missing, and P_l is in "
+     "m^2 of x and y while the camera measures range (m) and bearing (rad): R_cam + J_l P_l J_l^T."),
     (lambda x, lxy, R, P: np.asarray(R) + np.asarray(P),
      "You added P_l to R_cam directly. P_l is a position covariance (m^2); the camera measures range "
      "(m) and bearing (rad). Map it through J_l = d h / d(x_l, y_l): R_cam + J_l P_l J_l^T."),
@@ -278,6 +287,33 @@ def extrapolation_error(speed: float, turn_rate: float, age: float) -> float:
     return float(math.hypot(speed * age - rho * math.sin(phi), rho * (1.0 - math.cos(phi))))
 
 
+def _degree_mistakes(v: float, w: float, T: float) -> list[tuple[float, str]]:
+    """Answers to exercise 3 with an angle in degrees somewhere, each with what went wrong.
+
+    The turn rate ``w`` is in rad/s and the angle ``phi = w T`` in rad. Besides the sine
+    of ``phi`` in degrees (listed with the other mistakes), a learner may read ``phi``
+    as degrees (``sin(radians(2.0))``), or turn the rate into deg/s, which shrinks the
+    radius ``v / w`` by 57.3 whether or not the angle is converted back for the sine.
+    """
+    w_deg, phi = math.degrees(w), w * T
+    rho, rho_deg = v / w, v / w_deg
+
+    def error(radius, angle):
+        return math.hypot(v * T - radius * math.sin(angle), radius * (1.0 - math.cos(angle)))
+
+    radius_msg = (f"An angle in degrees: with omega = {w_deg:.4g} deg/s the radius v / omega is "
+                  f"{rho_deg:.3g} m, not {rho:g} m. Keep omega = {w:g} rad/s: rho = v / omega = {rho:g} m, "
+                  f"phi = omega T = {phi:g} rad, and math.sin(phi) of the radians.")
+    return [
+        (error(rho, math.radians(phi)),
+         f"An angle in degrees: you read phi = {phi:g} as degrees (math.radians(phi), or "
+         f"np.sin(np.deg2rad(phi))). omega T = {phi:g} is already in radians, about a third of a turn: "
+         "use math.sin(phi) directly."),
+        (error(rho_deg, phi), radius_msg),
+        (error(rho_deg, w_deg * T), radius_msg),
+    ]
+
+
 def check_extrapolation_error(value) -> Feedback:
     """Check the distance between the leader and its straight-line extrapolation (exercise 3).
 
@@ -316,6 +352,7 @@ def check_extrapolation_error(value) -> Feedback:
                                       "true position with the extrapolated one, (v T, 0)."),
         (math.hypot(v * T - rho * math.sin(math.degrees(phi)), rho * (1 - math.cos(math.degrees(phi)))),
          "The angle phi = omega T is in radians: use math.sin(2.0), not the sine of 2 degrees."),
+        *_degree_mistakes(v, w, T),
     ]
     try:
         val = float(value)
@@ -513,3 +550,4 @@ def _drive_problem(run) -> tuple[int, str] | None:
                              "a global, drop that)."))
             break
     return min(found, default=None, key=lambda f: f[0])
+
