@@ -469,3 +469,70 @@ def test_extrapolation_check_names_every_angle_in_degrees():
             assert fb.status == "incorrect" and "radians" in fb.message.lower() and words in fb.message, (
                 given, fb)
 
+
+# ------------------------------------------------------------------ exercise 5: a braking predecessor
+
+
+def _braking_by_hand(v, a, brake_after, age, *, stops=True, delay=True, clamp=True, stop_factor=2.0):
+    tau = age - brake_after if delay else age
+    tau = max(tau, 0.0) if clamp else tau
+    if stops and tau >= v / a:
+        return v * tau - v * v / (stop_factor * a)
+    return a * tau * tau / 2
+
+
+def test_braking_error_reference_by_a_simulation():
+    dt = 1e-4
+    for v, a, tb, age in ex.BRAKING_CASES:
+        speed, pos, t = v, 0.0, 0.0
+        while t < age - dt / 2:                             # the predecessor, by small steps
+            if t >= tb - dt / 2:
+                speed = max(0.0, speed - a * dt)
+            pos += speed * dt
+            t += dt
+        assert ex.braking_error(v, a, tb, age) == pytest.approx(v * age - pos, abs=2e-3), (v, a, tb, age)
+
+
+def test_braking_error_check_passes_a_solution_and_waits_for_an_attempt():
+    assert ex.check_braking_error(_braking_by_hand).ok
+    fb = ex.check_braking_error(ex.braking_error)
+    assert fb.ok and "once it stands" in fb.message
+    assert ex.check_braking_error(_not_yet).status == "not attempted"
+    assert ex.check_braking_error(lambda *a: None).status == "not attempted"
+
+
+def test_braking_error_check_names_each_mistake():
+    mistakes = {
+        "never stops": lambda v, a, tb, age: _braking_by_hand(v, a, tb, age, stops=False),
+        "Count the braking time": lambda v, a, tb, age: _braking_by_hand(v, a, tb, age, delay=False),
+        "not v**2 / a": lambda v, a, tb, age: _braking_by_hand(v, a, tb, age, stop_factor=1.0),
+        "at once": lambda v, a, tb, age: v * max(0.0, age - tb),
+        "how far the predecessor drove": lambda v, a, tb, age: v * age - _braking_by_hand(v, a, tb, age),
+        "The sign": lambda v, a, tb, age: -_braking_by_hand(v, a, tb, age),
+        "squares a negative tau": lambda v, a, tb, age: _braking_by_hand(v, a, tb, age, clamp=False),
+    }
+    for words, fn in mistakes.items():
+        fb = ex.check_braking_error(fn)
+        assert fb.status == "incorrect" and words in fb.message, (words, fb)
+
+
+def test_braking_error_check_knows_each_mistake_on_more_than_one_case():
+    for wrong, message in ex._BRAKING_MISTAKES:
+        differ = named = 0
+        for args in ex.BRAKING_CASES:
+            got, expected = wrong(*args), ex.braking_error(*args)
+            if math.isclose(got, expected, rel_tol=1e-9, abs_tol=1e-12):
+                continue
+            differ += 1
+            named += ex._braking_hint(got, expected, args) == message
+        assert differ >= 2 and named >= 2, (message, differ, named)
+
+
+def test_braking_error_check_on_a_hard_coded_or_unknown_answer():
+    fb = ex.check_braking_error(lambda v, a, tb, age: 8.0)           # the first case, hard-coded
+    assert fb.status == "incorrect" and "(1.5, 0.3, 2, 10)" in fb.message
+    assert "tau = 8 s" in fb.message and "v / a = 5 s" in fb.message
+    fb = ex.check_braking_error(lambda v, a, tb, age: v * age / 2)
+    assert fb.status == "incorrect" and "the guess is v * age = 12 m" in fb.message
+    fb = ex.check_braking_error(lambda v, a, tb, age: [1.0, 2.0])
+    assert fb.status == "incorrect" and "shape" in fb.message

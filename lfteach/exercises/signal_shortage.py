@@ -8,7 +8,9 @@
   velocity" puts a turning leader after a while;
 * :func:`check_safe_speed`: the safety layer's braking rule, driven behind a
   stop-and-go predecessor (:func:`lfteach.lessons.signal_shortage.stop_and_go_run`)
-  and compared with :func:`lfteach.pid.safe_speed`.
+  and compared with :func:`lfteach.pid.safe_speed`;
+* :func:`check_braking_error`: how far ahead of a predecessor that brakes to a
+  stop its last-velocity guess runs (a transfer of exercise 3 to braking).
 
 Examples
 --------
@@ -44,10 +46,13 @@ from lfteach.lessons.outages import quiet_logs
 from lfteach.lessons.signal_shortage import STOP_AND_GO_PROFILE, stop_and_go_run
 
 __all__ = [
+    "BRAKING_CASES",
     "EXTRAPOLATION_SETTING",
     "SAFE_SPEED_CASES",
     "accept_message",
+    "braking_error",
     "check_accept_message",
+    "check_braking_error",
     "check_effective_noise",
     "check_extrapolation_error",
     "check_safe_speed",
@@ -551,3 +556,143 @@ def _drive_problem(run) -> tuple[int, str] | None:
             break
     return min(found, default=None, key=lambda f: f[0])
 
+
+# ------------------------------------------- exercise 5: a predecessor that brakes
+
+#: Exercise 5: ``(speed, deceleration, brake_after, age)`` cases (m/s, m/s^2, s, s): stopped
+#: (the first two), still braking, not braking yet, braking from the last message on.
+BRAKING_CASES = (
+    (1.0, 0.5, 3.0, 12.0),       # the notebook's link loss: brakes 3 s in, stands after 2 s more
+    (1.5, 0.3, 2.0, 10.0),
+    (1.0, 0.5, 3.0, 4.0),        # 1 s into the braking
+    (0.8, 2.0, 1.0, 1.3),
+    (1.0, 0.5, 3.0, 2.0),        # before it brakes the guess is right
+    (2.0, 1.0, 0.0, 5.0),        # brakes as the last message leaves
+    (2.0, 0.8, 1.5, 0.5),        # not braking yet
+)
+
+
+def _braking(v, a, tb, age, *, stops=True, delay=True, clamp=True, stop_distance=None, instant=False,
+             what="error"):
+    tau = age - tb if delay else age
+    if clamp:
+        tau = max(0.0, tau)
+    t_stop = v / a
+    if instant:
+        lost = v * tau                                      # the guess's lead over a robot that stood at once
+    elif stops and tau > t_stop:
+        lost = v * tau - (v * v / (2.0 * a) if stop_distance is None else stop_distance(v, a))
+    else:
+        lost = 0.5 * a * tau * tau
+    if what == "travelled":                                 # how far the predecessor drove
+        return v * age - lost
+    return lost if what == "error" else -lost
+
+
+def braking_error(speed: float, deceleration: float, brake_after: float, age: float) -> float:
+    """The reference: distance (m) from a braking predecessor to its last-velocity guess.
+
+    The predecessor drove straight at ``speed`` when its last message left. It keeps
+    that speed for ``brake_after`` seconds, then brakes at a constant ``deceleration``
+    until it stands (after ``speed / deceleration`` s), and then stays. The guess of
+    Sec. VIII carries it on at ``speed``. After ``age`` seconds, with ``tau = max(0,
+    age - brake_after)``, the guess is ahead by ``a tau**2 / 2`` while it brakes and by
+    ``v tau - v**2 / (2 a)`` once it stands.
+
+    Parameters
+    ----------
+    speed : float
+        ``v``, m/s (> 0).
+    deceleration : float
+        ``a``, m/s^2 (> 0).
+    brake_after : float
+        s from the last message to the start of the braking (>= 0).
+    age : float
+        s since the last message (>= 0).
+
+    Returns
+    -------
+    float
+        m, >= 0.
+
+    Examples
+    --------
+    >>> [braking_error(1.0, 0.5, 3.0, age) for age in (12.0, 4.0, 2.0)]    # stands, brakes, not yet
+    [8.0, 0.25, 0.0]
+    """
+    return float(_braking(float(speed), float(deceleration), float(brake_after), float(age)))
+
+
+_BRAKING_MISTAKES = [
+    (lambda v, a, tb, age: _braking(v, a, tb, age, stops=False),
+     "Your predecessor never stops: a tau**2 / 2 for all times means it brakes on into reversing. It "
+     "stands after v / a seconds of braking and stays; from then on the guess gains v per second: "
+     "v tau - v**2 / (2 a)."),
+    (lambda v, a, tb, age: _braking(v, a, tb, age, delay=False),
+     "The predecessor brakes only brake_after seconds after its last message; until then the guess "
+     "is right. Count the braking time from there: tau = age - brake_after."),
+    (lambda v, a, tb, age: _braking(v, a, tb, age, stop_distance=lambda v, a: v * v / a),
+     "The braking distance from v at a constant deceleration a is v**2 / (2 a), not v**2 / a (the "
+     "average speed while braking is v / 2)."),
+    (lambda v, a, tb, age: _braking(v, a, tb, age, instant=True),
+     "You stopped the predecessor at once, v * tau. It brakes at a: it still drives v**2 / (2 a) "
+     "before it stands."),
+    (lambda v, a, tb, age: _braking(v, a, tb, age, what="travelled"),
+     "That is how far the predecessor drove since its last message. The question is how far the "
+     "guess, v * age, is ahead of it: the difference."),
+    (lambda v, a, tb, age: _braking(v, a, tb, age, what="behind"),
+     "The sign: the guess runs ahead of the braking predecessor, so the distance is positive "
+     "(guess minus truth, or its absolute value)."),
+    (lambda v, a, tb, age: _braking(v, a, tb, age, clamp=False),
+     "Before the predecessor brakes (age < brake_after) the guess is exact: tau = max(0, age - "
+     "brake_after). Yours squares a negative tau."),
+]
+
+
+def _braking_hint(got, expected, args) -> str:
+    known = diagnose_by_variants(_BRAKING_MISTAKES, rtol=1e-9, atol=1e-12)(got, expected, args)
+    if known:
+        return known
+    v, a, tb, age = args
+    tau = max(0.0, age - tb)
+    guess = v * age
+    return (f"For this case: the guess is v * age = {guess:.6g} m ahead of the last message; the "
+            f"predecessor braked for tau = {tau:.6g} s (it needs v / a = {v / a:.6g} s to stand) and "
+            f"drove {guess - expected:.6g} m in all; the distance is the difference.")
+
+
+def check_braking_error(fn) -> Feedback:
+    """Check ``fn(speed, deceleration, brake_after, age)``: the lead of the last-velocity guess, m.
+
+    Parameters
+    ----------
+    fn : callable
+        The learner's function.
+
+    Returns
+    -------
+    Feedback
+        Compared with :func:`braking_error` on :data:`BRAKING_CASES` (stopped,
+        braking, not yet braking). A mismatch names the known mistake (a
+        predecessor that never stops, the braking counted from the last message,
+        ``v**2 / a``, a stop at once, the distance driven instead of the gap, the
+        sign, a negative braking time squared), or else prints the case's numbers.
+
+    Examples
+    --------
+    >>> check_braking_error(braking_error).status
+    'correct'
+    >>> print(check_braking_error(lambda v, a, tb, age: 0.5 * a * (age - tb) ** 2))   # doctest: +ELLIPSIS
+    [incorrect] last velocity behind a braking predecessor: for (1, 0.5, 3, 12) expected 8, got 20.25.
+    Your predecessor never stops...
+    """
+    return check_function(
+        fn,
+        braking_error,
+        BRAKING_CASES,
+        name="last velocity behind a braking predecessor",
+        rtol=1e-9,
+        atol=1e-12,
+        diagnose=_braking_hint,
+        what=f"on all {len(BRAKING_CASES)} cases: before the braking, while it brakes and once it stands.",
+    )
