@@ -305,3 +305,81 @@ def test_the_full_system_claims_of_notebook_13():
     assert 6.0 < larger["follower_1"]["time_mean"] < larger["follower_2"]["time_mean"] < 40.0
     assert right["follower_1"]["time_mean"] > 3 * larger["follower_1"]["time_mean"]
     assert right["follower_2"]["time_mean"] > 3 * larger["follower_2"]["time_mean"]
+
+
+# --------------------------------------------------------------- exercise 4: a compass's NIS
+
+
+def _compass_by_hand(z, x, P, sigma_deg, *, wrap=True, R=None, HPH=None, power=2, invert=False):
+    y = z - x[2]
+    if wrap:
+        y = math.remainder(y, 2 * math.pi)
+    R = (sigma_deg * math.pi / 180) ** 2 if R is None else R(sigma_deg)
+    S = (P[2][2] if HPH is None else HPH(np.asarray(P))) + R
+    value = abs(y) ** power / S ** (power / 2)
+    return float(1 / value if invert else value)
+
+
+def test_compass_nis_reference_is_chi_square_1_for_an_honest_filter():
+    rng = np.random.default_rng(4)
+    x_prior = np.array([3.0, -1.0, 3.0])                       # near the cut, so readings wrap
+    P = np.array([[0.3, 0.1, 0.01], [0.1, 0.2, 0.0], [0.01, 0.0, 0.02]])
+    truth = rng.multivariate_normal(x_prior, P, size=20_000)
+    z = _wrap(truth[:, 2] + np.radians(3.0) * rng.standard_normal(20_000))
+    nis = np.array([ex.compass_nis(zi, x_prior, P, 3.0) for zi in z])
+    assert nis.mean() == pytest.approx(1.0, abs=0.04)           # one component: mean 1, not 2
+    assert np.mean(nis < chi2.ppf(0.95, 1)) == pytest.approx(0.95, abs=0.01)
+    for z_, x_, P_, sd in ex.COMPASS_CASES:
+        assert ex.compass_nis(z_, x_, P_, sd) == pytest.approx(_compass_by_hand(z_, x_, P_, sd), rel=1e-12)
+
+
+def test_compass_nis_check_passes_a_solution_and_waits_for_an_attempt():
+    assert ex.check_compass_nis(_compass_by_hand).ok
+    assert ex.check_compass_nis(lambda z, x, P, sd: _compass_by_hand(z + 2 * math.pi, x, P, sd)).ok
+    fb = ex.check_compass_nis(ex.compass_nis)
+    assert fb.ok and "+/-pi" in fb.message
+    assert ex.check_compass_nis(_todo).status == "not attempted"
+    assert ex.check_compass_nis(lambda *a: None).status == "not attempted"
+
+
+def test_compass_nis_check_names_each_mistake():
+    mistakes = {
+        "not wrapped": lambda z, x, P, sd: _compass_by_hand(z, x, P, sd, wrap=False),
+        "You added sigma itself": lambda z, x, P, sd: _compass_by_hand(z, x, P, sd, R=math.radians),
+        "given in degrees": lambda z, x, P, sd: _compass_by_hand(z, x, P, sd, R=lambda s: s * s),
+        "the degrees themselves": lambda z, x, P, sd: _compass_by_hand(z, x, P, sd, R=lambda s: s),
+        "R is missing": lambda z, x, P, sd: _compass_by_hand(z, x, P, sd, R=lambda s: 0.0),
+        "H P H^T is missing": lambda z, x, P, sd: _compass_by_hand(z, x, P, sd, HPH=lambda P: 0.0),
+        "Wrong entry of P": lambda z, x, P, sd: _compass_by_hand(z, x, P, sd, HPH=lambda P: P[0, 0]),
+        "the trace": lambda z, x, P, sd: _compass_by_hand(z, x, P, sd, HPH=np.trace),
+        "the whole third row": lambda z, x, P, sd: _compass_by_hand(z, x, P, sd, HPH=lambda M: M[2].sum()),
+        "square root of the NIS": lambda z, x, P, sd: _compass_by_hand(z, x, P, sd, power=1),
+        "Upside down": lambda z, x, P, sd: _compass_by_hand(z, x, P, sd, invert=True),
+    }
+    for text, fn in mistakes.items():
+        fb = ex.check_compass_nis(fn)
+        assert fb.status == "incorrect" and text in fb.message, (text, fb)
+
+
+def test_compass_nis_check_knows_each_mistake_on_more_than_one_case():
+    cases = [(z, np.array(x), np.array(P), sd) for z, x, P, sd in ex.COMPASS_CASES]
+    for wrong, message in ex._COMPASS_MISTAKES:
+        differ = named = 0
+        for args in cases:
+            got, expected = wrong(*args), ex.compass_nis(*args)
+            if math.isclose(got, expected, rel_tol=1e-9):
+                continue
+            differ += 1
+            named += ex._compass_hint(got, expected, args) == message
+        assert differ >= 2 and named >= 2, (message, differ, named)
+
+
+def test_compass_nis_check_on_a_hard_coded_or_unknown_answer():
+    first = ex.compass_nis(*ex.COMPASS_CASES[0])
+    fb = ex.check_compass_nis(lambda z, x, P, sd: first)           # the first case, hard-coded
+    assert fb.status == "incorrect" and "(3.1, " in fb.message
+    assert "y = wrap(z - theta) = -0.0831853 rad" in fb.message and "R = radians(sigma)**2" in fb.message
+    fb = ex.check_compass_nis(lambda z, x, P, sd: 3 * _compass_by_hand(z, x, P, sd))
+    assert fb.status == "incorrect" and "Compare your pieces" in fb.message
+    fb = ex.check_compass_nis(lambda z, x, P, sd: P[3][3])
+    assert fb.status == "incorrect" and "IndexError" in fb.message

@@ -8,7 +8,9 @@
   against ``scipy.stats.chi2``;
 * :func:`check_planted_bug`: which bug :func:`lfteach.lessons.consistency.mystery_filter`
   planted, read from the NEES and NIS plots; a wrong answer gets a hint about
-  the pattern to look for.
+  the pattern to look for;
+* :func:`check_compass_nis`: the NIS of a sensor the notebook did not test, a
+  compass (``H = [0, 0, 1]``, the innovation wrapped, ``sigma`` given in degrees).
 
 Examples
 --------
@@ -40,7 +42,16 @@ from lfteach.exercises import (
 )
 from lfteach.lessons.consistency import PLANTED_BUGS, reveal_planted_bug
 
-__all__ = ["BAND_SETTING", "check_band", "check_nees", "check_planted_bug", "parse_bug"]
+__all__ = [
+    "BAND_SETTING",
+    "COMPASS_CASES",
+    "check_band",
+    "check_compass_nis",
+    "check_nees",
+    "check_planted_bug",
+    "compass_nis",
+    "parse_bug",
+]
 
 
 # ------------------------------------------------------------ exercise 1: NEES
@@ -294,3 +305,140 @@ def check_planted_bug(answer, seed: int) -> Feedback:
     }[truth]
     return incorrect(name, f"not {bug!r}: that bug would show {_SIGNATURES[bug]}. "
                            f"That is not what this plot shows. {look}")
+
+
+# ------------------------------------------------------------ exercise 4: a compass's NIS
+
+#: Exercise 4: ``(z, x_prior, P_prior, sigma_deg)`` cases: a compass reading (rad), the prior pose
+#: and covariance, and the compass's noise in degrees. The second and third straddle +/-pi.
+COMPASS_CASES = (
+    (0.42, np.array([1.0, 2.0, 0.3]), _P_CORRELATED, 2.0),
+    (3.1, np.array([4.0, -1.0, -3.1]), np.array([[0.3, 0.1, 0.01], [0.1, 0.2, 0.0], [0.01, 0.0, 0.004]]),
+     3.0),
+    (-3.0, np.array([0.0, 5.0, 3.05]), np.diag([0.5, 0.5, 0.02]), 1.0),
+    (1.0, np.array([10.0, 3.0, 0.8]), np.array([[2.0, 0.3, 0.05], [0.3, 1.0, -0.02], [0.05, -0.02, 0.0025]]),
+     5.0),
+)
+
+
+def _compass(z, x, P, sigma_deg, *, wrap=True, r=None, s=None, root=False, inverted=False):
+    y = float(z) - float(np.asarray(x, dtype=float)[2])
+    if wrap:
+        y = float(wrap_angle(y))
+    P = np.asarray(P, dtype=float)
+    R = np.radians(sigma_deg) ** 2 if r is None else r(sigma_deg)
+    S = P[2, 2] + R if s is None else s(P, R)
+    if root:
+        return abs(y) / np.sqrt(S)
+    return S / y**2 if inverted else y**2 / S
+
+
+def compass_nis(z, x_prior, P_prior, sigma_deg) -> float:
+    """The reference: the NIS of one compass reading, ``y**2 / S``.
+
+    A compass measures the heading: ``h(x) = theta``, ``H = [0, 0, 1]``. So the
+    innovation is ``y = wrap(z - theta)`` (an angle), ``S = H P H^T + R =
+    P[2, 2] + sigma**2`` with ``sigma`` in radians, and the NIS is ``y**2 / S``
+    (chi-square with 1 degree of freedom for an honest filter).
+
+    Parameters
+    ----------
+    z : float
+        The compass reading, rad.
+    x_prior : array_like, shape (3,)
+        The predicted pose ``[x, y, theta]``.
+    P_prior : array_like, shape (3, 3)
+        Its covariance.
+    sigma_deg : float
+        The compass's noise standard deviation, in degrees (as a data sheet gives it).
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> round(compass_nis(0.42, [1.0, 2.0, 0.3], np.diag([0.04, 0.09, 0.01]), 2.0), 4)
+    1.2836
+    """
+    return float(_compass(z, x_prior, P_prior, sigma_deg))
+
+
+_COMPASS_MISTAKES = [
+    (lambda z, x, P, sd: _compass(z, x, P, sd, wrap=False),
+     "The innovation is not wrapped: a reading of 3.1 rad against a predicted -3.1 rad is 0.08 rad off, "
+     "not 6.2. Wrap it, y = wrap_angle(z - theta), as for the camera's bearing (erratum 4)."),
+    (lambda z, x, P, sd: _compass(z, x, P, sd, r=lambda sd: np.radians(sd)),
+     "R is the variance: sigma**2, in rad**2. You added sigma itself, in rad."),
+    (lambda z, x, P, sd: _compass(z, x, P, sd, r=lambda sd: sd**2),
+     "The compass's sigma is given in degrees and everything else is in radians: convert it first, "
+     "np.radians(sigma_deg), then square it."),
+    (lambda z, x, P, sd: _compass(z, x, P, sd, r=lambda sd: sd),
+     "R must be sigma**2 in rad**2: convert sigma from degrees (np.radians) and square it. You added "
+     "the degrees themselves."),
+    (lambda z, x, P, sd: _compass(z, x, P, sd, r=lambda sd: 0.0),
+     "R is missing: S = H P H^T + R. Without the compass's own noise the filter expects a perfect "
+     "reading."),
+    (lambda z, x, P, sd: _compass(z, x, P, sd, s=lambda P, R: R),
+     "H P H^T is missing: S = P[2, 2] + R. The predicted heading is uncertain too; that uncertainty is "
+     "part of the innovation's spread."),
+    (lambda z, x, P, sd: _compass(z, x, P, sd, s=lambda P, R: P[0, 0] + R),
+     "Wrong entry of P: the compass measures the heading, the third state. H = [0, 0, 1], so "
+     "H P H^T = P[2, 2] (P[0, 0] is the variance of x)."),
+    (lambda z, x, P, sd: _compass(z, x, P, sd, s=lambda P, R: float(np.trace(P)) + R),
+     "H P H^T with H = [0, 0, 1] picks one entry of P, P[2, 2]; the trace adds the position "
+     "variances, in m^2, to an angle's."),
+    (lambda z, x, P, sd: _compass(z, x, P, sd, s=lambda P, R: float(np.sum(P[2])) + R),
+     "H P H^T with H = [0, 0, 1] is the single entry P[2, 2]; you summed the whole third row."),
+    (lambda z, x, P, sd: _compass(z, x, P, sd, root=True),
+     "That is the square root of the NIS, |y| / sqrt(S). The NIS is y**2 / S: chi-square with one "
+     "degree of freedom, mean 1."),
+    (lambda z, x, P, sd: _compass(z, x, P, sd, inverted=True),
+     "Upside down: the NIS is y**2 / S (the innovation in units of its expected spread), not S / y**2."),
+]
+
+
+def _compass_hint(got, expected, args) -> str:
+    known = diagnose_by_variants(_COMPASS_MISTAKES, rtol=1e-9, atol=1e-12)(got, expected, args)
+    if known:
+        return known
+    z, x, P, sd = args
+    y = float(wrap_angle(float(z) - float(x[2])))
+    R = float(np.radians(sd) ** 2)
+    return (f"Compare your pieces for this case: y = wrap(z - theta) = {y:.6g} rad, H P H^T = "
+            f"P[2, 2] = {float(P[2, 2]):.6g}, R = radians(sigma)**2 = {R:.6g}, S = {float(P[2, 2]) + R:.6g}; "
+            "the NIS is y**2 / S.")
+
+
+def check_compass_nis(fn) -> Feedback:
+    """Check ``fn(z, x_prior, P_prior, sigma_deg) -> float``: the NIS of a compass reading.
+
+    Parameters
+    ----------
+    fn : callable
+        The learner's function.
+
+    Returns
+    -------
+    Feedback
+        Compared with :func:`compass_nis` on :data:`COMPASS_CASES` (a correlated
+        ``P``, readings across +/-pi, noise from 1 to 5 degrees). A mismatch names the
+        known mistake (no wrap, sigma for sigma**2, degrees, R or H P H^T left out,
+        another entry of P, the trace or the row of P, the square root, the ratio upside
+        down), or else prints the case's pieces.
+
+    Examples
+    --------
+    >>> check_compass_nis(compass_nis).status
+    'correct'
+    >>> print(check_compass_nis(lambda z, x, P, sd: (z - x[2]) ** 2 / (P[2][2] + np.radians(sd) ** 2)))
+    ... # doctest: +ELLIPSIS
+    [incorrect] compass NIS: for (3.1, ...) expected 1.02644, got 5701.95.
+    The innovation is not wrapped...
+    """
+    cases = [(z, np.array(x, dtype=float), np.array(P, dtype=float), sd) for z, x, P, sd in COMPASS_CASES]
+    return check_function(
+        fn, compass_nis, cases, name="compass NIS", rtol=1e-9, atol=1e-12, diagnose=_compass_hint,
+        what=f"y**2 / (P[2, 2] + sigma**2) with y wrapped and sigma in radians, on all {len(cases)} cases "
+             "(readings across +/-pi included).",
+    )
