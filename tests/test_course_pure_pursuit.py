@@ -233,3 +233,89 @@ def test_check_target_curvature():
         assert fb.status == "incorrect" and words in fb.message, (wrong, fb)
     assert check_target_curvature(None).status == "not attempted"
     assert check_target_curvature(-1.0, pose=(0.0, 0.0, 0.0), target=(1.0, -1.0)).ok
+
+
+def _wrong_after(n, right, wrong):
+    """A learner's function that is right on the check's first ``n`` cases and wrong from then on."""
+    calls = []
+
+    def fn(*args):
+        calls.append(args)
+        return right(*args) if len(calls) <= n else wrong(*args)
+
+    return fn
+
+
+# ------------------------------------------------------------------ blind spot: atan, not atan2 (09.1)
+
+
+def _atan_polar(x_r, y_r):
+    """The polar form with the bearing from atan(y_r / x_r): right in front, wrong behind."""
+    return 2 * np.sin(np.arctan(y_r / x_r)) / np.hypot(x_r, y_r)
+
+
+def test_check_curvature_names_atan_instead_of_atan2_not_a_flipped_sign():
+    fb = check_curvature(_atan_polar)
+    assert fb.status == "incorrect"
+    assert "(-1, 1)" in fb.message                              # the first target behind
+    assert "wrong quadrant" in fb.message and "arctan2" in fb.message
+    assert "sign is flipped" not in fb.message
+    # it is named on the other target behind too (right of the robot), and with math.atan
+    fb = check_curvature(_wrong_after(5, lambda x, y: 2 * y / (x**2 + y**2), _atan_polar))
+    assert "(-2, -1)" in fb.message and "wrong quadrant" in fb.message, fb
+    fb = check_curvature(lambda x, y: 2 * math.sin(math.atan(y / x)) / math.hypot(x, y))
+    assert "wrong quadrant" in fb.message
+    # a sign flipped everywhere is still a flipped sign (it fails in front of the robot first)
+    fb = check_curvature(lambda x, y: -2 * y / (x**2 + y**2))
+    assert "sign is flipped" in fb.message and "quadrant" not in fb.message
+
+
+# ------------------------------------------------------------------ blind spot: degrees, not radians (09.3)
+
+
+def _kappa_rotation_in_degrees(pose, target):
+    """Exercise 3 by a learner who writes the heading in degrees: cos(90), sin(90)."""
+    theta = math.degrees(pose[2])
+    dx, dy = target[0] - pose[0], target[1] - pose[1]
+    x_r = math.cos(theta) * dx + math.sin(theta) * dy
+    y_r = -math.sin(theta) * dx + math.cos(theta) * dy
+    return 2 * y_r / (x_r**2 + y_r**2)
+
+
+def _kappa_bearing_in_degrees(pose, target):
+    """... who works the bearing out in degrees (26.57) and puts it into sin."""
+    dx, dy = target[0] - pose[0], target[1] - pose[1]
+    bearing = math.degrees(math.atan2(dy, dx)) - math.degrees(pose[2])
+    return 2 * math.sin(bearing) / math.hypot(dx, dy)
+
+
+def _kappa_mixed_units(pose, target):
+    """... who subtracts the heading in degrees from a bearing in radians."""
+    dx, dy = target[0] - pose[0], target[1] - pose[1]
+    return 2 * math.sin(math.atan2(dy, dx) - math.degrees(pose[2])) / math.hypot(dx, dy)
+
+
+@pytest.mark.parametrize(
+    "learner", [_kappa_rotation_in_degrees, _kappa_bearing_in_degrees, _kappa_mixed_units]
+)
+@pytest.mark.parametrize("pose, target", [
+    ((1.0, 2.0, math.pi / 2), (0.0, 4.0)),                      # the notebook's numbers
+    ((2.0, -1.0, math.pi / 3), (2.5, 1.0)),
+    ((0.0, 0.0, -2.0), (-1.0, -2.5)),
+])
+def test_check_target_curvature_names_degrees_instead_of_radians(learner, pose, target):
+    wrong = learner(pose, target)
+    assert not math.isclose(wrong, pure_pursuit_curvature(pose, target), rel_tol=1e-3)
+    fb = check_target_curvature(wrong, pose=pose, target=target)
+    assert fb.status == "incorrect" and "Degrees where radians are needed" in fb.message, fb
+    assert "pi / 2" in fb.message
+    # and the right answer for those numbers passes
+    assert check_target_curvature(pure_pursuit_curvature(pose, target), pose=pose, target=target).ok
+
+
+def test_check_target_curvature_degrees_do_not_shadow_the_other_mistakes():
+    assert "wrong sign" in check_target_curvature(-0.4).message
+    assert check_target_curvature(0.0, pose=(0.0, 0.0, 0.0), target=(3.0, 0.0)).ok   # theta = 0: no degrees
+    fb = check_target_curvature(0.5)
+    assert fb.status == "incorrect" and "Degrees" not in fb.message
+

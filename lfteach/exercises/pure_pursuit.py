@@ -3,7 +3,14 @@
 The curvature is compared with :func:`lfteach.pure_pursuit.pure_pursuit_curvature`;
 the checks name the usual mistakes: the paper's bicycle steering angle where a
 differential drive needs a curvature, a flipped sign, a rotation the wrong way
-round, a missing square.
+round, a missing square, ``atan`` where the quadrant needs ``atan2``, degrees
+where ``sin`` and ``cos`` want radians.
+
+* :func:`check_curvature` (warm-up): ``kappa = 2 y_r / (x_r^2 + y_r^2)``, behind
+  the robot too;
+* :func:`check_robot_frame` (warm-up): a world point in the robot's frame;
+* :func:`check_target_curvature` (transfer): one curvature for a pose the
+  notebook did not draw.
 
 Examples
 --------
@@ -67,25 +74,42 @@ def _close(a, b) -> bool:
         return False
 
 
+
 def _curvature_reference(x_r, y_r):
     """The library's curvature for a target at ``(x_r, y_r)`` in the robot's frame."""
     return pure_pursuit_curvature(np.zeros(3), np.array([x_r, y_r], dtype=float))
 
 
-# Both sides, distances != 1 (so a missing square shows), straight ahead, and one behind.
+# Both sides, distances != 1 (so a missing square shows), straight ahead, and two behind
+# (left and right: atan(y_r / x_r) puts both in the wrong quadrant).
 _CURVATURE_CASES = [
     (2.0, 1.0),
     (3.0, -1.5),
     (0.5, 2.0),
     (4.0, 0.0),
     (-1.0, 1.0),
+    (-2.0, -1.0),
 ]
+
+
+def _atan_curvature(x_r, y_r):
+    """The polar form with ``atan(y_r / x_r)`` as the bearing: the wrong quadrant behind."""
+    return 2 * math.sin(math.atan(y_r / x_r)) / math.hypot(x_r, y_r)
 
 
 def _diagnose_curvature(got, expected, args):
     x_r, y_r = args
     d2 = x_r**2 + y_r**2
-    g = float(np.asarray(got, dtype=float))
+    try:
+        g = float(np.asarray(got, dtype=float))
+    except (TypeError, ValueError):
+        return None
+    if x_r < 0.0 and _close(g, _atan_curvature(x_r, y_r)):
+        return ("For a target behind the robot (x_r < 0) the bearing is in the wrong quadrant: "
+                "atan(y_r / x_r) only returns angles in (-pi/2, pi/2), the direction of the point "
+                "opposite the target, so kappa comes out with the wrong sign. Use "
+                "np.arctan2(y_r, x_r), or the Cartesian form 2 y_r / (x_r^2 + y_r^2), which needs "
+                "no angle at all.")
     if _close(g, -expected):
         return ("The sign is flipped: in the robot's frame y points to the LEFT, and a target on "
                 "the left needs a left turn, kappa > 0.")
@@ -118,7 +142,15 @@ def check_curvature(fn) -> Feedback:
     -------
     Feedback
         Compared with :func:`lfteach.pure_pursuit.pure_pursuit_curvature` for
-        targets on both sides, straight ahead and behind.
+        targets on both sides, straight ahead and behind (left and right).
+
+    Examples
+    --------
+    >>> def quadrant(x_r, y_r):                       # the polar form with atan, not atan2
+    ...     return 2 * np.sin(np.arctan(y_r / x_r)) / np.hypot(x_r, y_r)
+    >>> fb = check_curvature(quadrant)
+    >>> fb.status, fb.message.splitlines()[-1][:76]
+    ('incorrect', 'For a target behind the robot (x_r < 0) the bearing is in the wrong quadrant')
     """
     return check_function(
         fn, _curvature_reference, _CURVATURE_CASES, name="pure pursuit curvature",
@@ -178,6 +210,36 @@ def check_robot_frame(fn) -> Feedback:
     )
 
 
+_DEGREES = ("Degrees where radians are needed: np.sin and np.cos (and math.sin, math.cos) take "
+            "radians, so a heading of 90 must be written pi / 2 (or np.radians(90)), and a bearing "
+            "in degrees converted back before sin(...).")
+
+
+def _degree_curvatures(pose, target):
+    """The curvatures a learner gets by feeding degrees to ``sin`` and ``cos``.
+
+    Three ways: the rotation into the robot's frame with the heading in degrees;
+    the polar form with the bearing worked out in degrees and put into ``sin``;
+    the polar form with ``atan2`` (radians) minus the heading in degrees.
+    """
+    th = float(np.asarray(pose, dtype=float)[2])
+    th_deg = math.degrees(th)
+    dx, dy = np.asarray(target, dtype=float)[:2] - np.asarray(pose, dtype=float)[:2]
+    d = math.hypot(dx, dy)
+    out = []
+    c, s = math.cos(th_deg), math.sin(th_deg)
+    x_r, y_r = c * dx + s * dy, -s * dx + c * dy
+    if x_r**2 + y_r**2 > 0.0:
+        out.append(2 * y_r / (x_r**2 + y_r**2))
+    if d > 0.0:
+        bearing_deg = math.degrees(math.atan2(dy, dx)) - th_deg
+        out.append(2 * math.sin(bearing_deg) / d)
+        out.append(2 * math.sin(math.atan2(dy, dx) - th_deg) / d)
+        wrapped = (bearing_deg + 180.0) % 360.0 - 180.0
+        out.append(2 * math.sin(wrapped) / d)
+    return out
+
+
 def check_target_curvature(value, pose=(1.0, 2.0, math.pi / 2), target=(0.0, 4.0)) -> Feedback:
     """Check a value of ``kappa`` for one robot pose and target (defaults: the notebook's).
 
@@ -215,6 +277,7 @@ def check_target_curvature(value, pose=(1.0, 2.0, math.pi / 2), target=(0.0, 4.0
         (2 * x_r / d2, "That uses x_r; the curvature comes from the sideways offset y_r."),
         (2 * dx / d2, "That uses the world-frame dx; rotate the target into the robot's frame first."),
     ]
+    slips += [(wrong, _DEGREES) for wrong in _degree_curvatures(pose, target)]
     for wrong, hint in slips:
         if math.isclose(v, wrong, rel_tol=1e-3) and not math.isclose(v, expected, rel_tol=1e-3):
             return incorrect(name, f"expected {expected:.6g} 1/m, got {v:.6g}.\n{hint}")
@@ -223,3 +286,4 @@ def check_target_curvature(value, pose=(1.0, 2.0, math.pi / 2), target=(0.0, 4.0
         hint="Transform the target into the robot's frame, then kappa = 2 y_r / (x_r^2 + y_r^2).",
         what=f"kappa = {v:g} 1/m: a left turn of radius {1 / v:g} m." if v else "",
     )
+
