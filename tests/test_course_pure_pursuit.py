@@ -10,16 +10,19 @@ import math
 import numpy as np
 import pytest
 
+from lfteach.exercises import pure_pursuit as pp_checks
 from lfteach.exercises.pure_pursuit import (
     check_curvature,
+    check_lookahead_for_radius,
     check_robot_frame,
     check_target_curvature,
+    lookahead_radius_run,
     robot_frame,
 )
 from lfteach.kinematics import body_to_wheel, unicycle_exact_step, unicycle_step
 from lfteach.lessons.pure_pursuit import cross_track_error, pursuit_arc, track_path
 from lfteach.paths import circle, figure_eight, lane_change, straight
-from lfteach.pure_pursuit import pure_pursuit_curvature
+from lfteach.pure_pursuit import find_lookahead, pure_pursuit_curvature
 
 # ------------------------------------------------------------------ pursuit_arc
 
@@ -319,3 +322,83 @@ def test_check_target_curvature_degrees_do_not_shadow_the_other_mistakes():
     fb = check_target_curvature(0.5)
     assert fb.status == "incorrect" and "Degrees" not in fb.message
 
+
+# ------------------------------------------------------------------ Exercise 4: the lookahead for a radius
+
+
+@pytest.mark.parametrize("offset, radius", pp_checks._LOOKAHEAD_CASES + [(2.0, 1.0), (-1.5, 30.0)])
+def test_lookahead_for_radius_is_what_the_library_steers_with(offset, radius):
+    L = pp_checks._lookahead_for_radius(offset, radius)
+    assert L >= abs(offset) - 1e-12
+    turn = lookahead_radius_run(offset, L)
+    assert abs(turn) == pytest.approx(radius, rel=1e-9)
+    assert math.copysign(1.0, turn) == -math.copysign(1.0, offset)     # always back towards the path
+    # the robot reaches the path: drive the arc, exactly, to the lookahead point (notebook 01's motion)
+    pose = np.array([15.0, 25.0 + offset, 0.0])
+    target = find_lookahead(straight(), pose[:2], L, progress=10.0).target
+    assert target[1] == pytest.approx(25.0)
+    kappa = 1.0 / turn
+    alpha = math.atan2(target[1] - pose[1], target[0] - pose[0])
+    end = unicycle_exact_step(pose, [1.0, kappa], 2 * alpha / kappa)
+    assert np.allclose(end[:2], target, atol=1e-9)
+
+
+def _lookahead(offset, radius):
+    return np.sqrt(2 * abs(offset) * radius)
+
+
+# What a learner may write wrong, and the words the check must use for it.
+_LOOKAHEAD_WRONG = {
+    "no square root": (lambda e, r: 2 * abs(e) * r, "take the square root"),
+    "factor 2": (lambda e, r: np.sqrt(abs(e) * r), "factor 2 is missing"),
+    "radius for curvature": (lambda e, r: np.sqrt(2 * abs(e) / r), "radius and the curvature are swapped"),
+    "along the path": (lambda e, r: np.sqrt(2 * abs(e) * r - e**2), "how far ahead along the path"),
+    "no abs (numpy)": (lambda e, r: np.sqrt(2 * e * r), "use |offset|"),
+    "no abs (math)": (lambda e, r: math.sqrt(2 * e * r), "use |offset|"),
+    "negative": (lambda e, r: -np.sqrt(2 * abs(e) * r), "wrong sign"),
+    "radius only": (lambda e, r: np.sqrt(2) * r, "Only the radius went in"),
+}
+
+
+def test_check_lookahead_passes_the_solution_and_is_kind_to_the_placeholder():
+    fb = check_lookahead_for_radius(_lookahead)
+    assert fb.ok, fb
+    assert "right turn of radius 4 m" in fb.message                # the library agrees
+    assert check_lookahead_for_radius(lambda e, r: math.hypot(e, math.sqrt(2 * abs(e) * r - e**2))).ok
+    assert check_lookahead_for_radius(_todo).status == "not attempted"
+    assert check_lookahead_for_radius(lambda e, r: None).status == "not attempted"
+
+
+@pytest.mark.parametrize("mistake", list(_LOOKAHEAD_WRONG))
+def test_check_lookahead_names_each_mistake_on_more_than_one_case(mistake):
+    wrong, words = _LOOKAHEAD_WRONG[mistake]
+    with np.errstate(invalid="ignore"):
+        fb = check_lookahead_for_radius(wrong)
+        assert fb.status == "incorrect" and words in fb.message, fb
+        named = 0
+        for n, args in enumerate(pp_checks._LOOKAHEAD_CASES):
+            try:
+                harmless = np.isclose(wrong(*args), _lookahead(*args))
+            except ValueError:
+                harmless = False
+            if harmless:
+                continue                             # this mistake does no harm on this case
+            fb = check_lookahead_for_radius(_wrong_after(n, _lookahead, wrong))
+            assert fb.status == "incorrect" and words in fb.message, (n, fb)
+            assert f"({args[0]:g}, {args[1]:g})" in fb.message, (n, fb)
+            named += 1
+    # a mistake that only shows on the right of the path is there once; every other on all cases
+    assert named >= (1 if "abs" in mistake else 3), (mistake, named)
+
+
+def test_check_lookahead_without_a_known_mistake_and_odd_answers():
+    fb = check_lookahead_for_radius(lambda e, r: 1.5)
+    assert fb.status == "incorrect"
+    assert "(0.5, 4)" in fb.message and "2" in fb.message and "1.5" in fb.message
+    assert "y_r = -offset" in fb.message                       # where to start, when no mistake is known
+    fb = check_lookahead_for_radius(lambda e, r: 2.0)          # right for the first case only
+    assert fb.status == "incorrect" and "(-0.3, 2)" in fb.message
+    fb = check_lookahead_for_radius(lambda e, r: [2.0, 2.0])
+    assert fb.status == "incorrect" and "shape" in fb.message
+    fb = check_lookahead_for_radius(lambda e, r: int("two"))
+    assert fb.status == "incorrect" and "ValueError" in fb.message and "|offset|" not in fb.message

@@ -10,7 +10,10 @@ where ``sin`` and ``cos`` want radians.
   the robot too;
 * :func:`check_robot_frame` (warm-up): a world point in the robot's frame;
 * :func:`check_target_curvature` (transfer): one curvature for a pose the
-  notebook did not draw.
+  notebook did not draw;
+* :func:`check_lookahead_for_radius` (transfer): the law turned round, the
+  lookahead that makes a robot beside a straight path turn back on an arc of a
+  chosen radius.
 
 Examples
 --------
@@ -31,10 +34,25 @@ import math
 
 import numpy as np
 
-from lfteach.exercises import Feedback, attempted, check_function, check_value, incorrect
-from lfteach.pure_pursuit import pure_pursuit_curvature
+from lfteach.exercises import (
+    Feedback,
+    attempted,
+    check_function,
+    check_value,
+    diagnose_by_variants,
+    incorrect,
+)
+from lfteach.paths import straight
+from lfteach.pure_pursuit import find_lookahead, pure_pursuit_curvature
 
-__all__ = ["check_curvature", "check_robot_frame", "check_target_curvature", "robot_frame"]
+__all__ = [
+    "check_curvature",
+    "check_lookahead_for_radius",
+    "check_robot_frame",
+    "check_target_curvature",
+    "lookahead_radius_run",
+    "robot_frame",
+]
 
 
 def robot_frame(pose, point) -> np.ndarray:
@@ -73,6 +91,14 @@ def _close(a, b) -> bool:
     except (TypeError, ValueError):
         return False
 
+
+def _or_else(diagnose, hint: str):
+    """``diagnose``, or ``hint`` when it names no known mistake (the case, expected and got come first)."""
+
+    def with_hint(got, expected, args):
+        return diagnose(got, expected, args) or hint
+
+    return with_hint
 
 
 def _curvature_reference(x_r, y_r):
@@ -287,3 +313,149 @@ def check_target_curvature(value, pose=(1.0, 2.0, math.pi / 2), target=(0.0, 4.0
         what=f"kappa = {v:g} 1/m: a left turn of radius {1 / v:g} m." if v else "",
     )
 
+
+# ------------------------------------------------------------------ Exercise 4: the lookahead for a radius
+
+
+def _lookahead_for_radius(offset, radius):
+    """``L_d`` for a robot ``offset`` m left of a straight path, facing along it, to turn on ``radius``.
+
+    The lookahead point is on the path, so in the robot's frame ``y_r = -offset``
+    and ``|kappa| = 2 |offset| / L_d^2 = 1 / radius``: ``L_d = sqrt(2 |offset| radius)``.
+    """
+    return math.sqrt(2.0 * abs(offset) * radius)
+
+
+def lookahead_radius_run(offset: float, lookahead: float) -> float:
+    """The turning radius the library commands for a robot beside a straight path.
+
+    The robot is ``offset`` m to the left of :func:`lfteach.paths.straight` (the
+    line ``y = 25`` m), at ``x = 15`` m, facing along it; its lookahead point is
+    :func:`lfteach.pure_pursuit.find_lookahead`'s and its curvature
+    :func:`lfteach.pure_pursuit.pure_pursuit_curvature`'s.
+
+    Parameters
+    ----------
+    offset : float
+        Signed distance to the path, m, left positive, not 0.
+    lookahead : float
+        ``L_d``, m, larger than ``|offset|``.
+
+    Returns
+    -------
+    float
+        The signed radius ``1 / kappa``, m (negative: a right turn).
+
+    Examples
+    --------
+    >>> round(lookahead_radius_run(0.5, 2.0), 9)       # 0.5 m left, L_d = 2 m: right, R = 4 m
+    -4.0
+    """
+    pose = np.array([15.0, 25.0 + offset, 0.0])
+    la = find_lookahead(straight(), pose[:2], lookahead, progress=10.0)   # the path starts at x = 5 m
+    return 1.0 / pure_pursuit_curvature(pose, la.target)
+
+
+def _no_abs(offset, radius):
+    with np.errstate(invalid="ignore"):
+        return float(np.sqrt(2.0 * offset * radius))
+
+
+def _along_path(offset, radius):
+    with np.errstate(invalid="ignore"):
+        return float(np.sqrt(2.0 * abs(offset) * radius - offset**2))
+
+
+# Left of the path first, then right (a missing abs shows), a long radius and one
+# shorter than the offset (where the distance along the path and L_d differ most).
+_LOOKAHEAD_CASES = [
+    (0.5, 4.0),
+    (-0.3, 2.0),
+    (1.0, 10.0),
+    (0.4, 0.5),
+]
+
+_LOOKAHEAD_MISTAKES = [
+    (lambda e, r: 2.0 * abs(e) * r,
+     "That is L_d^2: from 1 / R = 2 |offset| / L_d^2 you get L_d^2 = 2 |offset| R; take the "
+     "square root."),
+    (lambda e, r: math.sqrt(abs(e) * r),
+     "The factor 2 is missing: kappa = 2 y_r / L_d^2, so L_d^2 = 2 |offset| R."),
+    (lambda e, r: math.sqrt(2.0 * abs(e) / r),
+     "The radius and the curvature are swapped: R = 1 / kappa, and 1 / R = 2 |offset| / L_d^2 "
+     "gives L_d^2 = 2 |offset| R (a wider turn needs a LONGER lookahead)."),
+    (_along_path,
+     "That is x_r, how far ahead along the path the lookahead point lies. L_d is its distance "
+     "from the robot, sqrt(x_r^2 + y_r^2), with y_r = -offset."),
+    (_no_abs,
+     "For a robot on the right of the path (offset < 0) you took the root of a negative number. "
+     "The offset's sign only says which way the robot turns; the lookahead is a distance: "
+     "use |offset|."),
+    (lambda e, r: -math.sqrt(2.0 * abs(e) * r),
+     "Right size, wrong sign: a lookahead distance is positive whichever side the path is on."),
+    (lambda e, r: math.sqrt(2.0) * r,
+     "Only the radius went in: L_d depends on how far the robot is from the path, "
+     "L_d = sqrt(2 |offset| R)."),
+]
+
+
+def check_lookahead_for_radius(fn) -> Feedback:
+    """Check ``fn(offset, radius)``: the lookahead that turns a robot back to a straight path on ``radius``.
+
+    Parameters
+    ----------
+    fn : callable
+        The learner's ``my_lookahead(offset, radius)``: ``L_d`` in m for a robot
+        ``offset`` m to the left of a straight path (negative: to the right),
+        facing along it, that should turn on an arc of radius ``radius`` m.
+
+    Returns
+    -------
+    Feedback
+        Compared with ``sqrt(2 |offset| radius)`` on both sides of the path; a
+        pass also reports the radius that :func:`lfteach.pure_pursuit.find_lookahead`
+        and :func:`lfteach.pure_pursuit.pure_pursuit_curvature` command with it
+        (:func:`lookahead_radius_run`).
+
+    Examples
+    --------
+    >>> print(check_lookahead_for_radius(lambda e, r: (2 * abs(e) * r) ** 0.5).message)  # doctest: +ELLIPSIS
+    matches L_d = sqrt(2 |offset| R) on all 4 cases... a right turn of radius 4 m...
+    >>> fb = check_lookahead_for_radius(lambda e, r: 2 * abs(e) * r)
+    >>> fb.status, fb.message.splitlines()[-1][:14]
+    ('incorrect', 'That is L_d^2:')
+    """
+    name = "the lookahead for a turn of a given radius"
+    no_abs = _LOOKAHEAD_MISTAKES[4][1]
+
+    def guarded(offset, radius):
+        # math.sqrt of a negative number raises instead of giving NaN: name the mistake all the same
+        try:
+            return fn(offset, radius)
+        except ValueError as exc:
+            if offset < 0 and "domain" in str(exc):
+                raise ValueError(f"{exc}.\n{no_abs}") from None
+            raise
+
+    fb = check_function(
+        guarded if callable(fn) else fn, _lookahead_for_radius, _LOOKAHEAD_CASES, name=name,
+        rtol=1e-6, atol=1e-9,
+        diagnose=_or_else(diagnose_by_variants(_LOOKAHEAD_MISTAKES, rtol=1e-6, atol=1e-12),
+                          "The lookahead point is on the path, so y_r = -offset. Put that into "
+                          "kappa = 2 y_r / L_d^2 with |kappa| = 1 / radius and solve for L_d."),
+    )
+    if not fb.ok:
+        return fb
+    offset, radius = _LOOKAHEAD_CASES[0]
+    L = _lookahead_for_radius(offset, radius)
+    try:
+        turn = lookahead_radius_run(offset, L)
+        side = "right" if turn < 0 else "left"
+        run = f"a {side} turn of radius {abs(turn):.3g} m"
+    except Exception:  # the run only illustrates; the closed form decided
+        run = "the same radius"
+    return fb._replace(message=(
+        f"matches L_d = sqrt(2 |offset| R) on all {len(_LOOKAHEAD_CASES)} cases, on both sides of "
+        f"the path. A robot {offset:g} m left of paths.straight() with L_d = {L:.3g} m: "
+        f"find_lookahead and pure_pursuit_curvature command {run}, as asked."
+    ))
