@@ -19,6 +19,7 @@ from lfteach.sensors import (
     encoder_to_body,
     noise_covariance,
 )
+from lfteach.testing import numerical_jacobian
 
 # ------------------------------------------------------------------------- the geometry
 
@@ -142,6 +143,23 @@ def _todo(*args):
     raise NotImplementedError
 
 
+def _only_on(case, wrong, right):
+    """A learner whose mistake shows on this one case only: right everywhere else."""
+    def fn(*args):
+        same = all(np.array_equal(np.asarray(a), np.asarray(b)) for a, b in zip(args, case, strict=True))
+        return (wrong if same else right)(*args)
+    return fn
+
+
+def _named_on_every_case(check, cases, right, wrong, text):
+    """The mistake is named on every case where it changes the answer, and there are at least two."""
+    shown = [c for c in cases if not np.allclose(wrong(*c), right(*c), rtol=1e-6, atol=1e-9)]
+    assert len(shown) >= 2, (text, len(shown))
+    for case in shown:
+        fb = check(_only_on(case, wrong, right))
+        assert fb.status == "incorrect" and text in fb.message, (text, fb)
+
+
 def test_camera_model_check():
     assert ex.check_camera_model(_h_by_hand).ok
     assert ex.check_camera_model(_todo).status == "not attempted"
@@ -164,6 +182,33 @@ def test_camera_model_check():
     for text, fn in mistakes.items():
         fb = ex.check_camera_model(fn)
         assert fb.status == "incorrect" and text in fb.message, (text, fb)
+
+
+def _h_bearing(f):
+    def h(x, lead):
+        return np.array([_h_by_hand(x, lead)[0], f(math.atan2(lead[1] - x[1], lead[0] - x[0]) - x[2])])
+    return h
+
+
+@pytest.mark.parametrize(
+    ("bearing", "text"),
+    [(lambda a: math.degrees(wrap_angle(a)), "the bearing is in degrees"),
+     (math.degrees, "the bearing is in degrees"),
+     (lambda a: math.degrees(a) % 360.0, "the bearing is in degrees"),
+     (lambda a: a % (2 * math.pi), "wrapped to [0, 2 pi) instead of [-pi, pi)"),
+     (lambda a: (a + 2 * math.pi) % (2 * math.pi), "wrapped to [0, 2 pi) instead of [-pi, pi)")],
+)
+def test_camera_model_check_names_degrees_and_a_bearing_in_0_to_2pi(bearing, text):
+    wrong = _h_bearing(bearing)
+    fb = ex.check_camera_model(wrong)
+    assert fb.status == "incorrect" and text in fb.message, fb
+    # and on every case where the mistake shows, not only the first one
+    shown = [c for c in ex._model_cases() if not np.allclose(wrong(*c), _h_by_hand(*c))]
+    assert len(shown) >= 2
+    key = "[0, 2 pi)" if "2 pi" in text else text
+    for case in shown:
+        fb = ex.check_camera_model(_only_on(case, wrong, _h_by_hand))
+        assert fb.status == "incorrect" and key in fb.message, (case, fb)
 
 
 def test_camera_jacobian_check():
@@ -213,3 +258,161 @@ def test_bearing_residual_check():
     for text, fn in mistakes.items():
         fb = ex.check_bearing_residual(fn)
         assert fb.status == "incorrect" and text in fb.message, (text, fb)
+    # the absolute value of a residual, of either component or both, on every case where it shows
+    absolute = {
+        "both": lambda z, zp: np.abs(by_hand(z, zp)),
+        "range": lambda z, zp: np.array([abs(z[0] - zp[0]), by_hand(z, zp)[1]]),
+        "bearing": lambda z, zp: np.array([z[0] - zp[0], abs(by_hand(z, zp)[1])]),
+    }
+    for which, fn in absolute.items():
+        fb = ex.check_bearing_residual(fn)
+        assert fb.status == "incorrect" and "this is an absolute value" in fb.message, (which, fb)
+        shown = [c for c in ex._RESIDUAL_CASES if not np.allclose(fn(*c), by_hand(*c))]
+        assert len(shown) >= 2, which
+        for case in shown:
+            fb = ex.check_bearing_residual(_only_on(case, fn, by_hand))
+            assert fb.status == "incorrect" and "this is an absolute value" in fb.message, (which, case, fb)
+    fb = ex.check_bearing_residual(lambda z, zp: np.abs(np.subtract(z, zp)))
+    assert "this is an absolute value" in fb.message and "not wrapped" in fb.message, fb
+    # no known mistake: the case, expected against got
+    fb = ex.check_bearing_residual(lambda z, zp: by_hand(z, zp) + [0.0, 0.1])
+    assert fb.status == "incorrect" and "expected" in fb.message and "got" in fb.message
+    assert "3.13159" in fb.message
+
+
+# ------------------------------------------------------------------ the transfer exercises
+
+
+def _offset_by_fd(x, lead, a):
+    def h(s):
+        c = np.array([s[0] + a * math.cos(s[2]), s[1] + a * math.sin(s[2]), s[2]])
+        return _h_by_hand(c, lead)
+    return numerical_jacobian(h, np.asarray(x, dtype=float), angular_outputs=(1,))
+
+
+def _offset(x, lead, a, *, centre_xy=False, theta="right", printed=False):
+    """The off-centre camera's Jacobian by hand, with the mistakes a learner makes switched on."""
+    c, s = math.cos(x[2]), math.sin(x[2])
+    cx, cy = x[0] + a * c, x[1] + a * s
+    dx, dy = lead[0] - cx, lead[1] - cy
+    q = dx * dx + dy * dy
+    d = math.sqrt(q)
+    lever = {"right": 1.0, "flipped": -1.0, "axle": 0.0}.get(theta, 1.0)
+    d_th = lever * (dx * a * s - dy * a * c) / d
+    a_th = lever * (-dx * a * c - dy * a * s) / q + (0.0 if theta == "no -1" else -1.0)
+    if centre_xy:
+        dx, dy = lead[0] - x[0], lead[1] - x[1]
+        q = dx * dx + dy * dy
+        d = math.sqrt(q)
+    return np.array([[-dx / d, -dy / d, d_th], [(-dy if printed else dy) / q, -dx / q, a_th]])
+
+
+OFFSET_MISTAKES = {
+    "Jacobian of a camera on the axle": dict(centre_xy=True, theta="axle"),
+    "still the axle camera's [0, -1]": dict(theta="axle"),
+    "use the axle's line of sight": dict(centre_xy=True),
+    "lever-arm terms of the theta column have the wrong sign": dict(theta="flipped"),
+    "the -1 of Eq. (20) is missing": dict(theta="no -1"),
+    "printed Eq. (18)": dict(printed=True),
+}
+
+
+def test_offset_camera_model_and_its_reference_jacobian():
+    x, lead = np.array([1.0, 2.0, 0.7]), np.array([6.0, 4.0])
+    np.testing.assert_allclose(ex.offset_camera_model(x, lead, 0.0), camera_model(x, lead), atol=1e-15)
+    c = x[:2] + 0.5 * np.array([math.cos(0.7), math.sin(0.7)])
+    assert ex.offset_camera_model(x, lead, 0.5)[0] == pytest.approx(math.dist(c, lead))
+    for case in ex._offset_cases():
+        np.testing.assert_allclose(ex._offset_reference(*case), _offset_by_fd(*case), atol=1e-7)
+        np.testing.assert_allclose(_offset(*case), _offset_by_fd(*case), atol=1e-7)
+        assert case[1][1] != case[0][1]                        # Delta y != 0: erratum 1 can show
+
+
+def test_offset_camera_jacobian_check():
+    assert ex.check_offset_camera_jacobian(_offset_by_fd).ok
+    assert ex.check_offset_camera_jacobian(_todo).status == "not attempted"
+    assert ex.check_offset_camera_jacobian(None).status == "not attempted"
+    for text, kw in OFFSET_MISTAKES.items():
+        def wrong(*a, kw=kw):
+            return _offset(*a, **kw)
+        fb = ex.check_offset_camera_jacobian(wrong)
+        assert fb.status == "incorrect" and text in fb.message, (text, fb)
+        assert "camera" in fb.message and "m ahead" in fb.message
+        _named_on_every_case(ex.check_offset_camera_jacobian, ex._offset_cases(), _offset, wrong, text)
+
+
+def test_offset_camera_check_catches_a_hard_coded_answer_and_explains_other_failures():
+    H1 = _offset(*ex._offset_cases()[0])
+    fb = ex.check_offset_camera_jacobian(lambda *a: H1)
+    assert fb.status == "incorrect" and "same as for test case 1" in fb.message, fb
+    fb = ex.check_offset_camera_jacobian(lambda *a: _offset(*a) * [[1.0, 1.0, 1.0], [1.0, 1.2, 1.0]])
+    assert fb.status == "incorrect" and "d alpha / d y" in fb.message and "at x = [20." in fb.message, fb
+    fb = ex.check_offset_camera_jacobian(lambda *a: _offset(*a)[:, :2])
+    assert fb.status == "incorrect" and "shape" in fb.message and "2x3" in fb.message
+    fb = ex.check_offset_camera_jacobian(lambda *a: 1 / 0)
+    assert fb.status == "incorrect" and "ZeroDivisionError" in fb.message
+
+
+def _marker_by_fd(x, lead):
+    def h(s):
+        dx, dy = lead[0] - s[0], lead[1] - s[1]
+        c, sn = math.cos(s[2]), math.sin(s[2])
+        return np.array([c * dx + sn * dy, -sn * dx + c * dy])
+    return numerical_jacobian(h, np.asarray(x, dtype=float))
+
+
+def _marker(x, lead, *, transpose=False, whole_model_transposed=False, sign=1.0, theta=1.0):
+    c, s = math.cos(x[2]), math.sin(x[2])
+    dx, dy = lead[0] - x[0], lead[1] - x[1]
+    if whole_model_transposed:                  # h = R(theta) [dx, dy] differentiated correctly
+        return np.array([[-c, s, -s * dx - c * dy], [-s, -c, c * dx - s * dy]])
+    x_r, y_r = c * dx + s * dy, -s * dx + c * dy
+    block = np.array([[-c, -s], [s, -c]])
+    if transpose:
+        block = block.T
+    return np.column_stack([sign * block, theta * np.array([y_r, -x_r])])
+
+
+MARKER_MISTAKES = {
+    "the rotation is transposed": dict(transpose=True),
+    "rotation is transposed: the line of sight": dict(whole_model_transposed=True),
+    "the x and y columns have the wrong sign": dict(sign=-1.0),
+    "the theta column is not zero": dict(theta=0.0),
+    "the theta column has the wrong sign": dict(theta=-1.0),
+}
+
+
+def test_marker_model_by_hand():
+    # facing north (theta = pi/2): a leader 3 m north and 1 m west is 3 m ahead and 1 m to the left
+    np.testing.assert_allclose(ex.marker_model([1.0, 1.0, math.pi / 2], [0.0, 4.0]), [3.0, 1.0], atol=1e-12)
+    x, lead = np.array([2.0, -1.0, 0.4]), np.array([5.0, 3.0])
+    assert np.hypot(*ex.marker_model(x, lead)) == pytest.approx(camera_model(x, lead)[0])
+    bearing = math.atan2(*ex.marker_model(x, lead)[::-1])
+    assert bearing == pytest.approx(camera_model(x, lead)[1])
+    for case in ex._marker_cases():
+        np.testing.assert_allclose(ex._marker_reference(*case), _marker_by_fd(*case), atol=1e-7)
+
+
+def test_marker_jacobian_check():
+    assert ex.check_marker_jacobian(_marker_by_fd).ok
+    assert ex.check_marker_jacobian(_marker).ok
+    assert ex.check_marker_jacobian(_todo).status == "not attempted"
+    assert ex.check_marker_jacobian(None).status == "not attempted"
+    for text, kw in MARKER_MISTAKES.items():
+        def wrong(*a, kw=kw):
+            return _marker(*a, **kw)
+        fb = ex.check_marker_jacobian(wrong)
+        assert fb.status == "incorrect" and text in fb.message, (text, fb)
+        _named_on_every_case(ex.check_marker_jacobian, ex._marker_cases(), _marker, wrong, text)
+
+
+def test_marker_check_catches_a_hard_coded_answer_and_explains_other_failures():
+    H1 = _marker(*ex._marker_cases()[0])
+    fb = ex.check_marker_jacobian(lambda *a: H1)
+    assert fb.status == "incorrect" and "same as for test case 1" in fb.message, fb
+    fb = ex.check_marker_jacobian(lambda *a: _marker(*a) * 1.5)
+    assert fb.status == "incorrect" and "d x_r / d x" in fb.message and "leader at [25., 26.]" in fb.message
+    fb = ex.check_marker_jacobian(lambda *a: _marker(*a).T)
+    assert fb.status == "incorrect" and "shape" in fb.message and "2x3" in fb.message
+    fb = ex.check_marker_jacobian(lambda *a: "H")
+    assert fb.status == "incorrect"
