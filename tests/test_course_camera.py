@@ -416,3 +416,19 @@ def test_marker_check_catches_a_hard_coded_answer_and_explains_other_failures():
     assert fb.status == "incorrect" and "shape" in fb.message and "2x3" in fb.message
     fb = ex.check_marker_jacobian(lambda *a: "H")
     assert fb.status == "incorrect"
+
+
+@pytest.mark.parametrize(
+    "check",
+    [ex.check_camera_model,
+     ex.check_camera_jacobian,
+     ex.check_bearing_residual,
+     ex.check_offset_camera_jacobian,
+     ex.check_marker_jacobian],
+    ids=lambda c: c.__name__,
+)
+@pytest.mark.parametrize("answer", [{}, object(), "H", [1, [2, 3]], np.full((3, 3), np.nan), (None, None)],
+                         ids=["dict", "object", "str", "ragged", "nan", "pair of None"])
+def test_checks_never_raise_on_an_answer_that_is_not_numbers(check, answer):
+    fb = check(lambda *args: answer)
+    assert fb.status == "incorrect" and fb.message, fb

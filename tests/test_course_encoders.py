@@ -329,3 +329,19 @@ def test_gyro_check_catches_a_hard_coded_answer_and_explains_other_failures():
     assert fb.status == "incorrect" and "shape" in fb.message
     fb = ex.check_input_jacobian_gyro(lambda *a: 1 / 0)
     assert fb.status == "incorrect" and "ZeroDivisionError" in fb.message
+
+
+@pytest.mark.parametrize(
+    "check",
+    [ex.check_input_jacobian,
+     ex.check_encoder_model,
+     ex.check_encoder_jacobian,
+     ex.check_input_jacobian_unequal,
+     ex.check_input_jacobian_gyro],
+    ids=lambda c: c.__name__,
+)
+@pytest.mark.parametrize("answer", [{}, object(), "H", [1, [2, 3]], np.full((3, 3), np.nan), (None, None)],
+                         ids=["dict", "object", "str", "ragged", "nan", "pair of None"])
+def test_checks_never_raise_on_an_answer_that_is_not_numbers(check, answer):
+    fb = check(lambda *args: answer)
+    assert fb.status == "incorrect" and fb.message, fb

@@ -420,3 +420,18 @@ def test_beacon_jacobian_check_catches_a_hard_coded_answer_a_shape_and_others():
     assert "beacon at [0., 0.]" in fb.message
     fb = ex.check_beacon_jacobian(lambda x, b: 1 / 0)
     assert fb.status == "incorrect" and "ZeroDivisionError" in fb.message
+
+
+@pytest.mark.parametrize(
+    "check",
+    [ex.check_kalman_gain,
+     ex.check_joseph,
+     ex.check_compass_update,
+     ex.check_beacon_jacobian],
+    ids=lambda c: c.__name__,
+)
+@pytest.mark.parametrize("answer", [{}, object(), "H", [1, [2, 3]], np.full((3, 3), np.nan), (None, None)],
+                         ids=["dict", "object", "str", "ragged", "nan", "pair of None"])
+def test_checks_never_raise_on_an_answer_that_is_not_numbers(check, answer):
+    fb = check(lambda *args: answer)
+    assert fb.status == "incorrect" and fb.message, fb

@@ -35,11 +35,10 @@ from lfteach.exercises import (
     NotAttempted,
     call_attempt,
     check_function,
-    check_jacobian_attempt,
     incorrect,
     not_attempted,
 )
-from lfteach.exercises.gps import _diagnose_with_variants
+from lfteach.exercises.gps import _diagnose_with_variants, _jacobian_attempt
 from lfteach.sensors import encoder_input_jacobian, encoder_model
 
 __all__ = [
@@ -197,7 +196,7 @@ def check_encoder_jacobian(H_enc) -> Feedback:
     points = [np.array([3.0, 4.0, 1.0, 0.8, 0.4])]
     points += [np.array([*rng.uniform(0, 50, 2), rng.uniform(-3, 3), rng.uniform(-1.5, 1.5),
                          rng.uniform(-1, 1)]) for _ in range(3)]
-    return check_jacobian_attempt(
+    return _jacobian_attempt(
         H_enc, encoder_model, points, name="encoder Jacobian H_enc", args=(R_WHEEL, B_WHEEL),
         output_names=("omega_l", "omega_r"), input_names=_STATE_NAMES, hints=_HINTS,
     )

@@ -268,6 +268,20 @@ def _diagnose_with_variants(fn, cases, reference, variants, *, rtol=1e-9, atol=1
     return diagnose
 
 
+def _jacobian_attempt(jacobian, model, points, *, name, **kwargs) -> Feedback:
+    """:func:`lfteach.exercises.check_jacobian_attempt`; an answer that is not numbers is reported.
+
+    (There, a learner's ``dict`` or ``object`` reaches ``np.asarray(J, dtype=float)``, whose
+    ``TypeError`` it does not catch.)
+    """
+    try:
+        return check_jacobian_attempt(jacobian, model, points, name=name, **kwargs)
+    except Exception as exc:
+        return incorrect(name, "it returned something that is not an array of numbers "
+                               f"({type(exc).__name__}: {exc}); return a 2-D numpy array, "
+                               "np.array([[...], ...]).")
+
+
 def _check_jacobian_with_variants(jacobian, model, reference, cases, variants, *, name, what,
                                   angular_outputs=(), output_names=None, input_names=None,
                                   shape_hint=None, where=None) -> Feedback:
@@ -280,7 +294,7 @@ def _check_jacobian_with_variants(jacobian, model, reference, cases, variants, *
     """
     diagnose = _diagnose_with_variants(jacobian, cases, reference, variants, atol=1e-9)
     for x, *args in cases:
-        fb = check_jacobian_attempt(jacobian, model, [x], name=name, args=tuple(args),
+        fb = _jacobian_attempt(jacobian, model, [x], name=name, args=tuple(args),
                                     angular_outputs=angular_outputs, output_names=output_names,
                                     input_names=input_names)
         if fb.status == CORRECT:
