@@ -28,7 +28,7 @@ import numpy as np
 
 from lfteach.angles import wrap_angle
 from lfteach.exercises import Feedback, check_function, format_value
-from lfteach.exercises.gps import _check_jacobian_with_variants, _jacobian_attempt
+from lfteach.exercises.gps import check_jacobian_cases, safe_jacobian_attempt
 from lfteach.sensors import camera_jacobian, camera_model, camera_residual
 
 __all__ = [
@@ -160,7 +160,7 @@ def check_camera_jacobian(H) -> Feedback:
     points = [np.array([20.0, 22.0, 0.3]), np.array([28.0, 21.0, 2.0]),
               np.array([31.0, 30.0, 0.5]),            # leader behind: bearing near +/-pi
               np.array([22.0, 29.0, -1.0])]
-    return _jacobian_attempt(
+    return safe_jacobian_attempt(
         H, camera_model, points, name="camera Jacobian H", args=(JACOBIAN_LEADER,),
         angular_outputs=(1,), output_names=("d", "alpha"), input_names=("x", "y", "theta"), hints=_HINTS,
     )
@@ -352,7 +352,7 @@ def check_offset_camera_jacobian(H) -> Feedback:
     >>> check_offset_camera_jacobian(lambda x, lead, a: camera_jacobian(x, lead)).status
     'incorrect'
     """
-    return _check_jacobian_with_variants(
+    return check_jacobian_cases(
         H, offset_camera_model, _offset_reference, _offset_cases(), _offset_variants(),
         name="off-centre camera Jacobian H", angular_outputs=(1,), output_names=("d", "alpha"),
         input_names=("x", "y", "theta"),
@@ -473,7 +473,7 @@ def check_marker_jacobian(H) -> Feedback:
     >>> check_marker_jacobian(_marker_reference).status
     'correct'
     """
-    return _check_jacobian_with_variants(
+    return check_jacobian_cases(
         H, marker_model, _marker_reference, _marker_cases(), _marker_variants(),
         name="marker camera Jacobian H", output_names=("x_r", "y_r"), input_names=("x", "y", "theta"),
         what="agrees with central finite differences at five poses, leaders all round.",

@@ -38,7 +38,7 @@ from lfteach.exercises import (
     incorrect,
     not_attempted,
 )
-from lfteach.exercises.gps import _diagnose_with_variants, _jacobian_attempt
+from lfteach.exercises.gps import mistake_diagnosis, safe_jacobian_attempt
 from lfteach.sensors import encoder_input_jacobian, encoder_model
 
 __all__ = [
@@ -196,7 +196,7 @@ def check_encoder_jacobian(H_enc) -> Feedback:
     points = [np.array([3.0, 4.0, 1.0, 0.8, 0.4])]
     points += [np.array([*rng.uniform(0, 50, 2), rng.uniform(-3, 3), rng.uniform(-1.5, 1.5),
                          rng.uniform(-1, 1)]) for _ in range(3)]
-    return _jacobian_attempt(
+    return safe_jacobian_attempt(
         H_enc, encoder_model, points, name="encoder Jacobian H_enc", args=(R_WHEEL, B_WHEEL),
         output_names=("omega_l", "omega_r"), input_names=_STATE_NAMES, hints=_HINTS,
     )
@@ -289,7 +289,7 @@ def check_input_jacobian_unequal(V) -> Feedback:
     cases = _unequal_cases()
     return check_function(
         V, _input_jacobian_unequal, cases, name="input Jacobian V, two wheel sizes",
-        diagnose=_diagnose_with_variants(V, cases, _input_jacobian_unequal, _unequal_variants()),
+        diagnose=mistake_diagnosis(V, cases, _input_jacobian_unequal, _unequal_variants()),
         what="V = G W with the left wheel's r_l and the right wheel's r_r, for five robots.",
     )
 
@@ -389,7 +389,7 @@ def check_input_jacobian_gyro(V) -> Feedback:
         return incorrect(name, f"for x = {x.tolist()}, dt = {dt}, r = {r} your V has shape (3, 2); it needs "
                                "(3, 3): one column per reading, and the gyro's omega_g is the third. A 3x2 V "
                                "is the wheels-only V of the notebook, or G = df/d[v, omega].")
-    by_variant = _diagnose_with_variants(V, cases, _input_jacobian_gyro, _gyro_variants())
+    by_variant = mistake_diagnosis(V, cases, _input_jacobian_gyro, _gyro_variants())
 
     def diagnose(got, expected, args):
         g = np.asarray(got, dtype=float)

@@ -56,9 +56,12 @@ __all__ = [
     "check_beacon_jacobian",
     "check_compass_update",
     "check_innovation_covariance",
+    "check_jacobian_cases",
     "check_joseph",
     "check_kalman_gain",
     "compass_model",
+    "mistake_diagnosis",
+    "safe_jacobian_attempt",
 ]
 
 #: The predicted covariance of the S exercise (m^2, m^2, rad^2; m rad off the diagonal).
@@ -226,7 +229,7 @@ def check_joseph(joseph) -> Feedback:
 
 # ------------------------------------------------------------------- transfer exercises
 #
-# Two helpers the transfer checks of notebooks 04-06 share (lfteach.exercises.encoders and
+# Helpers the transfer checks of notebooks 04-06 share (lfteach.exercises.encoders and
 # lfteach.exercises.camera import them): a known wrong variant first, else an answer that does
 # not change with the case, which is what a matrix written out for the notebook's example does.
 
@@ -254,8 +257,36 @@ def _same_answer_elsewhere(fn, cases, reference, got, expected, args) -> str | N
     return None
 
 
-def _diagnose_with_variants(fn, cases, reference, variants, *, rtol=1e-9, atol=1e-12):
-    """A ``diagnose`` for :func:`check_function`: a known mistake, else a hard-coded answer; never raises."""
+def mistake_diagnosis(fn, cases, reference, variants, *, rtol=1e-9, atol=1e-12):
+    """A ``diagnose`` for :func:`lfteach.exercises.check_function`: a known mistake, else a hard-coded answer.
+
+    Parameters
+    ----------
+    fn : callable
+        The learner's function (called again on the other cases to tell a hard-coded answer).
+    cases : sequence of tuple
+        The check's cases, the positional arguments of each call.
+    reference : callable
+        The right answer, with ``fn``'s signature.
+    variants : sequence of (callable, str)
+        Known wrong versions with ``fn``'s signature, and what each mistake is.
+    rtol, atol : float, optional
+        How close the learner's answer must be to a variant's.
+
+    Returns
+    -------
+    callable
+        ``diagnose(got, expected, args) -> str or None``; it never raises.
+
+    Examples
+    --------
+    >>> cases = [(1.0,), (2.0,)]
+    >>> diag = mistake_diagnosis(lambda x: 3.0, cases, lambda x: 2 * x, [(lambda x: -2 * x, "the sign")])
+    >>> diag(-4.0, 4.0, (2.0,))
+    'the sign'
+    >>> diag(3.0, 4.0, (2.0,))[:40]
+    'your answer here is the same as for test'
+    """
     by_variant = diagnose_by_variants(variants, rtol=rtol, atol=atol)
 
     def diagnose(got, expected, args):
@@ -268,7 +299,7 @@ def _diagnose_with_variants(fn, cases, reference, variants, *, rtol=1e-9, atol=1
     return diagnose
 
 
-def _jacobian_attempt(jacobian, model, points, *, name, **kwargs) -> Feedback:
+def safe_jacobian_attempt(jacobian, model, points, *, name, **kwargs) -> Feedback:
     """:func:`lfteach.exercises.check_jacobian_attempt`; an answer that is not numbers is reported.
 
     (There, a learner's ``dict`` or ``object`` reaches ``np.asarray(J, dtype=float)``, whose
@@ -282,19 +313,19 @@ def _jacobian_attempt(jacobian, model, points, *, name, **kwargs) -> Feedback:
                                "np.array([[...], ...]).")
 
 
-def _check_jacobian_with_variants(jacobian, model, reference, cases, variants, *, name, what,
+def check_jacobian_cases(jacobian, model, reference, cases, variants, *, name, what,
                                   angular_outputs=(), output_names=None, input_names=None,
                                   shape_hint=None, where=None) -> Feedback:
-    """Finite differences case by case (``cases`` are ``(x, *args)``), then name a known mistake.
+    """A Jacobian against finite differences case by case (``cases`` are ``(x, *args)``), naming a mistake.
 
     :func:`lfteach.exercises.check_jacobian_attempt` names the entry that is off; a
     variant of ``variants`` (wrong Jacobians with the learner's signature) that gives
     the learner's matrix on the failing case says which mistake it is; ``where(*args)``,
     if given, describes the case's other arguments (a beacon's position). Never raises.
     """
-    diagnose = _diagnose_with_variants(jacobian, cases, reference, variants, atol=1e-9)
+    diagnose = mistake_diagnosis(jacobian, cases, reference, variants, atol=1e-9)
     for x, *args in cases:
-        fb = _jacobian_attempt(jacobian, model, [x], name=name, args=tuple(args),
+        fb = safe_jacobian_attempt(jacobian, model, [x], name=name, args=tuple(args),
                                     angular_outputs=angular_outputs, output_names=output_names,
                                     input_names=input_names)
         if fb.status == CORRECT:
@@ -445,7 +476,7 @@ def check_compass_update(compass_update) -> Feedback:
             if got.shape != expected.shape:
                 return incorrect(name, f"{where} {part} has shape {got.shape}; expected {expected.shape}.")
             if not np.allclose(got, expected, rtol=1e-9, atol=1e-12):
-                diagnose = _diagnose_with_variants(_part(compass_update, i), cases,
+                diagnose = mistake_diagnosis(_part(compass_update, i), cases,
                                                    _part(_compass_reference, i), variants)
                 hint = diagnose(got, expected, args) or (
                     "Write the lines of the GPS update with H = [[0, 0, 1]], R = [[sigma**2]] and "
@@ -542,7 +573,7 @@ def check_beacon_jacobian(H) -> Feedback:
     >>> check_beacon_jacobian(lambda x, b: -_beacon_reference(x, b)).status
     'incorrect'
     """
-    return _check_jacobian_with_variants(
+    return check_jacobian_cases(
         H, beacon_range, _beacon_reference, _beacon_cases(), _beacon_variants(),
         name="beacon Jacobian H", output_names=("d",), input_names=("x", "y", "theta"),
         what="agrees with central finite differences of ||p - b|| at five poses, each with its own beacon.",
