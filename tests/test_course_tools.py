@@ -169,8 +169,11 @@ def test_interactive_figure_recomputes_on_release():
 
 # ----------------------------------------------------------------- course map
 def test_course_map_is_ordered_and_consistent():
-    assert [les.number for les in COURSE] == [f"{k:02d}" for k in range(14)]
+    numbers = [les.number for les in COURSE]
+    assert [n for n in numbers if len(n) == 2] == [f"{k:02d}" for k in range(14)]   # never renumbered
+    assert numbers == sorted(numbers) and all(re.fullmatch(r"\d\d[a-z]?", n) for n in numbers)
     assert all(les.slug.startswith(les.number + "-") for les in COURSE)
+    assert lesson("02b").slug == "02b-kalman-in-one-dimension"
     assert lesson("09").slug == lesson("09-pure-pursuit").slug
     with pytest.raises(ValueError, match="lesson"):
         lesson("14")

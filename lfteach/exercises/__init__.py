@@ -140,9 +140,14 @@ def call_attempt(fn: Callable, *args, **kwargs):
 
     The placeholder raises ``NotImplementedError`` or returns ``None``/``...``.
     Any other exception propagates, so :func:`check_function` can report it.
+    Array arguments are passed as copies, so an attempt that changes its input
+    in place cannot change the check's cases.
     """
     if fn is None or fn is Ellipsis:
         raise NotAttempted
+    # copies of the array arguments: an attempt that changes its input in place cannot change the cases
+    args = tuple(np.array(a) if isinstance(a, np.ndarray) else a for a in args)
+    kwargs = {k: np.array(v) if isinstance(v, np.ndarray) else v for k, v in kwargs.items()}
     try:
         out = fn(*args, **kwargs)
     except NotImplementedError:
@@ -413,6 +418,10 @@ def check_jacobian_attempt(
             return not_attempted(name)
         except Exception as exc:
             return incorrect(name, f"calling it at x = {_fmt(x)} raised {type(exc).__name__}: {exc}")
+        try:
+            J = np.asarray(J, dtype=float)
+        except (TypeError, ValueError):
+            return incorrect(name, f"at x = {_fmt(x)} it returned {J!r}, which is not a matrix of numbers")
         try:
             check_jacobian(
                 model,

@@ -204,18 +204,6 @@ def check_turn_radius(value, omega_l: float = TURN_EXERCISE[0], omega_r: float =
 
 
 # ------------------------------------------------------------------ shared by the new checks
-def _on_copies(fn: Callable) -> Callable:
-    """``fn`` called with copies of its array arguments, so an attempt that changes its
-    input in place cannot change the check's cases; a placeholder (None, ...) is kept as it is."""
-    if fn is None or fn is Ellipsis or not callable(fn):
-        return fn
-
-    def call(*args):
-        return fn(*(np.array(a, dtype=float) if isinstance(a, np.ndarray) else a for a in args))
-
-    return call
-
-
 # ------------------------------------------------------------------ the centre of the turn
 _CENTRE_CASES = [
     # pose [x, y, theta], wheels [omega_l, omega_r], r, b
@@ -309,7 +297,7 @@ def check_turn_centre(fn: Callable) -> Feedback:
     that is where the centre lies relative to the robot; add the robot's position (x, y).
     """
     return check_function(
-        _on_copies(fn), _turn_centre, _CENTRE_CASES, name="turn_centre", atol=1e-12,
+        fn, _turn_centre, _CENTRE_CASES, name="turn_centre", atol=1e-12,
         diagnose=_diagnose_centre_or_explain,
         what=f"matches the centre R = v / omega to the robot's left on all {len(_CENTRE_CASES)} cases: "
              "left and right turns, a spin on the spot (the centre is the robot) and a reversing robot.",
@@ -405,7 +393,7 @@ def check_bicycle_step(fn: Callable) -> Feedback:
     'correct'
     """
     return check_function(
-        _on_copies(fn), _bicycle_step, _BICYCLE_CASES, name="bicycle_step", atol=1e-12,
+        fn, _bicycle_step, _BICYCLE_CASES, name="bicycle_step", atol=1e-12,
         diagnose=_diagnose_bicycle_or_explain,
         what=f"matches Eq. (2) with omega = v tan(delta) / L on all {len(_BICYCLE_CASES)} cases: steering "
              "left and right, reversing, and crossing the +/-pi cut both ways.",

@@ -48,7 +48,6 @@ from lfteach.exercises import (
     matches,
     not_attempted,
 )
-from lfteach.exercises.kinematics import _on_copies
 from lfteach.kinematics import unicycle_jacobian_u, unicycle_jacobian_x, unicycle_step, wheel_jacobian
 from lfteach.sensors import encoder_process_noise, encoder_to_body
 
@@ -590,7 +589,7 @@ def check_speed_noise_Q(fn: Callable) -> Feedback:
     'correct'
     """
     return check_function(
-        _on_copies(fn), _speed_noise_Q, _SPEED_NOISE_CASES, name="speed_noise_Q", rtol=1e-9,
+        fn, _speed_noise_Q, _SPEED_NOISE_CASES, name="speed_noise_Q", rtol=1e-9,
         atol=1e-15, diagnose=_diagnose_speed_noise_or_explain,
         what=f"matches V M V^T with M = diag((kappa omega_l)^2, (kappa omega_r)^2) on all "
              f"{len(_SPEED_NOISE_CASES)} cases, among them a spin on the spot and a wheel standing still.",
