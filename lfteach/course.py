@@ -167,6 +167,14 @@ COURSE: tuple[Lesson, ...] = (
         ("lfteach.outages",),
     ),
     Lesson(
+        "11b",
+        "11b-safety",
+        "Followers never collide",
+        "the paper's fallback runs into a stopped predecessor; the camera and a safety layer keep the gap",
+        "Sec. VIII, Eqs. (23)-(25)",
+        (),
+    ),
+    Lesson(
         "12",
         "12-full-simulation",
         "The full three-robot simulation",
@@ -186,9 +194,17 @@ COURSE: tuple[Lesson, ...] = (
         "13",
         "13-is-the-filter-honest",
         "Is the filter honest?",
-        "NEES and NIS: checking the uncertainty a filter reports, over many runs",
+        "NEES and NIS: checking the uncertainty a filter reports, over many runs, with a chi-square test",
         "Eqs. (9)-(21), Sec. VI-VIII",
-        ("lfteach.consistency", "lfteach.montecarlo", "lfteach.crosscov"),
+        ("lfteach.consistency", "lfteach.montecarlo"),
+    ),
+    Lesson(
+        "13b",
+        "13b-correlated-errors",
+        "Correlated errors down the chain",
+        "a follower's error shares its predecessor's; the consider update keeps the cross-covariance",
+        "Eqs. (14)-(21), erratum 6",
+        ("lfteach.crosscov",),
     ),
 )
 
