@@ -139,6 +139,7 @@ DELAYS = (0, 1)
 RESPONSE_DURATION = 60.0
 #: Labels of the two laws in the figures.
 _LAW = {0: "command fed forward (delay 0, today)", 1: "encoder speed fed forward (1 step late)"}
+_LAW_SHORT = {0: "the command (delay 0)", 1: "encoder speed (1 step late)"}
 _LAW_STYLE = {0: {"color": "C0", "marker": "o"}, 1: {"color": "C3", "marker": "s"}}
 
 
@@ -636,9 +637,12 @@ def draw_link_gain(ax, omega, gain: dict, peak_gain: dict | None = None):
     for delay, g in gain.items():
         style = _LAW_STYLE.get(delay, {})
         top = "" if peak_gain is None else f", largest {peak_gain[delay]:.3f}"
-        ax.semilogx(omega, g, color=style.get("color"), lw=1.6, label=f"delay {delay} step{top}")
-        i = int(np.argmax(g))
-        ax.plot(omega[i], g[i], ls="none", marker=style.get("marker", "o"), color=style.get("color"), ms=5)
+        g = np.asarray(g, dtype=float)
+        colour = style.get("color")
+        ax.semilogx(omega, g, color=colour, lw=1.6, label=_LAW_SHORT.get(delay, f"delay {delay}") + top)
+        if np.ptp(g) > 1e-9:          # mark the worst frequency (a flat curve has none)
+            i = int(np.argmax(g))
+            ax.plot(omega[i], g[i], ls="none", marker=style.get("marker", "o"), color=colour, ms=5)
     ax.axhline(1.0, color="k", lw=0.8, ls="--", label="|H| = 1")
     ax.set(xlabel="angular frequency ω [rad/s]", ylabel="|H(ω)| (speed out / speed in) [-]",
            title="the link's gain")
