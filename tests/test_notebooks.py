@@ -43,6 +43,11 @@ def _code(nb: dict) -> str:
     return "\n".join(lines)
 
 
+
+def _number(path: Path) -> str:
+    """The lesson number a notebook's name starts with: ``"07"``, or ``"02b"`` for one inserted later."""
+    return path.stem.split("-")[0]
+
 def test_every_lesson_of_the_course_map_has_both_notebooks():
     for les in COURSE:
         for s in SETS:
@@ -105,12 +110,12 @@ def _lfteach_imports(code: str) -> set[str]:
 
 @pytest.mark.parametrize("path", SOLUTIONS, ids=lambda p: p.name)
 def test_imports_only_what_has_been_taught(path):
-    allowed = taught_before(path.name[:2])
+    allowed = taught_before(_number(path))
     for name in _lfteach_imports(_code(_load(path))):
         parts = name.split(".")
         prefixes = {".".join(parts[:i]) for i in range(2, len(parts) + 1)} or {name}
         assert prefixes & allowed, (
-            f"{path.name} imports {name}, which no notebook up to {path.name[:2]} has taught"
+            f"{path.name} imports {name}, which no notebook up to {_number(path)} has taught"
         )
 
 
@@ -119,10 +124,10 @@ def test_each_notebook_has_the_course_structure(path):
     nb = _load(path)
     md = "\n".join(_cells(nb, "markdown"))
     code = _code(nb)
-    assert re.search(rf"^# {path.name[:2]}\b", md, re.M), f"{path.name}: the title starts with its number"
+    assert re.search(rf"^# {_number(path)}\b", md, re.M), f"{path.name}: the title starts with its number"
     for heading in ("## Learning goals", "## Summary"):
         assert heading in md, f"{path.name} needs a '{heading}' section"
-    if path.name[:2] != "00":
+    if _number(path) != "00":
         assert "## Exercises" in md, f"{path.name} needs a '## Exercises' section"
         checks = re.findall(r"\bcheck_\w+\(", code)
         assert len(checks) >= 2, f"{path.name}: 2-4 exercises, each with a check (found {len(checks)})"
