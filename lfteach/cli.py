@@ -9,6 +9,8 @@
     lfteach lab                          # copy the course to ./lfteach-course, open it in JupyterLab
     lfteach site --out site/             # the course as a static HTML site (executes every notebook)
     lfteach course export --nbgrader DIR # the course as an nbgrader course (pip install lfteach[instructor])
+    lfteach progress                     # your exercises passed, notebook by notebook, and the next one
+    lfteach info                         # versions, the course folder: what to paste into a question
 
 Errors in what you give it (a bad scenario file, a bad seed, an output folder it
 cannot write) are one line on stderr and exit code 2; there is no traceback.
@@ -208,6 +210,37 @@ def build_parser() -> argparse.ArgumentParser:
     from lfteach._coursecmd import add_course_parser
 
     add_course_parser(sub)  # lfteach course export --nbgrader DIR (lfteach/grading.py)
+    prog_cmd = sub.add_parser(
+        "progress",
+        help="your progress in the course: exercises passed per notebook, the last mistake, what next",
+        description="Print a table per notebook of the course folder: exercises passed / all, the last "
+        "mistake a check named for each unfinished one, and the next notebook to open (the first, in "
+        "course order, with an unfinished exercise). Every exercise check you run in a notebook of the "
+        "course folder records its outcome in DIR/.lfteach-progress.jsonl; nothing leaves your machine.",
+    )
+    prog_cmd.add_argument(
+        "--dir", metavar="DIR",
+        help="the course folder (default: the one the current folder is in, else ./lfteach-course)",
+    )  # fmt: skip
+    shown = prog_cmd.add_mutually_exclusive_group()
+    shown.add_argument("--json", action="store_true",
+                       help="print the progress as JSON (for instructors' scripts) instead of the table")
+    shown.add_argument("--reset", action="store_true",
+                       help="forget the progress: remove DIR/.lfteach-progress.jsonl (asks first)")
+    prog_cmd.add_argument("--yes", action="store_true", help="with --reset: do not ask for confirmation")
+    info = sub.add_parser(
+        "info",
+        help="print the setup: versions of lfteach, Python and the course's packages; the course folder",
+        description="Print what an instructor asks for first when something breaks: the versions of "
+        "lfteach, Python, numpy, matplotlib, ipywidgets, jupyterlab, filterpy and nbval (\"not installed\" "
+        "for a missing one), the course folder, and whether the course copy is older than the installed "
+        "lfteach.",
+    )
+    info.add_argument(
+        "--dir", metavar="DIR",
+        help="the course folder (default: the one the current folder is in, else ./lfteach-course)",
+    )  # fmt: skip
+    info.add_argument("--json", action="store_true", help="print the setup as JSON instead of lines")
     return parser
 
 
@@ -414,7 +447,7 @@ def _lab(args) -> int:
     import os
     import shlex
 
-    from lfteach.coursefolder import lab_environment, prepare_course
+    from lfteach.coursefolder import COURSE_ENV, lab_environment, prepare_course
 
     folder = Path(args.dir)
     try:
@@ -428,9 +461,10 @@ def _lab(args) -> int:
         print(f"lfteach lab: {line}")
     extra = [a for a in args.jupyter_args if a != "--"]
     cmd = [sys.executable, "-m", "jupyterlab", f"--notebook-dir={folder}", *extra]
-    env = lab_environment()
+    env = lab_environment(folder=folder)  # COURSE_ENV: the kernels record progress in the folder
     if args.dry_run:
-        print(f"JUPYTER_CONFIG_PATH={shlex.quote(env['JUPYTER_CONFIG_PATH'])} {shlex.join(cmd)}")
+        print(f"JUPYTER_CONFIG_PATH={shlex.quote(env['JUPYTER_CONFIG_PATH'])} "
+              f"{COURSE_ENV}={shlex.quote(env[COURSE_ENV])} {shlex.join(cmd)}")
         return 0
     os.execve(sys.executable, cmd, env)  # pragma: no cover - replaces this process with JupyterLab
     return 0  # pragma: no cover
@@ -461,6 +495,92 @@ def _site(args) -> int:
     return 0
 
 
+def _print_text(text: str, stream=None) -> None:
+    """Print ``text``; characters the terminal's encoding lacks (a σ in a mistake) become ``?``."""
+    stream = stream or sys.stdout
+    try:
+        print(text, file=stream)
+    except UnicodeEncodeError:
+        encoding = getattr(stream, "encoding", None) or "ascii"
+        print(text.encode(encoding, errors="replace").decode(encoding), file=stream)
+
+
+def _course_folder_arg(args, command: str, *, required: bool) -> Path | None:
+    """The --dir course folder, or the one the current folder is in, or ./lfteach-course; checked."""
+    from lfteach.coursefolder import RECORD
+    from lfteach.progress import MAX_LEVELS_UP, find_course_folder
+
+    if args.dir is not None:
+        folder = Path(args.dir)
+        if not folder.is_dir():
+            raise UsageError(f"{command}: --dir {folder}: no such folder")
+        if not (folder / RECORD).is_file():
+            raise UsageError(f"{command}: --dir {folder}: not a course folder (it has no {RECORD}; "
+                             f"`lfteach lab --dir {folder}` makes one)")
+        return folder
+    folder = find_course_folder()
+    if folder is None and (Path(DEFAULT_COURSE_FOLDER) / RECORD).is_file():
+        folder = Path(DEFAULT_COURSE_FOLDER)
+    if folder is None and required:
+        raise UsageError(
+            f"{command}: no course folder here (none of the current folder, the {MAX_LEVELS_UP} above it "
+            f"and ./{DEFAULT_COURSE_FOLDER} holds {RECORD}); give --dir DIR, the folder `lfteach lab` made"
+        )
+    return folder
+
+
+def _progress(args) -> int:
+    from lfteach.progress import PROGRESS_FILE, progress_report, progress_table, reset_progress
+
+    if args.yes and not args.reset:
+        raise UsageError("progress: --yes goes with --reset (see lfteach progress --help)")
+    folder = _course_folder_arg(args, "progress", required=True)
+    path = folder / PROGRESS_FILE
+    if args.reset:
+        if not path.exists() and not path.is_symlink():
+            print(f"lfteach progress: nothing to reset: no progress recorded in {folder}")
+            return 0
+        if not args.yes:
+            try:
+                answer = input(f"Forget your progress in {folder} (remove {path})? This cannot be undone. "
+                               "[y/N] ")
+            except EOFError:  # no one to answer (stdin is not a terminal): not confirmed
+                print()
+                answer = ""
+            if answer.strip().lower() not in ("y", "yes"):
+                print("lfteach progress: not reset (answer y to reset, or give --yes)", file=sys.stderr)
+                return 1
+        try:
+            n = reset_progress(folder)
+        except OSError as exc:
+            raise UsageError(f"progress --reset: cannot remove {path} ({exc.strerror or exc})") from None
+        print(f"lfteach progress: removed {path} ({n} checks recorded)")
+        return 0
+    try:
+        report = progress_report(folder)
+    except OSError as exc:
+        raise UsageError(f"progress: cannot read {path} ({exc.strerror or exc})") from None
+    for line in report["warnings"]:
+        _print_text(f"lfteach: {line}", sys.stderr)
+    if args.json:
+        print(json.dumps(report, indent=1))
+    else:
+        _print_text(progress_table(report))
+    return 0
+
+
+def _info(args) -> int:
+    from lfteach.progress import setup_report, setup_table
+
+    folder = _course_folder_arg(args, "info", required=False)
+    report = setup_report(folder.resolve() if folder is not None else None)
+    if args.json:
+        print(json.dumps(report, indent=1))
+    else:
+        _print_text(setup_table(report))
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``lfteach`` command; returns the exit code.
 
@@ -478,7 +598,7 @@ def main(argv: list[str] | None = None) -> int:
         from lfteach._coursecmd import run_course
 
         commands = {"run": _run, "montecarlo": _montecarlo, "scenario": _scenario, "lab": _lab, "site": _site,
-                    "course": run_course}
+                    "course": run_course, "progress": _progress, "info": _info}
         return commands[args.command](args)
     except (UsageError, ScenarioError) as exc:
         message = " ".join(str(exc).split())  # one line, whatever the message

@@ -56,6 +56,7 @@ from lfteach._coursefiles import PACKAGED, PARTS, files_in
 from lfteach._io import atomic_file, write_text_atomic
 
 __all__ = [
+    "COURSE_ENV",
     "DEFAULT_FOLDER",
     "RECORD",
     "CourseSource",
@@ -71,6 +72,9 @@ __all__ = [
 DEFAULT_FOLDER = "lfteach-course"
 #: The record of what lfteach wrote into a course folder.
 RECORD = ".lfteach-course.json"
+#: The environment variable ``lfteach lab`` sets to the course folder (absolute) for JupyterLab and its
+#: kernels: :func:`lfteach.progress.find_course_folder` falls back on it.
+COURSE_ENV = "LFTEACH_COURSE_DIR"
 _RECORD_FORMAT = 1
 
 # what prepare_course did (or, in a dry run, would do) with one file
@@ -365,18 +369,26 @@ def jupyter_config_dir() -> Path:
     return Path(__file__).resolve().parent / "jupyter_config"
 
 
-def lab_environment(environ=None) -> dict[str, str]:
+def lab_environment(environ=None, folder=None) -> dict[str, str]:
     """The environment ``lfteach lab`` starts JupyterLab with: :func:`jupyter_config_dir` first on the path.
+
+    With ``folder`` (the course folder), :data:`COURSE_ENV` is set to its absolute
+    path, so that the kernels' exercise checks find the course folder to record
+    the learner's progress in (:mod:`lfteach.progress`) from any folder inside it.
 
     Examples
     --------
     >>> env = lab_environment({"JUPYTER_CONFIG_PATH": "/somewhere"})
     >>> env["JUPYTER_CONFIG_PATH"].split(os.pathsep)[1]
     '/somewhere'
+    >>> Path(lab_environment({}, folder="course")[COURSE_ENV]).is_absolute()
+    True
     """
     env = dict(os.environ if environ is None else environ)
     paths = [str(jupyter_config_dir())]
     if env.get("JUPYTER_CONFIG_PATH"):
         paths.append(env["JUPYTER_CONFIG_PATH"])
     env["JUPYTER_CONFIG_PATH"] = os.pathsep.join(paths)
+    if folder is not None:
+        env[COURSE_ENV] = str(Path(folder).resolve())
     return env
