@@ -321,3 +321,19 @@ def test_longest_convoy_check():
     odd = ex.check_longest_convoy(lambda p, r, lim: 7)
     assert odd.status == "incorrect" and "expected" in odd.message
     assert ex.check_longest_convoy(lambda p, r, lim: 1 / 0).status == "incorrect"
+
+
+def test_the_widget_redraws_on_release():
+    from lfteach import widgets
+
+    box = widgets.interactive_figure(
+        chain.chain_response, chain.draw_chain_response,
+        {"kp": widgets.slider(1.0, 0.1, 3.0, 0.1, "K_p [1/s]"),
+         "followers": widgets.int_slider(10, 1, 10, "followers")},
+        show=False,
+    )
+    assert box.last_data.index.size == 10
+    box.controls["followers"].value = 3                 # what releasing the slider does
+    box.controls["kp"].value = 2.0
+    assert box.last_data.index.tolist() == [1, 2, 3]
+    assert box.last_data.peak_gain[1] == chain.linear_peak_gain(2.0, 0.1, 0.0, 0.3, DT)
