@@ -2,6 +2,8 @@
 
 import numpy as np
 import pytest
+from figure_labels import unlabelled_axes
+from matplotlib.figure import Figure
 
 from lfteach.angles import wrap_angle
 from lfteach.exercises import kinematics as ex
@@ -79,6 +81,20 @@ def test_euler_vs_exact_straight_line_has_no_error():
 def test_euler_vs_exact_rejects_bad_input(kwargs, field):
     with pytest.raises(ValueError, match=rf"^{field}"):
         les.euler_vs_exact(**kwargs)
+
+
+def test_the_euler_figure_draws_both_paths_and_the_gap_with_every_axis_labelled():
+    run = les.euler_vs_exact(dt=0.25, duration=6.0)
+    fig = Figure()
+    les.draw_euler_vs_exact(run, fig)
+    ax_path, ax_err = fig.axes
+    assert unlabelled_axes(fig) == []
+    assert ax_path.get_xlabel() == "x [m]" and ax_err.get_ylabel() == "position error [cm]"
+    exact, euler = ax_path.lines[:2]
+    np.testing.assert_allclose(euler.get_xydata(), run.euler[:, :2])
+    np.testing.assert_allclose(exact.get_xydata(), run.exact_fine[:, :2])
+    assert len(ax_path.patches) == 2                            # the two robots at the end
+    np.testing.assert_allclose(ax_err.lines[0].get_ydata(), 100 * run.error)
 
 
 # ------------------------------------------------------------------ euler_step_errors

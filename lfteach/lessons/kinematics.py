@@ -1,13 +1,15 @@
 """Computations behind notebook 01 (kinematics): the Euler step of Eq. (2) against the exact arc.
 
-Three pure functions, each returning the arrays one figure draws:
+Three pure functions, each returning the arrays one figure draws, and one draw function:
 
 * :func:`euler_vs_exact`: one wheel-speed command held for a while, integrated
   with the Euler step of Eq. (2) and with the exact arc (the widget of the notebook);
 * :func:`euler_step_errors`: the Euler error against the step length ``dt``, per
   step and over a fixed time (the log-log figure: slopes 2 and 1);
 * :func:`drive_commands`: a robot driving a list of wheel-speed commands (the
-  animation).
+  animation);
+* :func:`draw_euler_vs_exact`: the figure of :func:`euler_vs_exact` on a matplotlib
+  figure (the static one and the widget's).
 
 The robot is the course's default differential drive: wheel radius 0.05 m,
 wheel base 0.30 m.
@@ -26,6 +28,7 @@ __all__ = [
     "Drive",
     "EulerVsExact",
     "StepErrors",
+    "draw_euler_vs_exact",
     "drive_commands",
     "euler_step_errors",
     "euler_vs_exact",
@@ -278,3 +281,28 @@ def drive_commands(
     for k, u in enumerate(us):
         poses[k + 1] = unicycle_step(poses[k], u, dt)
     return Drive(dt * np.arange(len(us) + 1), poses, wheels)
+
+
+# --------------------------------------------------------------------- figures (no matplotlib import)
+def draw_euler_vs_exact(run: EulerVsExact, fig) -> None:
+    """Notebook 01's figure on ``fig``: both paths with the robots at the end (left), the gap (right).
+
+    Parameters
+    ----------
+    run : EulerVsExact
+        From :func:`euler_vs_exact`.
+    fig : matplotlib.figure.Figure
+        An empty figure; two axes are added to it.
+    """
+    from lfteach.plotting import draw_robot
+
+    ax_path, ax_err = fig.subplots(1, 2, width_ratios=(1.2, 1))
+    ax_path.plot(run.exact_fine[:, 0], run.exact_fine[:, 1], color="0.3", lw=2, label="exact arc")
+    ax_path.plot(run.euler[:, 0], run.euler[:, 1], "o-", ms=3, color="C3", label="Euler, Eq. (2)")
+    draw_robot(ax_path, run.exact[-1], size=0.15, color="0.3")
+    draw_robot(ax_path, run.euler[-1], size=0.15, color="C3")
+    ax_path.set_aspect("equal")
+    ax_path.set(xlabel="x [m]", ylabel="y [m]", title=f"v = {run.v:.2f} m/s, ω = {run.omega:.2f} rad/s")
+    ax_path.legend(loc="lower right", fontsize=8)
+    ax_err.plot(run.ts, 100 * run.error, color="C3")
+    ax_err.set(xlabel="time [s]", ylabel="position error [cm]", title=f"Δt = {run.ts[1]:.2f} s")
