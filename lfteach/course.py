@@ -58,6 +58,7 @@ ALWAYS_ALLOWED = (
     "lfteach.exercises",
     "lfteach.lessons",
     "lfteach.plotting",
+    "lfteach.progress",
     "lfteach.widgets",
 )
 
