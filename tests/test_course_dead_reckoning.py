@@ -4,6 +4,9 @@ import math
 
 import numpy as np
 import pytest
+from figure_labels import unlabelled_axes
+from matplotlib.figure import Figure
+from matplotlib.patches import Ellipse
 
 from lfteach.angles import wrap_angle
 from lfteach.dead_reckoning import integrate_encoders
@@ -97,6 +100,18 @@ def test_no_noise_no_spread_and_the_seed_decides_the_noise():
 def test_spread_rejects_bad_input(kwargs, field):
     with pytest.raises(ValueError, match=rf"^{field}"):
         les.dead_reckoning_spread(**kwargs)
+
+
+def test_the_spread_figure_draws_the_runs_and_both_ellipses_with_every_axis_labelled():
+    spread = les.dead_reckoning_spread(duration=5.0, n_runs=40)
+    fig = Figure()
+    les.draw_spread(spread, fig, shown=10)
+    ax_runs, ax_end = fig.axes
+    assert unlabelled_axes(fig) == []
+    assert ax_end.get_xlabel() == "along-track error [m]" and ax_end.get_ylabel() == "sideways error [m]"
+    assert len(ax_runs.lines) == 10 + 1 and ax_runs.get_title() == "10 dead-reckoned runs"    # and the truth
+    np.testing.assert_allclose(ax_end.lines[0].get_xydata(), spread.runs[-1, :, :2] - spread.truth[-1, :2])
+    assert sum(isinstance(p, Ellipse) for p in ax_end.patches) == 2
 
 
 # ------------------------------------------------------------------ exercise checks

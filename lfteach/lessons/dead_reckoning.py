@@ -5,7 +5,8 @@ commands, each time reading the wheel speeds through noisy encoders (Eqs.
 27-28: true speed plus Gaussian noise), and dead-reckons each run with Eq. (2).
 It returns the runs, their sample covariance at every step, and the covariance
 that :func:`lfteach.dead_reckoning.dead_reckon` predicts for the same drive, so a
-figure can put the Monte Carlo cloud and the predicted ellipse side by side.
+figure can put the Monte Carlo cloud and the predicted ellipse side by side;
+:func:`draw_spread` is that figure (the notebook's static one and its widget's).
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from lfteach.dead_reckoning import dead_reckon, integrate_encoders
 from lfteach.kinematics import body_to_wheel
 from lfteach.sensors import read_encoders
 
-__all__ = ["MAX_SAMPLES", "Spread", "dead_reckoning_spread"]
+__all__ = ["MAX_SAMPLES", "Spread", "dead_reckoning_spread", "draw_spread"]
 
 #: Largest ``steps * runs`` one call simulates (about 25 MB of poses), so a slider stays responsive.
 MAX_SAMPLES = 1_000_000
@@ -134,3 +135,37 @@ def dead_reckoning_spread(
     mc_cov = np.einsum("kni,knj->kij", e, e) / (n_runs - 1)
     Ps = dead_reckon(x0, np.zeros((3, 3)), true_series, dt, wheel_radius, wheel_base, sigma).Ps
     return Spread(dt * np.arange(n + 1), truth, runs, mc_cov, Ps, wheels, sigma)
+
+
+# --------------------------------------------------------------------- figures (no matplotlib import)
+def draw_spread(spread: Spread, fig, *, shown: int = 30) -> None:
+    """Notebook 02's figure on ``fig``: runs (left), their end points and two 3-sigma ellipses (right).
+
+    Parameters
+    ----------
+    spread : Spread
+        From :func:`dead_reckoning_spread`.
+    fig : matplotlib.figure.Figure
+        An empty figure; two axes are added to it.
+    shown : int, optional
+        How many of the runs the left panel draws.
+    """
+    from lfteach.plotting import covariance_ellipse
+
+    ax_runs, ax_end = fig.subplots(1, 2)
+    for run in spread.runs[:, :shown].transpose(1, 0, 2):
+        ax_runs.plot(run[:, 0], run[:, 1], lw=0.7, alpha=0.6)
+    ax_runs.plot(spread.truth[:, 0], spread.truth[:, 1], "k", lw=2, label="true path")
+    ax_runs.set(xlabel="x [m]", ylabel="y [m] (stretched)",
+                title=f"{min(shown, spread.runs.shape[1])} dead-reckoned runs")
+    ax_runs.legend(loc="upper left", fontsize=8)
+    end = spread.runs[-1, :, :2] - spread.truth[-1, :2]
+    ax_end.plot(end[:, 0], end[:, 1], ".", ms=3, color="0.4", label=f"{len(end)} end points")
+    covariance_ellipse(ax_end, [0, 0], spread.Ps[-1], edgecolor="C0", lw=2,
+                       label="3σ, predicted (dead_reckon)")
+    covariance_ellipse(ax_end, end.mean(axis=0), spread.mc_cov[-1], edgecolor="C3", lw=1.5, ls="--",
+                       label="3σ, Monte Carlo")
+    ax_end.autoscale_view()
+    ax_end.set(xlabel="along-track error [m]", ylabel="sideways error [m]",
+               title=f"after {spread.ts[-1]:.0f} s, σ = {spread.noise_std:g} rad/s")
+    ax_end.legend(loc="upper left", fontsize=8)
