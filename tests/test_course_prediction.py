@@ -3,6 +3,9 @@ and the exercise checks."""
 
 import numpy as np
 import pytest
+from figure_labels import unlabelled_axes
+from matplotlib.figure import Figure
+from matplotlib.patches import Ellipse
 
 from lfteach.angles import wrap_angle
 from lfteach.ekf import predict
@@ -97,6 +100,20 @@ def test_the_seed_decides_the_cloud():
 def test_prediction_ellipses_rejects_bad_input(kwargs, field):
     with pytest.raises(ValueError, match=rf"^{field}"):
         les.prediction_ellipses(**kwargs)
+
+
+def test_the_ellipse_figure_draws_both_beliefs_and_log_det_with_every_axis_labelled():
+    pe = les.prediction_ellipses(n_steps=20, n_runs=50)
+    fig = Figure()
+    les.draw_ellipses(pe, fig, every=5)
+    ax_path, ax_det = fig.axes
+    assert unlabelled_axes(fig) == []
+    assert ax_path.get_xlabel() == "x [m]" and "m⁴ rad²" in ax_det.get_ylabel()
+    assert sum(isinstance(p, Ellipse) for p in ax_path.patches) == 2 * 5     # steps 0, 5, 10, 15, 20
+    assert ax_path.get_title() == "belief every 0.5 s"
+    np.testing.assert_allclose(ax_det.lines[0].get_ydata(), pe.logdet)
+    with pytest.raises(ValueError, match=r"^every"):
+        les.draw_ellipses(pe, Figure(), every=0)
 
 
 # ------------------------------------------------------------------ exercise checks

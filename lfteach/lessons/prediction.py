@@ -6,7 +6,8 @@ driving an arc at constant ``v`` and ``omega``, with additive process noise
 the same model: start poses drawn from ``N(x0, P0)``, each moved by Eq. (2) and
 kicked by a draw from ``N(0, Q)`` every step. The predicted covariances should
 match the sample covariances of the cloud while the heading uncertainty is small
-enough for the linearisation to hold.
+enough for the linearisation to hold. :func:`draw_ellipses` draws the two side by
+side with the belief's volume, ``log det P`` (the notebook's static figure and its widget's).
 """
 
 from __future__ import annotations
@@ -20,7 +21,14 @@ from lfteach.angles import angle_diff, wrap_angle
 from lfteach.ekf import predict
 from lfteach.kinematics import unicycle_jacobian_x, unicycle_step
 
-__all__ = ["DEFAULT_P0", "DEFAULT_Q_UNIT", "MAX_SAMPLES", "PredictionEllipses", "prediction_ellipses"]
+__all__ = [
+    "DEFAULT_P0",
+    "DEFAULT_Q_UNIT",
+    "MAX_SAMPLES",
+    "PredictionEllipses",
+    "draw_ellipses",
+    "prediction_ellipses",
+]
 
 #: Start covariance of the lesson: 0.1 m in x and y, 2 degrees in heading.
 DEFAULT_P0 = np.diag([0.1**2, 0.1**2, np.radians(2.0) ** 2])
@@ -166,3 +174,38 @@ def prediction_ellipses(
         logdet = np.linalg.slogdet(Ps)[1]
     return PredictionEllipses(dt * np.arange(n_steps + 1), xs, Ps, samples, _sample_cov(samples, xs),
                               logdet, Q)
+
+
+# --------------------------------------------------------------------- figures (no matplotlib import)
+def draw_ellipses(pe: PredictionEllipses, fig, every: int = 10) -> None:
+    """Notebook 03's figure on ``fig``: predicted and Monte Carlo 3-sigma ellipses on the path (left),
+    ``log det P`` against time (right).
+
+    Parameters
+    ----------
+    pe : PredictionEllipses
+        From :func:`prediction_ellipses`.
+    fig : matplotlib.figure.Figure
+        An empty figure; two axes are added to it.
+    every : int, optional
+        Draw the belief every ``every`` steps (10: every second at ``dt = 0.1`` s).
+    """
+    from lfteach.plotting import covariance_ellipse
+
+    every = check_count("every", every, 1)
+    ax_path, ax_det = fig.subplots(1, 2, width_ratios=(1.5, 1))
+    ax_path.plot(pe.xs[:, 0], pe.xs[:, 1], color="0.3", lw=1)
+    for k in range(0, len(pe.ts), every):
+        ax_path.plot(pe.samples[k, :, 0], pe.samples[k, :, 1], ".", ms=1, color="C1", alpha=0.35)
+        covariance_ellipse(ax_path, pe.xs[k], pe.Ps[k], edgecolor="C0", lw=1.5)
+        covariance_ellipse(ax_path, pe.samples[k].mean(axis=0), pe.mc_cov[k], edgecolor="C3", lw=1, ls="--")
+    ax_path.plot([], [], color="C0", label="3σ, predicted (Eq. 4)")
+    ax_path.plot([], [], color="C3", ls="--", label="3σ, Monte Carlo")
+    ax_path.plot([], [], ".", color="C1", label="Monte Carlo robots")
+    ax_path.set_aspect("equal")
+    ax_path.set(xlabel="x [m]", ylabel="y [m]", title=f"belief every {every * (pe.ts[1] - pe.ts[0]):g} s")
+    ax_path.legend(loc="upper left", fontsize=8)
+    ax_det.plot(pe.ts, pe.logdet, color="C0")
+    ax_det.axhline(pe.logdet[0], color="0.6", ls=":", lw=1, label="log det P₀")
+    ax_det.set(xlabel="time [s]", ylabel="log det P (det P in m⁴ rad²)", title="volume of the belief")
+    ax_det.legend(fontsize=8)
