@@ -7,6 +7,9 @@ import math
 
 import numpy as np
 import pytest
+from figure_labels import unlabelled_axes
+from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
 from scipy.signal import freqz, lfilter
 
 from lfteach.angles import angle_diff, wrap_angle
@@ -20,6 +23,7 @@ from lfteach.exercises.lowpass import (
     compass_filter,
     sine_delay,
 )
+from lfteach.lessons import lowpass as les
 from lfteach.lessons.lowpass import curve_demo, heading_demo, noise_gain, ramp_lag_steps, smoothing_vs_lag
 from lfteach.lowpass import lowpass_angle_filter, lowpass_step
 
@@ -183,6 +187,48 @@ def test_heading_demo_shows_the_naive_failure_across_pi():
 def test_heading_demo_agrees_away_from_the_cut():
     demo = heading_demo(0.4, turn_rate=0.0, initial=0.5, noise_std=0.1, seed=2)
     assert np.allclose(demo.naive, demo.circular, atol=1e-12)
+
+
+# ------------------------------------------------------------------ the figures
+def test_the_smoothing_figure_marks_the_measured_noise_and_lag_with_every_axis_labelled():
+    demo = smoothing_vs_lag(0.3, noise_std=0.2, seed=1)
+    fig = Figure()
+    les.draw_smoothing(demo, fig)
+    assert unlabelled_axes(fig) == []
+    ax_t, ax_a, ax_lag = fig.axes
+    assert ax_t.get_ylabel() == "position [m]" and ax_lag.get_ylabel() == "lag [steps]"
+    assert ax_a.lines[1].get_ydata()[0] == pytest.approx(demo.noise_std_out / 0.2)     # out / in
+    assert ax_lag.lines[1].get_ydata()[0] == pytest.approx(demo.lag_steps)
+    quiet = Figure()
+    les.draw_smoothing(smoothing_vs_lag(0.3, noise_std=0.0), quiet)   # no noise: no noise marker
+    assert len(quiet.axes[1].lines) == 1 and unlabelled_axes(quiet) == []
+
+
+def test_the_curve_figure_boxes_the_zoom_and_labels_every_axis():
+    curve = curve_demo(0.2, duration=20.0, seed=3)
+    fig = Figure()
+    les.draw_curve(curve, fig, zoom=(1.0, 3.0, 4.0, 7.0), alpha=0.2)
+    assert unlabelled_axes(fig) == []
+    ax_map, ax_zoom = fig.axes
+    [box] = [p for p in ax_map.patches if isinstance(p, Rectangle)]
+    assert box.get_xy() == (1.0, 4.0) and (box.get_width(), box.get_height()) == (2.0, 3.0)
+    assert ax_zoom.get_xlim() == (1.0, 3.0) and ax_zoom.get_ylim() == (4.0, 7.0)
+    assert ax_map.lines[2].get_label() == "filtered, α = 0.2"
+    with pytest.raises(ValueError, match=r"^zoom"):
+        les.draw_curve(curve, Figure(), zoom=(0.0, math.nan, 0.0, 1.0))
+
+
+def test_the_heading_figure_does_not_draw_the_jump_at_pi_and_labels_every_axis():
+    head = heading_demo(0.2, turn_rate=0.5, noise_std=0.05, seed=7)
+    fig = Figure()
+    les.draw_heading(head, fig)
+    assert unlabelled_axes(fig) == []                 # the top axes shares the bottom one's time label
+    ax_h, ax_e = fig.axes
+    drawn = ax_h.lines[2].get_ydata()
+    jumps = np.flatnonzero(np.abs(np.diff(head.circular)) > np.pi) + 1
+    assert jumps.size and np.isnan(drawn[jumps]).all()
+    assert np.count_nonzero(np.isnan(drawn)) == jumps.size
+    assert ax_e.get_ylabel() == "angular error [rad]"
 
 
 # ------------------------------------------------------------------ exercise checks

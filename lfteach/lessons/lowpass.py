@@ -13,7 +13,8 @@ trades noise for delay with a single number:
 shows the filter on a noisy trajectory along a circle (the paper's zoom view),
 and :func:`heading_demo` filters a turning robot's heading both naively and on
 the circle. All are pure numpy; each draws its noise from
-``np.random.default_rng(seed)``.
+``np.random.default_rng(seed)``. :func:`draw_smoothing`, :func:`draw_curve` and
+:func:`draw_heading` draw the notebook's figure of each on a matplotlib figure.
 """
 
 from __future__ import annotations
@@ -32,6 +33,9 @@ __all__ = [
     "HeadingDemo",
     "SmoothingDemo",
     "curve_demo",
+    "draw_curve",
+    "draw_heading",
+    "draw_smoothing",
     "heading_demo",
     "noise_gain",
     "ramp_lag_steps",
@@ -446,3 +450,96 @@ def heading_demo(alpha: float = 0.2, *, turn_rate: float = 0.5, dt: float = 0.1,
         error_naive=angle_diff(naive, truth),
         error_circular=angle_diff(circular, truth),
     )
+
+
+# --------------------------------------------------------------------- figures (no matplotlib import)
+def draw_smoothing(demo: SmoothingDemo, fig) -> None:
+    """Notebook 07's smoothing figure on ``fig``: the run (left), noise and lag against ``alpha`` (right).
+
+    Parameters
+    ----------
+    demo : SmoothingDemo
+        From :func:`smoothing_vs_lag` (its default drive: still for 5 s, then 1 m/s).
+    fig : matplotlib.figure.Figure
+        An empty figure; two axes and a twin are added to it.
+    """
+    ax_t, ax_a = fig.subplots(1, 2, width_ratios=(1.4, 1))
+    ax_t.plot(demo.ts, demo.samples, ".", ms=3, color="0.6", label="noisy estimate")
+    ax_t.plot(demo.ts, demo.truth, color="k", lw=1.5, label="truth")
+    ax_t.plot(demo.ts, demo.filtered, ":", color="C0", lw=2.5, label="filtered, Eq. (22)")
+    ax_t.set(xlim=(2, 14), ylim=(-1.0, 9.5), xlabel="time [s]", ylabel="position [m]",
+             title=f"α = {demo.alpha:.2f}: noise {demo.noise_std_out:.3f} m, lag {demo.lag_steps:.1f} steps")
+    ax_t.legend(fontsize=8, loc="upper left")
+    alphas = np.linspace(0.02, 1.0, 200)
+    ax_a.plot(alphas, noise_gain(alphas), color="C1", label="noise left √(α/(2−α))")
+    noise_in = demo.noise_std_theory / noise_gain(demo.alpha)
+    if noise_in > 0:
+        ax_a.plot(demo.alpha, demo.noise_std_out / noise_in, "o", color="C1")
+    ax_a.set(xlabel="α (no unit)", ylabel="noise std out / in (no unit)", ylim=(0, 1.05))
+    ax_lag = ax_a.twinx()
+    ax_lag.plot(alphas, ramp_lag_steps(alphas), color="C2", label="lag (1−α)/α")
+    ax_lag.plot(demo.alpha, demo.lag_steps, "s", color="C2")
+    ax_lag.set(ylabel="lag [steps]", ylim=(0, 20))
+    ax_a.legend(handles=ax_a.lines[:1] + ax_lag.lines[:1], fontsize=8, loc="upper center")
+    ax_a.set_title("the price of smoothing")
+
+
+def draw_curve(curve: CurveDemo, fig, *, zoom=(31.0, 37.0, 27.0, 33.0), alpha: float | None = None) -> None:
+    """Notebook 07's zoom view on ``fig``: the whole run with the zoom box (left), the zoom (right).
+
+    The course's line styles: truth solid, estimate dashed, filtered estimate dotted.
+
+    Parameters
+    ----------
+    curve : CurveDemo
+        From :func:`curve_demo`.
+    fig : matplotlib.figure.Figure
+        An empty figure; two axes are added to it.
+    zoom : (float, float, float, float), optional
+        ``(x0, x1, y0, y1)`` of the zoomed part, m.
+    alpha : float, optional
+        The smoothing factor of ``curve``, for the legend.
+    """
+    from matplotlib.patches import Rectangle
+
+    x0, x1, y0, y1 = (check_finite("zoom", z) for z in zoom)
+    label = "filtered" if alpha is None else f"filtered, α = {alpha:g}"
+    ax_map, ax_zoom = fig.subplots(1, 2)
+    for ax in (ax_map, ax_zoom):
+        ax.plot(*curve.noisy.T, "--", color="C0", lw=0.8, alpha=0.7, label="estimate (noisy)")
+        ax.plot(*curve.truth.T, color="k", lw=1.5, label="truth")
+        ax.plot(*curve.filtered.T, ":", color="C3", lw=2.5, label=label)
+        ax.set_aspect("equal")
+        ax.set(xlabel="x [m]", ylabel="y [m]")
+    ax_map.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, lw=1))
+    ax_map.set_title("the run")
+    ax_map.legend(fontsize=8, loc="lower left")
+    ax_zoom.set(xlim=(x0, x1), ylim=(y0, y1), title="zoom: smoother, and a little behind")
+
+
+def _cut_at_wrap(theta: np.ndarray) -> np.ndarray:
+    """A copy with NaN where the wrapped angle jumps by more than pi: a line plot skips the jump."""
+    out = np.array(theta, dtype=float)
+    out[1:][np.abs(np.diff(out)) > np.pi] = np.nan
+    return out
+
+
+def draw_heading(head: HeadingDemo, fig) -> None:
+    """Notebook 07's heading figure on ``fig``: both filtered headings (top), their true errors (bottom).
+
+    Parameters
+    ----------
+    head : HeadingDemo
+        From :func:`heading_demo`.
+    fig : matplotlib.figure.Figure
+        An empty figure; two axes sharing the time axis are added to it.
+    """
+    ax_h, ax_e = fig.subplots(2, 1, sharex=True)
+    ax_h.plot(head.ts, head.samples, ".", ms=2, color="0.6", label="noisy heading")
+    ax_h.plot(head.ts, head.naive, color="C3", lw=1.5, label="Eq. (22) on the numbers")
+    ax_h.plot(head.ts, _cut_at_wrap(head.circular), ":", color="C0", lw=2.5, label="Eq. (22) on the circle")
+    ax_h.set(ylabel="θ [rad]", yticks=[-np.pi, 0, np.pi], yticklabels=["−π", "0", "π"])
+    ax_h.legend(fontsize=8, loc="lower right")
+    ax_e.plot(head.ts, head.error_naive, color="C3")
+    ax_e.plot(head.ts, head.error_circular, ":", color="C0", lw=2.5)
+    ax_e.set(xlabel="time [s]", ylabel="angular error [rad]")
