@@ -9,6 +9,8 @@ import math
 
 import numpy as np
 import pytest
+from figure_labels import unlabelled_axes
+from matplotlib.figure import Figure
 
 from lfteach.exercises import pid as pid_checks
 from lfteach.exercises.pid import (
@@ -18,7 +20,7 @@ from lfteach.exercises.pid import (
     check_integral_clamp,
     check_standing_error,
 )
-from lfteach.lessons.pid import simulate_gap
+from lfteach.lessons.pid import draw_gap, draw_windup, simulate_gap
 from lfteach.pid import PIDConfig, distance_keeping_step, pid_init
 
 
@@ -125,6 +127,32 @@ def test_textbook_derivative_term_by_hand():
 def test_simulate_gap_rejects_bad_input_by_name(kwargs, field):
     with pytest.raises(ValueError, match=f"^{field}"):
         simulate_gap(**kwargs)
+
+
+# ------------------------------------------------------------------ the figures
+def test_the_gap_figure_draws_gap_command_and_integral_with_every_axis_labelled():
+    run = simulate_gap(kp=1.5, ki=0.2, duration=10.0)
+    fig = Figure()
+    draw_gap(run, fig, d_desired=2.0, v_leader=1.0)
+    assert unlabelled_axes(fig) == []
+    ax_d, ax_u = fig.axes
+    assert ax_d.get_ylabel() == "gap [m]" and ax_u.get_ylabel() == "speed [m/s]"
+    np.testing.assert_allclose(ax_d.lines[0].get_ydata(), run.gap)
+    np.testing.assert_allclose(ax_u.lines[0].get_ydata(), run.u)
+    np.testing.assert_allclose(ax_u.lines[1].get_ydata(), run.integral)
+
+
+def test_the_windup_figure_shades_the_last_runs_saturation_and_labels_every_axis():
+    textbook = simulate_gap(d0=12.0, v_max=1.5, anti_windup=False, duration=40.0)
+    guarded = simulate_gap(d0=12.0, v_max=1.5, duration=40.0)
+    fig = Figure()
+    draw_windup({"textbook": textbook, "guarded": guarded}, fig, title="windup")
+    assert unlabelled_axes(fig) == []                   # the upper two share the bottom one's time label
+    top, middle, bottom = fig.axes
+    assert top.get_title() == "windup" and bottom.get_xlabel() == "time [s]"
+    assert [line.get_label() for line in top.lines[:2]] == ["textbook", "guarded"]
+    np.testing.assert_allclose(bottom.lines[0].get_ydata(), textbook.integral)
+    assert guarded.saturated.any() and len(middle.collections) == len(bottom.collections) == 1
 
 
 # ------------------------------------------------------------------ exercise checks

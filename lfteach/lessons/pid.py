@@ -20,7 +20,8 @@ gap itself (a perfect range measurement).
 * a textbook PID without anti-windup (``anti_windup=False``): the integral
   grows without bound while the output is clipped, to show integral windup.
 
-Pure numpy and floats; no randomness.
+:func:`draw_gap` and :func:`draw_windup` draw the notebook's figures of such runs
+on a matplotlib figure. Pure numpy and floats; no randomness.
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ from lfteach._validate import check_finite, check_nonnegative, check_positive
 from lfteach.errata import paper_pid_error
 from lfteach.pid import PIDConfig, pid_init, pid_step
 
-__all__ = ["GapRun", "simulate_gap"]
+__all__ = ["GapRun", "draw_gap", "draw_windup", "simulate_gap"]
 
 
 class GapRun(NamedTuple):
@@ -180,3 +181,61 @@ def simulate_gap(kp: float = 1.0, ki: float = 0.1, kd: float = 0.0, *, feedforwa
         gaps[k + 1], us[k], errors[k], integrals[k], saturated[k] = gap, u, e, i_term, sat
     return GapRun(ts=np.arange(n + 1) * dt, gap=gaps, u=us, error=errors, integral=integrals,
                   saturated=saturated)
+
+
+# --------------------------------------------------------------------- figures (no matplotlib import)
+def draw_gap(run: GapRun, fig, *, d_desired: float = 2.0, v_leader: float = 1.0) -> None:
+    """Notebook 08's widget figure on ``fig``: the gap (left), the command and its integral term (right).
+
+    Parameters
+    ----------
+    run : GapRun
+        From :func:`simulate_gap`.
+    fig : matplotlib.figure.Figure
+        An empty figure; two axes are added to it.
+    d_desired, v_leader : float, optional
+        The distance to keep (m) and the leader's speed (m/s) of ``run``, drawn as reference lines.
+    """
+    ax_d, ax_u = fig.subplots(1, 2)
+    ax_d.plot(run.ts, run.gap, color="C0")
+    ax_d.axhline(d_desired, color="0.5", ls="--", lw=1)
+    ax_d.set(xlabel="time [s]", ylabel="gap [m]", ylim=(0, 6),
+             title=f"gap: {run.gap[-1]:.2f} m after {run.ts[-1]:.0f} s")
+    ax_u.plot(run.ts[:-1], run.u, color="C2", label="u")
+    ax_u.plot(run.ts[:-1], run.integral, color="C1", ls="--", label="integral term I")
+    ax_u.axhline(v_leader, color="0.5", ls=":", lw=1)
+    ax_u.set(xlabel="time [s]", ylabel="speed [m/s]", ylim=(-0.6, 2.1), title="command and integral")
+    ax_u.legend(fontsize=8)
+
+
+def draw_windup(runs: dict, fig, *, d_desired: float = 2.0, title: str = "") -> None:
+    """Notebook 08's windup figure on ``fig``: gap, command and integral term of the runs, top to bottom.
+
+    Parameters
+    ----------
+    runs : dict
+        ``{label: GapRun}`` from :func:`simulate_gap`, in colours C3, C0, C1, ...; the steps in
+        which the last run was saturated are shaded in the lower two panels.
+    fig : matplotlib.figure.Figure
+        An empty figure; three axes sharing the time axis are added to it.
+    d_desired : float, optional
+        The distance to keep, m, drawn as a reference line.
+    title : str, optional
+        Title of the top panel.
+    """
+    axes = fig.subplots(3, 1, sharex=True)
+    colours = ["C3", "C0", "C1", "C2", "C4"]
+    for (label, run), colour in zip(runs.items(), colours, strict=False):
+        axes[0].plot(run.ts, run.gap, color=colour, label=label)
+        axes[1].plot(run.ts[:-1], run.u, color=colour)
+        axes[2].plot(run.ts[:-1], run.integral, color=colour)
+    axes[0].axhline(d_desired, color="0.5", ls="--", lw=1)
+    axes[0].axhline(0.0, color="k", lw=0.8)
+    axes[0].set(ylabel="gap [m]", title=title)
+    axes[0].legend(fontsize=8)
+    axes[1].set(ylabel="u [m/s]")
+    axes[2].set(ylabel="integral term [m/s]", xlabel="time [s]")
+    last = list(runs.values())[-1]
+    for ax in axes[1:]:
+        ax.fill_between(last.ts[:-1], 0, 1, where=last.saturated, color="0.85",
+                        transform=ax.get_xaxis_transform(), lw=0)
