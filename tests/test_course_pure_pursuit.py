@@ -9,6 +9,9 @@ import math
 
 import numpy as np
 import pytest
+from figure_labels import unlabelled_axes
+from matplotlib.figure import Figure
+from matplotlib.patches import Circle
 
 from lfteach.exercises import pure_pursuit as pp_checks
 from lfteach.exercises.pure_pursuit import (
@@ -20,7 +23,7 @@ from lfteach.exercises.pure_pursuit import (
     robot_frame,
 )
 from lfteach.kinematics import body_to_wheel, unicycle_exact_step, unicycle_step
-from lfteach.lessons.pure_pursuit import cross_track_error, pursuit_arc, track_path
+from lfteach.lessons.pure_pursuit import cross_track_error, draw_lookahead, pursuit_arc, track_path
 from lfteach.paths import circle, figure_eight, lane_change, straight
 from lfteach.pure_pursuit import find_lookahead, pure_pursuit_curvature
 
@@ -166,6 +169,21 @@ def test_track_path_accepts_a_path_object():
     run = track_path(lookahead=2.0, path=lane_change(offset=5.0), latency=0.0)
     assert run.done and run.max_cross_track < 0.05
     assert figure_eight().length > 0  # the built-ins are what the names give
+
+
+# ------------------------------------------------------------------ the lookahead figure
+def test_the_lookahead_figure_draws_the_circle_and_both_points_with_every_axis_labelled():
+    path, pose = figure_eight(), np.array([38.0, 17.0, 3.0])
+    found = find_lookahead(path, pose[:2], lookahead=4.0, progress=35.0)
+    ax = Figure().subplots()
+    assert draw_lookahead(ax, path, pose, found, lookahead=4.0) is ax
+    assert unlabelled_axes(ax.figure) == [] and (ax.get_xlabel(), ax.get_ylabel()) == ("x [m]", "y [m]")
+    [circle] = [p for p in ax.patches if isinstance(p, Circle)]
+    assert circle.get_radius() == 4.0 and tuple(circle.center) == (38.0, 17.0)
+    np.testing.assert_allclose(ax.lines[2].get_xydata()[0], found.target)
+    assert np.hypot(*(found.target - pose[:2])) == pytest.approx(4.0)
+    with pytest.raises(ValueError, match=r"^lookahead"):
+        draw_lookahead(Figure().subplots(), "figure_eight", pose, found, lookahead=0.0)
 
 
 # ------------------------------------------------------------------ exercise checks

@@ -7,7 +7,9 @@
   on the path's left);
 * :func:`track_path`: a robot driving a path with pure pursuit, its true pose
   fed back (no estimator), with an optional latency between the command and the
-  wheels. Small lookaheads then oscillate, large ones cut corners.
+  wheels. Small lookaheads then oscillate, large ones cut corners;
+* :func:`draw_lookahead`: the notebook's first figure, a robot, its lookahead
+  circle and the two points :func:`lfteach.pure_pursuit.find_lookahead` finds.
 
 Pure numpy and floats; no randomness.
 """
@@ -31,7 +33,7 @@ from lfteach.pure_pursuit import (
     saturate_wheel_speeds,
 )
 
-__all__ = ["PursuitArc", "TrackRun", "cross_track_error", "pursuit_arc", "track_path"]
+__all__ = ["PursuitArc", "TrackRun", "cross_track_error", "draw_lookahead", "pursuit_arc", "track_path"]
 
 
 class PursuitArc(NamedTuple):
@@ -347,3 +349,43 @@ def track_path(lookahead: float = 2.0, speed: float = 1.0, *, path="lane_change"
         max_cross_track=float(np.abs(e).max()),
         done=bool(done),
     )
+
+
+# --------------------------------------------------------------------- figures (no matplotlib import)
+def draw_lookahead(ax, path, pose, found, *, lookahead: float):
+    """A robot beside ``path`` on ``ax``: the circle of radius ``lookahead``, its progress and its target.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    path : Path or str
+        The path (or a built-in name).
+    pose : array_like, shape (3,)
+        The robot's pose ``[x, y, theta]`` (m, m, rad).
+    found : lfteach.pure_pursuit.LookaheadPoint
+        What :func:`lfteach.pure_pursuit.find_lookahead` found for this pose and ``lookahead``.
+    lookahead : float
+        The lookahead distance ``L_d``, m (> 0).
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        ``ax``, in metres on both axes, with equal scales.
+    """
+    from matplotlib.patches import Circle
+
+    from lfteach.plotting import draw_robot
+
+    p = _check_path(path)
+    x = check_vector("pose", pose, 3)
+    L = check_positive("lookahead", lookahead)
+    size = 0.3 * L
+    ax.plot(*p.points.T, color="0.6")
+    ax.add_patch(Circle(x[:2], L, fill=False, ls=":", color="C0"))
+    ax.plot(*p.point_at(found.progress), "o", color="0.3", ms=4, label="closest point (progress)")
+    ax.plot(*found.target, "*", color="C3", ms=12, label=f"lookahead point, L_d = {L:g} m")
+    draw_robot(ax, x, size=size, color="C0")
+    ax.set(xlabel="x [m]", ylabel="y [m]")
+    ax.set_aspect("equal")
+    ax.legend(fontsize=8, loc="upper left")
+    return ax
