@@ -340,7 +340,7 @@ class _Robot:
     blind_since: object = 0.0
     violated: object = False  # the true gap is below the safe distance (the referee's)
     violated_since: object = 0.0
-    others: dict = field(default_factory=dict)  # robot index -> (t, x, y) of its last broadcast heard
+    others: dict = field(default_factory=dict)  # robot index -> (t, x, y, standing) last heard
     giving_way: object = False  # braking for a robot in the way (give_way)
     yielding_to: object = -1  # ... the index of the nearest one it brakes for (-1: none)
     giving_way_since: object = 0.0
@@ -668,12 +668,18 @@ def give_way(run, r: _Robot, k: int, t: float, pose, v):
     works (a follower in a link loss hears no one), so each robot knows where the
     others were at their last broadcast it heard (held for at most
     ``BROADCAST_STALE_AFTER``, its distance shortened by what the fastest robot
-    can have driven since). A robot (not the predecessor: the camera and the
+    can have driven since). A robot that stood still in its last broadcast is held
+    where it stood for as long as this one hears nothing: a follower that loses its
+    radio must not drive, steering after its predecessor by camera, into a robot
+    that was waiting in its way and cannot reverse out of it (the camera sees the
+    predecessor only). A robot that was moving has moved on; one that stood may have
+    left since, and then this one waits at a free spot until it hears again, which
+    is the safe side to err on. A robot (not the predecessor: the camera and the
     distance keeper watch that one) in the lane ahead, less than ``safe_distance``
     to the side of the heading, caps the speed as the predecessor does in
     :func:`safety_layer`, at ``(distance - safe_distance) / SAFETY_TIME``; one
     passing farther to the side is let pass.
-    The nearest one it brakes for is kept in ``r.yielding_to`` and broadcast: a
+    The nearest one it brakes for on a fresh broadcast is kept in ``r.yielding_to`` and broadcast: a
     follower given way to steps aside (:func:`step_aside`), or the two could wait
     for each other for ever (a follower turning after its predecessor towards its
     own follower; the leader at the crossing, the convoy stopped behind it).
@@ -692,19 +698,22 @@ def give_way(run, r: _Robot, k: int, t: float, pose, v):
         if other.index in (r.index, r.index - 1):
             continue
         ox, oy, _ = ops.split(other.message.pose)
-        held = r.others.get(other.index, (-math.inf, 0.0, 0.0))
-        seen_t, seen_x, seen_y = r.others[other.index] = ops.where_rows(heard, (t, ox, oy), held)
+        held = r.others.get(other.index, (-math.inf, 0.0, 0.0, False))
+        standing = other.v_cmd <= SAME_POINT  # the command it broadcast with its pose
+        seen_t, seen_x, seen_y, was_standing = r.others[other.index] = ops.where_rows(
+            heard, (t, ox, oy, standing), held)
         dx, dy = seen_x - x, seen_y - y
         side = dy * c - dx * s
         age = t - seen_t
-        in_way = (age <= BROADCAST_STALE_AFTER) & (dx * c + dy * s > 0.0) & (side * side < safe * safe)
+        fresh = age <= BROADCAST_STALE_AFTER
+        in_way = (fresh | was_standing) & (dx * c + dy * s > 0.0) & (side * side < safe * safe)
         if not ops.any(in_way):
             continue
-        distance = ops.hypot(dx, dy) - fastest * ops.where(in_way, age, 0.0)
+        distance = ops.hypot(dx, dy) - fastest * ops.where(in_way & fresh, age, 0.0)
         limit = ops.safe_speed(v, distance, safe, SAFETY_TIME)
         nearest = in_way & (limit < v) & (distance < closest)
         closest = ops.where(nearest, distance, closest)
-        yielding_to = ops.where(nearest, other.index, yielding_to)
+        yielding_to = ops.where(nearest & fresh, other.index, ops.where(nearest, -1, yielding_to))
         capped = ops.where(in_way, ops.minimum(capped, limit), capped)
     braking = capped < v
     run.event(k, t, r, GIVING_WAY, braking & ops.no(r.giving_way), closest)

@@ -107,3 +107,20 @@ RESEEDS_FIGHT = {
         {"kind": "gps_outage", "robot": "follower_5", "start": 76.16730752110725, "end": 84.79652206616814},
     ],
 }
+
+#: Found by the long fuzzing run: a 30 m figure eight, four followers 3.4 m apart without GPS. At the
+#: crossing follower_4 stands (its predecessor, follower_3, comes round towards it); follower_3 loses
+#: its radio at 92.2 s, steers after follower_2 by camera, and no longer hears follower_4, which it was
+#: braking for, and which cannot reverse: it drove into it (0.35 m, safe 1.72 m). A robot that stood
+#: in its last broadcast is now held where it stood while the radio is out (``sim.give_way``).
+DEAF_AT_THE_CROSSING = {
+    "simulation": {"dt": 0.1, "duration": 115.9, "map_size": 30.0, "seed": 0},
+    "leader": {"path": "figure_eight", "speed": 0.40323678932096696, "laps": 1},
+    "followers": {"count": 4, "desired_distance": 3.435787076999839, "max_speed": 0.7056712734660691,
+                  "safe_distance": "auto", "gps": False},
+    "sensors": {"camera_range_std": 0.01, "camera_bearing_std": 0.005235987755982988, "gps_noise_std": 0.2,
+                "encoder_noise_std": 0.01, "comm_drop_probability": 0.0, "gps_outage_probability": 0.0},
+    "faults": [{"kind": "comm_loss", "robot": "follower_1", "start": 0.0, "end": 43.835181554733495},
+               {"kind": "comm_loss", "robot": "follower_3", "start": 92.20590465084167,
+                "end": 140.47439489304838}],
+}

@@ -8,7 +8,7 @@ import logging
 import numpy as np
 import pytest
 from cli_checks import one_line_error
-from safety_cases import CROSSING
+from safety_cases import CROSSING, DEAF_AT_THE_CROSSING
 
 from lfteach import load_scenario, simulate
 from lfteach import montecarlo as mc
@@ -324,8 +324,9 @@ def test_cli_montecarlo_refuses_design_b_and_an_unwritable_folder(tmp_path, caps
 
 
 # the leader giving way at the figure eight's crossing, followers stepping aside (tests/safety_cases.py)
-def test_giving_way_and_stepping_aside_run_the_same_in_a_batch():
-    sc = load_scenario().with_values(CROSSING)
+@pytest.mark.parametrize("case", [CROSSING, DEAF_AT_THE_CROSSING], ids=["crossing", "deaf-at-the-crossing"])
+def test_giving_way_and_stepping_aside_run_the_same_in_a_batch(case):
+    sc = load_scenario().with_values(case)
     batch = mc.run(sc, n_runs=3, seed=4)
     counts = dict(zip(EVENT_KINDS, batch.event_counts.sum(axis=0).tolist(), strict=True))
     assert counts["giving_way"] > 0 and counts["giving_way_ended"] > 0

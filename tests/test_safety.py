@@ -22,6 +22,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 from safety_cases import (
     CORRECTED_WHILE_BLIND,
+    DEAF_AT_THE_CROSSING,
     HALF_A_TURN_OFF,
     HEADING_ASTRAY,
     LONG_BLIND_STOP,
@@ -437,6 +438,19 @@ def test_a_robot_gives_way_within_the_distance_its_braking_rule_needs():
         for s, e in zip(starts, ends, strict=False):
             assert s.t < e.t and _seconds(e) == pytest.approx(e.t - s.t, abs=0.051)
 
+
+def test_a_follower_that_loses_its_radio_does_not_drive_into_a_robot_standing_in_its_way():
+    """``DEAF_AT_THE_CROSSING`` (found by the long fuzzing run): follower_4 stands at the figure
+    eight's crossing as follower_3, its predecessor, comes round at it; follower_3 loses its radio,
+    steers after follower_2 by camera, and the camera sees follower_2 only. Before a deaf robot held
+    the robots that stood where it last heard them, follower_3 drove to 0.35 m of follower_4 (safe
+    1.72 m). Now it waits for the robot it last heard standing in its way, and every gap is kept."""
+    sc = _scenario(DEAF_AT_THE_CROSSING)
+    res = simulate(sc)
+    check_safety(sc, res)
+    deaf = (res.t > 92.3) & (res.t < 115.0)
+    assert res.events_of("giving_way", "follower_3")
+    assert res.commands[deaf, res.robots.index("follower_3"), 0].min() == 0.0   # it waited
 
 # ------------------------------------------------------------------ behind the map's edge
 def test_followers_that_start_behind_the_map_edge_keep_their_heading_and_their_gaps():
