@@ -10,8 +10,9 @@ layout, so they show inline in a notebook. Nothing here changes global
 One plotting vocabulary throughout:
 
 * each robot keeps its colour in every figure (:func:`robot_color`);
-* true pose: solid line; EKF estimate: dashed; low-pass filtered estimate
-  (Eq. 22): dotted;
+* true pose: solid line (wide and pale on the map, so that the estimates drawn
+  over it stay visible); EKF estimate: dashed; low-pass filtered estimate
+  (Eq. 22): dotted, black where the robot's colour is taken by the EKF's;
 * GPS outages are orange and link losses (a follower dead reckoning without
   its predecessor's messages) purple, as shaded time spans or as a thick
   translucent overlay on a trajectory.
@@ -118,24 +119,29 @@ def _shade(ax, result: SimResult, mask, color: str, gid: str, label: str) -> boo
 
 
 def plot_trajectories(result: SimResult, ax=None):
-    """Every robot's true, estimated and filtered trajectory on the map.
+    """Every robot's true, estimated and filtered trajectory on the map, one panel per robot.
 
-    The leader's path is a thin grey line. For each robot, in its own colour:
-    the true trajectory (solid), the EKF estimate (dashed), the low-pass
-    filtered estimate (dotted), and a circle where it started. Where a robot's
-    GPS was in an outage its true trajectory is overlaid by a thick translucent
-    orange band, and where it had lost its link (dead reckoning) by a purple
-    one; a band covers the samples of the outage plus the next one, the time
-    span ``[t_start, t_end)`` of :meth:`SimResult.intervals`. The axes have
-    equal aspect; if ``result.scenario["simulation"]["map_size"]`` is given
-    they show the whole map ``0..map_size``.
+    Three robots on one figure eight draw three paths a few decimetres apart, and an
+    estimate a few centimetres off its truth hides under it; so each robot gets its own
+    panel (all panels share the same x and y range, equal aspect). In each, in the
+    robot's colour: the true trajectory as a wide pale line, the EKF estimate dashed and
+    the low-pass filtered estimate (Eq. 22) dotted in black on top of it, so an estimate
+    that leaves the truth shows as a line leaving the pale band; a circle where the robot
+    started; the leader's path as a thin grey line. Where a robot's GPS was in an outage
+    its true trajectory is overlaid by a thick translucent orange band, and where it had
+    lost its link (dead reckoning) by a purple one; a band covers the samples of the
+    outage plus the next one, the time span ``[t_start, t_end)`` of
+    :meth:`SimResult.intervals`. The view is the trajectories and the path plus a
+    margin of 1 m, inside the map ``0..map_size`` if
+    ``result.scenario["simulation"]["map_size"]`` is given.
 
     Parameters
     ----------
     result : SimResult
         The run.
     ax : matplotlib.axes.Axes, optional
-        Where to draw; a new figure (9 x 7 in, the legend to the right) if omitted.
+        Draw every robot into this one axes instead (a compact overview); by default a
+        new figure with one panel per robot, stacked, and the legend to the right.
 
     Returns
     -------
@@ -147,31 +153,49 @@ def plot_trajectories(result: SimResult, ax=None):
     >>> fig = plot_trajectories(load_result("run.npz"))    # doctest: +SKIP
     """
     res = _check_result(result)
-    fig, ax = _figure_axes(ax, (9.0, 7.0))
-    ax.plot(res.path[:, 0], res.path[:, 1], color="0.6", lw=0.8, zorder=1, gid="path")
+    if ax is None:
+        R = res.n_robots
+        fig, grid = plt.subplots(R, 1, sharex=True, sharey=True, squeeze=False, layout="constrained",
+                                 figsize=(9.0, 0.9 + 3.0 * R))
+        panels = [(a, [i]) for i, a in enumerate(grid[:, 0])]
+    else:
+        fig, ax = _figure_axes(ax, None)
+        panels = [(ax, list(range(res.n_robots)))]
     overlays = {"gps_outage": (res.gps_outage_mask, GPS_OUTAGE_COLOR),
                 "link_loss": (res.link_loss_mask, LINK_LOSS_COLOR)}
     shown = set()
-    for i, name in enumerate(res.robots):
-        c = robot_color(i)
-        truth, est, filt = res.truth[:, i], res.estimate[:, i], res.filtered[:, i]
-        for kind, (mask_of, color) in overlays.items():
-            for start, n in outage_runs(mask_of(i)).tolist():
-                seg = truth[start:min(start + n + 1, res.n_steps)]
-                ax.plot(seg[:, 0], seg[:, 1], color=color, lw=8, alpha=0.35, solid_capstyle="butt",
-                        zorder=2, gid=f"{name}:{kind}")
-                shown.add(kind)
-        ax.plot(truth[:, 0], truth[:, 1], color=c, lw=1.6, zorder=3, gid=f"{name}:truth")
-        ax.plot(est[:, 0], est[:, 1], color=c, lw=1.0, ls="--", zorder=3, gid=f"{name}:estimate")
-        ax.plot(filt[:, 0], filt[:, 1], color=c, lw=1.3, ls=":", zorder=3, gid=f"{name}:filtered")
-        ax.plot(truth[0, 0], truth[0, 1], ls="none", marker="o", ms=7, mfc=c, mec="k", zorder=4,
-                gid=f"{name}:start")
+    for a, robots in panels:
+        a.plot(res.path[:, 0], res.path[:, 1], color="0.6", lw=0.8, zorder=1, gid="path")
+        for i in robots:
+            name, c = res.robots[i], robot_color(i)
+            truth, est, filt = res.truth[:, i], res.estimate[:, i], res.filtered[:, i]
+            for kind, (mask_of, color) in overlays.items():
+                for start, n in outage_runs(mask_of(i)).tolist():
+                    seg = truth[start:min(start + n + 1, res.n_steps)]
+                    a.plot(seg[:, 0], seg[:, 1], color=color, lw=8, alpha=0.35, solid_capstyle="butt",
+                           zorder=2, gid=f"{name}:{kind}")
+                    shown.add(kind)
+            a.plot(truth[:, 0], truth[:, 1], color=c, lw=3.5, alpha=0.35, zorder=3, gid=f"{name}:truth")
+            a.plot(est[:, 0], est[:, 1], color=c, lw=1.1, ls="--", zorder=4, gid=f"{name}:estimate")
+            a.plot(filt[:, 0], filt[:, 1], color="k", lw=0.9, ls=":", zorder=4, gid=f"{name}:filtered")
+            a.plot(truth[0, 0], truth[0, 1], ls="none", marker="o", ms=7, mfc=c, mec="k", zorder=5,
+                   gid=f"{name}:start")
+        if len(robots) == 1:
+            a.set_title(res.robots[robots[0]], loc="left", fontsize="medium", color=robot_color(robots[0]))
+        a.set_ylabel("y [m]")
+        a.set_aspect("equal", adjustable="box")
+    last = panels[-1][0]
+    last.set_xlabel("x [m]")
+    last.set_xlim(*_view(res, 0))
+    last.set_ylim(*_view(res, 1))
 
-    handles = [Line2D([], [], color=robot_color(i), lw=2, label=name) for i, name in enumerate(res.robots)]
+    # one panel per robot names its robot in the panel's title (in its colour); one axes needs the colours
+    handles = ([] if ax is None else
+               [Line2D([], [], color=robot_color(i), lw=2, label=name) for i, name in enumerate(res.robots)])
     handles += [
-        Line2D([], [], color="k", lw=1.6, label="true"),
-        Line2D([], [], color="k", lw=1.0, ls="--", label="EKF estimate"),
-        Line2D([], [], color="k", lw=1.3, ls=":", label="low-pass filtered (Eq. 22)"),
+        Line2D([], [], color="0.3", lw=3.5, alpha=0.35, label="true"),
+        Line2D([], [], color="0.3", lw=1.1, ls="--", label="EKF estimate"),
+        Line2D([], [], color="k", lw=0.9, ls=":", label="low-pass filtered (Eq. 22)"),
         Line2D([], [], color="0.6", lw=0.8, label="leader's path"),
         Line2D([], [], ls="none", marker="o", mfc="w", mec="k", label="start"),
     ]
@@ -179,19 +203,27 @@ def plot_trajectories(result: SimResult, ax=None):
         handles.append(Patch(color=GPS_OUTAGE_COLOR, alpha=0.35, label="GPS outage"))
     if "link_loss" in shown:
         handles.append(Patch(color=LINK_LOSS_COLOR, alpha=0.35, label="link loss (dead reckoning)"))
-    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize="small")
+    panels[0][0].legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize="small")
+    title = f"Trajectories (seed {res.seed}, {res.duration:g} s)"
+    if ax is None:
+        fig.suptitle(title)
+    else:
+        ax.set_title(title)
+    return fig
 
+
+def _view(res: SimResult, axis: int) -> tuple[float, float]:
+    """Limits of one axis (0: x, 1: y), m: every trajectory and the path plus 1 m, inside the map."""
+    values = np.concatenate([res.truth[..., axis].ravel(), res.estimate[..., axis].ravel(),
+                             res.filtered[..., axis].ravel(), res.path[:, axis]])
+    values = values[np.isfinite(values)]
+    lo, hi = float(values.min()) - 1.0, float(values.max()) + 1.0
     map_size = res.scenario.get("simulation", {}).get("map_size")
     if isinstance(map_size, int | float) and not isinstance(map_size, bool) and map_size > 0:
-        ax.set_xlim(0.0, map_size)
-        ax.set_ylim(0.0, map_size)
-        ax.set_aspect("equal", adjustable="box")
-    else:
-        ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_title(f"Trajectories (seed {res.seed}, {res.duration:g} s)")
-    return fig
+        inside = max(lo, 0.0), min(hi, float(map_size))
+        if inside[0] < inside[1]:
+            return inside
+    return lo, hi
 
 
 # ---------------------------------------------------------------------- the low-pass zoom
@@ -275,12 +307,20 @@ def _check_window(window, result: SimResult) -> tuple[float, float]:
 
 
 def plot_lowpass_zoom(result: SimResult, robot="leader", window=None, ax=None):
-    """A close-up of a few seconds of one robot: truth, raw EKF estimate, filtered estimate.
+    """A close-up of a few seconds of one robot: how far the raw and the filtered estimate are off.
 
-    The raw estimate jumps at each correction; the low-pass filter of Eq. (22)
-    smooths the jumps at the price of a lag. The view holds only the samples
-    with ``t0 <= t <= t1``: its limits are their bounding box plus a 10 %
-    margin, on equal axes.
+    On the map the low-pass filter's lag cannot be seen: the filtered estimate
+    trails the raw one *along* the path, on the path. So the close-up is in the
+    robot's own frame, against time: the error ``truth - estimate`` split into
+    the part along the robot's true heading ("behind", > 0 when the estimate is
+    behind the robot) and the part across it ("beside", > 0 when the estimate
+    is to the robot's right), for the raw EKF estimate (the robot's colour,
+    with a marker per step) and the low-pass filtered one of Eq. (22) (black).
+    Zero is the truth. The filter shows twice: its "behind" line sits about a
+    lag above the raw one (an arrow near the start marks the lag that Eq. (22)
+    predicts at constant speed, ``(1 - alpha) / alpha`` steps times the
+    distance driven per step, the window's mean commanded speed times ``dt``),
+    and its lines are smoother where the raw estimate jumps at a correction.
 
     Parameters
     ----------
@@ -293,43 +333,63 @@ def plot_lowpass_zoom(result: SimResult, robot="leader", window=None, ax=None):
         the raw estimate jitters most in normal operation (not in the first
         5 s, an outage or a link loss, nor in the 5 s after one).
     ax : matplotlib.axes.Axes, optional
-        Where to draw; a new figure (6 x 6 in) if omitted.
+        Where to draw; a new figure (8 x 4 in) if omitted.
 
     Returns
     -------
     matplotlib.figure.Figure
+        Lines with gids ``"<robot>:estimate"`` / ``"<robot>:filtered"`` (behind),
+        ``"<robot>:estimate_beside"`` / ``"<robot>:filtered_beside"``,
+        ``"<robot>:truth"`` (zero), and the arrow ``"lag"`` if the scenario gives ``lowpass_alpha``.
 
     Examples
     --------
     >>> from lfteach.result import load_result
-    >>> fig = plot_lowpass_zoom(load_result("run.npz"), window=(30.0, 36.0))   # doctest: +SKIP
+    >>> fig = plot_lowpass_zoom(load_result("run.npz"), window=(47.0, 55.0))   # doctest: +SKIP
     """
     res = _check_result(result)
     i = res.robot_index(robot)
     name = res.robots[i]
     t0, t1 = _check_window(lowpass_zoom_window(res, i) if window is None else window, res)
-    fig, ax = _figure_axes(ax, (6.0, 6.0))
+    fig, ax = _figure_axes(ax, (8.0, 4.0))
     sel = (res.t >= t0 - CLOCK_TOLERANCE) & (res.t <= t1 + CLOCK_TOLERANCE)
-    truth, est, filt = res.truth[sel, i, :2], res.estimate[sel, i, :2], res.filtered[sel, i, :2]
+    t = res.t[sel]
     c = robot_color(i)
-    ax.plot(truth[:, 0], truth[:, 1], color=c, lw=2.0, label="true", gid=f"{name}:truth")
-    ax.plot(est[:, 0], est[:, 1], color=c, lw=0.8, ls="--", marker="o", ms=3.5, alpha=0.75,
-            label="EKF estimate (raw)", gid=f"{name}:estimate")
-    ax.plot(filt[:, 0], filt[:, 1], color="k", lw=1.5, ls=":", marker=".", ms=4,
-            label="low-pass filtered (Eq. 22)", gid=f"{name}:filtered")
-    pts = np.concatenate([truth, est, filt])
-    lo, hi = pts.min(axis=0), pts.max(axis=0)
-    centre, half = (lo + hi) / 2.0, max(float((hi - lo).max()) / 2.0, 0.05) * 1.1
-    ax.set_xlim(centre[0] - half, centre[0] + half)
-    ax.set_ylim(centre[1] - half, centre[1] + half)
-    ax.set_aspect("equal", adjustable="box")
+    ax.axhline(0.0, color="0.5", lw=0.8, gid=f"{name}:truth", label="truth (zero error)")
+    for kind, arr, color, marker, what in (
+            ("estimate", res.estimate, c, "o", "EKF estimate (raw)"),
+            ("filtered", res.filtered, "k", ".", "low-pass filtered (Eq. 22)")):
+        behind, beside = _behind_beside(res, i, arr)
+        ax.plot(t, behind[sel], color=color, lw=1.3, marker=marker, ms=3, label=f"{what}: behind",
+                gid=f"{name}:{kind}")
+        ax.plot(t, beside[sel], color=color, lw=0.9, ls="--", label=f"{what}: beside",
+                gid=f"{name}:{kind}_beside")
     alpha = res.scenario.get("estimator", {}).get("lowpass_alpha")
-    extra = f", alpha = {alpha:g}" if isinstance(alpha, int | float) and not isinstance(alpha, bool) else ""
-    ax.set_title(f"{name}: low-pass filter{extra}, t = {t0:.1f}–{t1:.1f} s")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.legend(loc="best", fontsize="small")
+    if isinstance(alpha, int | float) and not isinstance(alpha, bool) and 0.0 < alpha <= 1.0:
+        # at constant speed v, Eq. (22) trails its input by (1 - alpha) / alpha steps: v dt each
+        lag = (1.0 - alpha) / alpha * float(np.mean(np.abs(res.commands[sel, i, 0]))) * res.dt
+        k = np.flatnonzero(sel)[min(int(0.06 * sel.sum()), sel.sum() - 1)]
+        y0 = float(_behind_beside(res, i, res.estimate)[0][k])
+        ax.annotate("", xy=(res.t[k], y0 + lag), xytext=(res.t[k], y0), gid="lag",
+                    arrowprops={"arrowstyle": "<->", "lw": 0.9, "shrinkA": 0, "shrinkB": 0})
+        ax.annotate(f" lag of Eq. (22):\n (1 − α)/α · v dt = {lag:.2f} m", (res.t[k], y0 + lag / 2),
+                    va="center", fontsize="x-small")
+        title = f"{name}: low-pass filter, α = {alpha:g}, t = {t0:.1f}–{t1:.1f} s"
+    else:
+        title = f"{name}: low-pass filter, t = {t0:.1f}–{t1:.1f} s"
+    ax.set_title(title)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("truth − estimate [m]")
+    ax.set_xlim(t0, t1)
+    ax.legend(loc="best", fontsize="x-small", ncols=2)
     return fig
+
+
+def _behind_beside(res: SimResult, i: int, estimate) -> tuple[np.ndarray, np.ndarray]:
+    """``truth - estimate`` of robot ``i`` in its true frame, m: along its heading (behind), to its right."""
+    e = res.truth[:, i, :2] - estimate[:, i, :2]
+    c, s_ = np.cos(res.truth[:, i, 2]), np.sin(res.truth[:, i, 2])
+    return e[:, 0] * c + e[:, 1] * s_, e[:, 1] * c - e[:, 0] * s_
 
 
 # ---------------------------------------------------------------------- time series

@@ -68,54 +68,71 @@ def span_extents(ax, gid):
 # ---------------------------------------------------------------------- trajectories
 
 
-def test_trajectory_lines_are_the_truth_estimate_and_filtered_arrays(run):
+def test_trajectory_panels_hold_each_robots_truth_estimate_and_filtered_arrays(run):
     fig = plotting.plot_trajectories(run)
     assert isinstance(fig, Figure)
-    (ax,) = fig.axes
-    for i, name in enumerate(run.robots):
-        for kind, arr, style in (("truth", run.truth, "-"), ("estimate", run.estimate, "--"),
-                                 ("filtered", run.filtered, ":")):
+    assert len(fig.axes) == run.n_robots                       # one panel per robot
+    for i, (name, ax) in enumerate(zip(run.robots, fig.axes, strict=True)):
+        for kind, arr, style, colour in (("truth", run.truth, "-", plotting.robot_color(i)),
+                                         ("estimate", run.estimate, "--", plotting.robot_color(i)),
+                                         ("filtered", run.filtered, ":", "k")):
             ln = line(ax, f"{name}:{kind}")
             np.testing.assert_array_equal(ln.get_xdata(), arr[:, i, 0])
             np.testing.assert_array_equal(ln.get_ydata(), arr[:, i, 1])
-            assert ln.get_linestyle() == style
-            assert ln.get_color() == plotting.robot_color(i)
+            assert ln.get_linestyle() == style and ln.get_color() == colour
+        # the estimates are drawn on top of a wide pale truth, so they do not vanish under it
+        truth, est = line(ax, f"{name}:truth"), line(ax, f"{name}:estimate")
+        assert truth.get_linewidth() > 2 * est.get_linewidth() and truth.get_alpha() < 0.5
+        assert est.get_zorder() > truth.get_zorder()
         start = line(ax, f"{name}:start")
         assert (start.get_xdata()[0], start.get_ydata()[0]) == (run.truth[0, i, 0], run.truth[0, i, 1])
-    path = line(ax, "path")
-    np.testing.assert_array_equal(np.c_[path.get_xdata(), path.get_ydata()], run.path)
+        assert name in ax.get_title(loc="left")
+        others = [r for r in run.robots if r != name]
+        assert not any(artists(ax, f"{r}:truth") for r in others)     # each panel shows its robot only
+        path = line(ax, "path")
+        np.testing.assert_array_equal(np.c_[path.get_xdata(), path.get_ydata()], run.path)
 
 
 def test_trajectory_overlays_cover_exactly_the_outage_and_link_loss_samples(run):
-    ax = plotting.plot_trajectories(run).axes[0]
-    gps = sorted(artists(ax, "leader:gps_outage"), key=lambda a: a.get_xdata()[0])
+    lead, first, second = plotting.plot_trajectories(run).axes
+    gps = sorted(artists(lead, "leader:gps_outage"), key=lambda a: a.get_xdata()[0])
     # runs 20..59 and 100, each drawn up to the next sample
     np.testing.assert_array_equal(gps[0].get_xdata(), run.truth[20:61, 0, 0])
     np.testing.assert_array_equal(gps[1].get_xdata(), run.truth[100:102, 0, 0])
     assert len(gps) == 2
-    (link,) = artists(ax, "follower_1:link_loss")
+    (link,) = artists(first, "follower_1:link_loss")
     np.testing.assert_array_equal(link.get_ydata(), run.truth[70:126, 1, 1])
     assert link.get_color() == plotting.LINK_LOSS_COLOR and gps[0].get_color() == plotting.GPS_OUTAGE_COLOR
-    assert not artists(ax, "follower_2:link_loss") and not artists(ax, "follower_1:gps_outage")
-    labels = [t.get_text() for t in ax.get_legend().get_texts()]
-    assert {"leader", "follower_1", "follower_2", "GPS outage", "link loss (dead reckoning)"} <= set(labels)
+    assert not artists(second, "follower_2:link_loss") and not artists(first, "follower_1:gps_outage")
+    labels = [t.get_text() for t in lead.get_legend().get_texts()]
+    assert {"true", "EKF estimate", "GPS outage", "link loss (dead reckoning)"} <= set(labels)
 
 
-def test_trajectory_axes_show_the_map_with_equal_aspect(run, make_result):
-    ax = plotting.plot_trajectories(run).axes[0]
-    assert ax.get_xlim() == (0.0, 50.0) and ax.get_ylim() == (0.0, 50.0)
-    assert ax.get_aspect() == 1.0
-    assert "[m]" in ax.get_xlabel() and "[m]" in ax.get_ylabel() and ax.get_title()
-    no_map = plotting.plot_trajectories(make_result()).axes[0]
-    assert no_map.get_aspect() == 1.0
-    assert "GPS outage" not in [t.get_text() for t in no_map.get_legend().get_texts()]
+def test_trajectory_panels_share_a_view_of_the_data_inside_the_map(run, make_result):
+    fig = plotting.plot_trajectories(run)
+    pts = np.concatenate([run.truth[..., :2].reshape(-1, 2), run.estimate[..., :2].reshape(-1, 2),
+                          run.filtered[..., :2].reshape(-1, 2), run.path])
+    lo, hi = np.maximum(pts.min(axis=0) - 1.0, 0.0), np.minimum(pts.max(axis=0) + 1.0, 50.0)
+    for ax in fig.axes:
+        # the data and 1 m around it, cut to the 50 m map (the synthetic convoy starts at x = -1 m)
+        np.testing.assert_allclose([ax.get_xlim(), ax.get_ylim()], np.c_[lo, hi])
+        assert lo[0] == 0.0 and hi[1] - lo[1] < 10.0
+        assert (ax.get_xlim(), ax.get_ylim()) == (fig.axes[0].get_xlim(), fig.axes[0].get_ylim())
+        assert ax.get_aspect() == 1.0 and "[m]" in ax.get_ylabel()
+    assert "[m]" in fig.axes[-1].get_xlabel() and fig.get_suptitle()
+    no_map = plotting.plot_trajectories(make_result())
+    assert all(ax.get_aspect() == 1.0 for ax in no_map.axes)
+    assert "GPS outage" not in [t.get_text() for t in no_map.axes[0].get_legend().get_texts()]
 
 
 def test_single_axes_functions_draw_into_a_given_axes(run):
     fig, (a, b) = plt.subplots(1, 2)
     assert plotting.plot_trajectories(run, ax=a) is fig
     assert plotting.plot_lowpass_zoom(run, ax=b, window=(8.0, 14.0)) is fig
-    assert len(fig.axes) == 2 and artists(a, "leader:truth") and artists(b, "leader:truth")
+    assert len(fig.axes) == 2 and artists(b, "leader:truth")
+    # into one axes: every robot, told apart by its colour in the legend
+    assert all(artists(a, f"{name}:truth") for name in run.robots)
+    assert set(run.robots) <= {t.get_text() for t in a.get_legend().get_texts()}
     with pytest.raises(ValueError, match=r"^ax must be a matplotlib Axes"):
         plotting.plot_trajectories(run, ax="left")
 
@@ -187,24 +204,35 @@ def test_following_distance_without_followers_says_so(make_result):
 # ---------------------------------------------------------------------- the low-pass zoom
 
 
-def test_lowpass_zoom_shows_only_the_chosen_window(run):
+def test_lowpass_zoom_shows_the_errors_behind_and_beside_in_the_chosen_window(run, make_fields):
     t0, t1 = 8.0, 14.0
     ax = plotting.plot_lowpass_zoom(run, robot="follower_1", window=(t0, t1)).axes[0]
     inside = (run.t >= t0 - 1e-9) & (run.t <= t1 + 1e-9)
     assert inside.sum() == 61
-    for kind, arr in (("truth", run.truth), ("estimate", run.estimate), ("filtered", run.filtered)):
-        ln = line(ax, f"follower_1:{kind}")
-        np.testing.assert_array_equal(np.c_[ln.get_xdata(), ln.get_ydata()], arr[inside, 1, :2])
-    pts = np.concatenate([run.truth[inside, 1, :2], run.estimate[inside, 1, :2], run.filtered[inside, 1, :2]])
-    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
-    assert x0 <= pts[:, 0].min() and pts[:, 0].max() <= x1 and y0 <= pts[:, 1].min() and pts[:, 1].max() <= y1
-    span = pts[:, 0].max() - pts[:, 0].min()
-    assert x1 - x0 <= 1.25 * span                                  # zoomed on the window, not the run
-    far = (run.t < t0 - 1.0) | (run.t > t1 + 1.0)
-    truth_far = run.truth[far, 1, 0]
-    assert ((truth_far < x0) | (truth_far > x1)).all()
-    assert ax.get_aspect() == 1.0 and "8.0–14.0 s" in ax.get_title()
+    # the synthetic robots drive along +x (heading 0): behind is truth - estimate in x, beside in y
+    # (an estimate to the right of the robot is below it: truth - estimate > 0)
+    for kind, arr in (("estimate", run.estimate), ("filtered", run.filtered)):
+        behind, beside = line(ax, f"follower_1:{kind}"), line(ax, f"follower_1:{kind}_beside")
+        np.testing.assert_array_equal(behind.get_xdata(), run.t[inside])
+        np.testing.assert_allclose(behind.get_ydata(), (run.truth - arr)[inside, 1, 0], atol=1e-12)
+        np.testing.assert_allclose(beside.get_ydata(), (run.truth - arr)[inside, 1, 1], atol=1e-12)
+    assert set(line(ax, "follower_1:truth").get_ydata()) == {0.0}
+    assert ax.get_xlim() == (t0, t1) and "8.0–14.0 s" in ax.get_title()
+    assert ax.get_xlabel() == "t [s]" and "[m]" in ax.get_ylabel()
     assert line(ax, "follower_1:estimate").get_marker() == "o"
+    assert not artists(ax, "lag")                                  # no alpha in the scenario: no lag drawn
+    # with the scenario's alpha, the lag of Eq. (22): (1 - alpha) / alpha steps of v dt = 1 m/s * 0.1 s
+    fields = make_fields()
+    fields["scenario"] = {"estimator": {"lowpass_alpha": 0.25}}
+    ax = plotting.plot_lowpass_zoom(SimResult(**fields), window=(t0, t1)).axes[0]
+    # without noise: the estimate 0.3 m ahead (behind -0.3 m), the filtered one 0.4 m left (beside -0.4 m)
+    np.testing.assert_allclose(line(ax, "leader:estimate").get_ydata(), -0.3)
+    np.testing.assert_allclose(line(ax, "leader:estimate_beside").get_ydata(), 0.0, atol=1e-12)
+    np.testing.assert_allclose(line(ax, "leader:filtered_beside").get_ydata(), -0.4)
+    (arrow,) = artists(ax, "lag")
+    (_, y_from), (_, y_to) = arrow.xyann, arrow.xy
+    assert y_from == pytest.approx(-0.3) and y_to - y_from == pytest.approx(3 * 0.1)
+    assert "α = 0.25" in ax.get_title() and any("0.30 m" in a.get_text() for a in ax.texts)
 
 
 def test_the_automatic_window_finds_the_jitter_of_normal_operation(make_fields):
@@ -220,7 +248,7 @@ def test_the_automatic_window_finds_the_jitter_of_normal_operation(make_fields):
     assert 13.0 - 1e-9 <= t0 <= 15.0 and t1 >= 17.0       # clear of the outage + 5 s, holding 15-17 s
     ax = plotting.plot_lowpass_zoom(res).axes[0]
     inside = (res.t >= t0 - 1e-9) & (res.t <= t1 + 1e-9)
-    np.testing.assert_array_equal(line(ax, "leader:truth").get_xdata(), res.truth[inside, 0, 0])
+    np.testing.assert_array_equal(line(ax, "leader:estimate").get_xdata(), res.t[inside])
     # skip=0: the recovery is allowed (the outage itself is not) and its larger jitter wins
     assert plotting.lowpass_zoom_window(res, "leader", skip=0.0) == pytest.approx((8.0, 14.0))
     # no jitter anywhere: the first admissible window (ties go to the earliest)
@@ -245,10 +273,10 @@ def test_lowpass_zoom_rejects_a_bad_window(run):
 
 
 def test_each_robot_keeps_its_colour_across_figures(run):
-    traj = plotting.plot_trajectories(run).axes[0]
+    traj = plotting.plot_trajectories(run).axes
     errors = plotting.plot_position_errors(run).axes
     distance = plotting.plot_following_distance(run).axes
-    colours = [line(traj, f"{name}:truth").get_color() for name in run.robots]
+    colours = [line(ax, f"{name}:truth").get_color() for name, ax in zip(run.robots, traj, strict=True)]
     assert len(set(colours)) == run.n_robots
     assert colours == [line(ax, f"{name}:x_error").get_color()
                        for name, ax in zip(run.robots, errors, strict=True)]
