@@ -2,14 +2,24 @@
 
 import logging
 
+import matplotlib
+
+matplotlib.use("Agg")    # headless, before pyplot is imported
+
+import matplotlib.pyplot as plt
 import numpy as np
 import pytest
+from figure_labels import unlabelled_axes
 
 from lfteach import ScenarioError, load_scenario
 from lfteach.exercises import full_simulation as ex
 from lfteach.lessons.full_simulation import (
+    CONTROLLER_INPUTS,
     PLAYGROUND_DURATION,
     PLAYGROUND_FAULTS,
+    controller_input_runs,
+    draw_commands,
+    draw_playground,
     playground_run,
     playground_scenario,
 )
@@ -112,6 +122,76 @@ def test_the_playground_sliders_change_the_run():
     gps_a = np.nanstd(a.gps[:, 0] - a.truth[:, 0, :2])
     gps_b = np.nanstd(b.gps[:, 0] - b.truth[:, 0, :2])
     assert gps_b == pytest.approx(4 * gps_a, rel=0.3)
+
+
+# ------------------------------------------------------------------ the notebook's figures
+
+
+def test_draw_playground_labels_every_axis_and_its_title_says_what_it_measures(run):
+    fig = plt.figure(figsize=(10, 4.8), layout="constrained")
+    draw_playground(run, fig)
+    assert unlabelled_axes(fig) == []
+    assert all("[" in ax.get_xlabel() and "[" in ax.get_ylabel() for ax in fig.axes)   # units
+    res, m = run
+    every = np.nanmax(np.abs(res.distance_error()[:, 1:]))
+    normal = max(m["robots"][f]["distance_error_max_m"] for f in res.followers)
+    (dist,) = [ax for ax in fig.axes if ax.get_ylabel() == "following distance [m]"]
+    # both numbers, each named: the largest over every step is what the curve shows
+    assert f"≤ {every:.2f} m" in dist.get_title() and f"normal driving ≤ {normal:.2f} m" in dist.get_title()
+    assert every > 0.5 > normal
+    plotted = max(np.max(np.abs(line.get_ydata() - res.desired_distance)) for line in dist.get_lines()
+                  if len(line.get_ydata()) == res.n_steps)
+    assert plotted == pytest.approx(every)
+    plt.close(fig)
+
+
+@pytest.fixture(scope="module")
+def input_runs():
+    return controller_input_runs(load_scenario().with_values({"simulation": {"duration": 60.0}}), seed=2)
+
+
+def test_controller_input_runs_differ_only_in_what_the_controllers_see(input_runs):
+    assert tuple(input_runs) == CONTROLLER_INPUTS == ("filtered", "raw")
+    filt, raw = input_runs["filtered"], input_runs["raw"]
+    assert filt.scenario["estimator"]["controller_input"] == "filtered"
+    assert raw.scenario["estimator"]["controller_input"] == "raw"
+    same = {k: v for k, v in filt.scenario.items() if k != "estimator"}
+    assert same == {k: v for k, v in raw.scenario.items() if k != "estimator"} and filt.seed == raw.seed == 2
+    np.testing.assert_array_equal(filt.t, raw.t)
+    assert not np.array_equal(filt.commands, raw.commands)
+    # what notebook 12 measures: the raw estimate makes the leader's steering at least twice as jerky
+    rate = {ci: np.sqrt(np.mean(np.square(np.diff(r.commands[:, 0, 1]) / r.dt)))
+            for ci, r in input_runs.items()}
+    assert rate["raw"] > 2 * rate["filtered"]
+    with pytest.raises(ValueError, match=r"^scenario must be"):
+        controller_input_runs("default.toml")
+    with pytest.raises(ValueError, match=r"^seed"):
+        controller_input_runs(seed=-1)
+
+
+@pytest.mark.parametrize(("command", "unit"), [("omega", "[rad/s]"), ("v", "[m/s]")])
+def test_draw_commands_draws_both_runs_in_the_window_with_units(input_runs, command, unit):
+    fig, ax = plt.subplots()
+    assert draw_commands(ax, input_runs, "leader", window=(47.0, 55.0), command=command) is ax
+    assert unlabelled_axes(fig) == [] and unit in ax.get_ylabel() and ax.get_xlabel() == "t [s]"
+    raw_line, filt_line = sorted(ax.get_lines(), key=lambda ln: "raw" not in ln.get_label())
+    inside = (input_runs["raw"].t >= 47.0 - 1e-9) & (input_runs["raw"].t <= 55.0 + 1e-9)
+    j = 1 if command == "omega" else 0
+    np.testing.assert_array_equal(raw_line.get_ydata(), input_runs["raw"].commands[inside, 0, j])
+    np.testing.assert_array_equal(filt_line.get_ydata(), input_runs["filtered"].commands[inside, 0, j])
+    assert ax.get_xlim() == (47.0, 55.0)
+    plt.close(fig)
+
+
+def test_draw_commands_names_a_bad_argument(input_runs):
+    fig, ax = plt.subplots()
+    with pytest.raises(ValueError, match=r"^runs must have the keys"):
+        draw_commands(ax, {"filtered": input_runs["filtered"]})
+    with pytest.raises(ValueError, match=r"^command must be"):
+        draw_commands(ax, input_runs, command="w")
+    with pytest.raises(ValueError, match=r"^window must"):
+        draw_commands(ax, input_runs, window=(55.0, 47.0))
+    plt.close(fig)
 
 
 # ------------------------------------------------------------------ exercise 1
