@@ -1,5 +1,6 @@
 """Notebook 13 (is the filter honest?): lessons.consistency against geometry, direct algebra,
-chi-square statistics and the recipe's verdicts; the exercise checks against scipy and by hand."""
+chi-square statistics and the recipe's verdicts, its figures drawn with every axis labelled; the
+exercise checks against scipy and by hand."""
 
 import functools
 import math
@@ -7,6 +8,8 @@ import re
 
 import numpy as np
 import pytest
+from figure_labels import unlabelled_axes
+from matplotlib.figure import Figure
 from scipy.stats import chi2
 
 from lfteach import errata
@@ -158,6 +161,77 @@ def test_honesty_check_averages_the_runs_and_uses_the_chi_square_bands():
 def test_honesty_check_rejects_bad_input(args, field):
     with pytest.raises(ValueError, match=rf"^{field}"):
         lesson.honesty_check(*args, n_runs=2, n_steps=2)
+
+
+# --------------------------------------------------------------------------- the figures
+@functools.cache
+def checks():
+    return {lesson.FAULT_LABELS[f]: lesson.honesty_check(0.0, f, n_runs=8, n_steps=60) for f in lesson.FAULTS}
+
+
+def _labels_have_units(ax):
+    return "[s]" in ax.get_xlabel() and "[-]" in ax.get_ylabel()
+
+
+def test_draw_checks_draws_each_check_against_its_bands_with_every_axis_labelled():
+    fig = Figure()
+    ax_e, ax_n = lesson.draw_checks(checks(), fig)
+    assert unlabelled_axes(fig) == [] and all(_labels_have_units(ax) for ax in (ax_e, ax_n))
+    assert "NEES" in ax_e.get_ylabel() and "NIS" in ax_n.get_ylabel()
+    first = next(iter(checks().values()))
+    for ax, key, band in [(ax_e, "anees", first.nees_band), (ax_n, "anis", first.nis_band)]:
+        drawn = [line for line in ax.get_lines() if len(line.get_xdata()) == first.t.size]
+        assert len(drawn) == 3
+        for line, h in zip(drawn, checks().values(), strict=True):
+            np.testing.assert_allclose(line.get_ydata(), getattr(h, key))
+        shade = ax.patches[0]                                     # the 95 % band
+        assert (shade.get_y(), shade.get_y() + shade.get_height()) == pytest.approx(band)
+        lo, hi = ax.get_ylim()
+        assert lo <= band[0] < band[1] <= hi
+    assert ax_e.get_yscale() == "log"                             # the paper's entry goes above 30
+    assert ax_e.get_title() == ""                                 # titles only for a single check
+
+
+def test_draw_checks_titles_a_single_check_with_its_verdicts_and_shades_windows():
+    h = checks()[lesson.FAULT_LABELS["correct"]]
+    fig = Figure()
+    ax_e, ax_n = lesson.draw_checks({"one": h}, fig, windows=[(1.0, 2.0), (3.0, 4.0)], window_color="C5")
+    assert ax_e.get_title() == lesson.verdict_line("NEES", h.nees_verdict)
+    assert ax_n.get_title().startswith("NIS ")
+    assert ax_e.get_yscale() == "linear" and ax_e.get_ylim()[0] == 0.0
+    assert len(ax_e.patches) == len(ax_n.patches) == 3            # the band and two windows
+    fig = Figure()
+    ax_e, _ = lesson.draw_checks({"one": h}, fig, titles=False)
+    assert ax_e.get_title() == "" and unlabelled_axes(fig) == []
+    with pytest.raises(ValueError, match=r"^checks"):
+        lesson.draw_checks({}, Figure())
+
+
+def test_draw_jacobian_faults_keeps_each_broken_entry_on_its_own_scale():
+    fig = Figure()
+    ax_p, ax_f, ax_n = lesson.draw_jacobian_faults(checks(), fig)
+    assert unlabelled_axes(fig) == [] and all(_labels_have_units(ax) for ax in (ax_p, ax_f, ax_n))
+    labels = [[line.get_label() for line in ax.get_lines()] for ax in (ax_p, ax_f, ax_n)]
+    assert labels[0] == [lesson.FAULT_LABELS["correct"], lesson.FAULT_LABELS["paper"]]
+    assert labels[1] == [lesson.FAULT_LABELS["correct"], lesson.FAULT_LABELS["flipped"]]
+    assert len(labels[2]) == 3
+    assert ax_p.get_yscale() == ax_n.get_yscale() == "log" and ax_f.get_ylim() == (0.0, 8.0)
+
+
+def test_the_widget_figure_and_the_verdicts_in_words():
+    h = lesson.honesty_check(-1.0, "flipped", n_runs=8, n_steps=40)
+    fig = Figure()
+    ax = lesson.draw_nees_widget(h, fig)
+    assert unlabelled_axes(fig) == [] and _labels_have_units(ax)
+    assert ax.get_lines()[-1].get_label() == f"{lesson.FAULT_LABELS['flipped']}, Q × 0.1"
+    assert ax.get_title() == (lesson.verdict_line("NEES", h.nees_verdict) + ";  "
+                              + lesson.verdict_line("NIS", h.nis_verdict))
+    v = h.nees_verdict
+    assert lesson.verdict_line("NEES", v) == (f"NEES {'passes' if v.passed else 'fails'}: mean "
+                                              f"{v.time_mean:.3g}, {v.share_in_band:.0%} in band")
+    rows = lesson.verdict_table(checks()).splitlines()
+    assert len(rows) == 2 + len(checks()) and rows[1] == "|---|---|---|---|---|---|---|"
+    assert rows[3].startswith(f"| {lesson.FAULT_LABELS['paper']} | ") and rows[3].count("FAIL") >= 1
 
 
 # ---------------------------------------------------------------------- the planted bug

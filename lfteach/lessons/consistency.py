@@ -11,6 +11,9 @@
 * :func:`mystery_filter`: a batch with one bug planted, chosen by the seed, for
   the exercise that names the bug from the NEES and NIS plots alone
   (:func:`reveal_planted_bug` gives it away).
+* :func:`draw_checks`, :func:`draw_jacobian_faults` and :func:`draw_nees_widget` draw
+  the notebook's figures of such checks on a matplotlib figure (every axis labelled);
+  :func:`verdict_line` and :func:`verdict_table` put their verdicts into words.
 
 The geometry is the one of the reliability notes' consistency recipe: a leader on
 a 10 m circle at 1 m/s, the follower on the same circle 30 steps (3 m) behind,
@@ -51,11 +54,16 @@ __all__ = [
     "FollowerRuns",
     "HonestyCheck",
     "camera_follower_runs",
+    "draw_checks",
+    "draw_jacobian_faults",
+    "draw_nees_widget",
     "flipped_dalpha_dy",
     "honesty_check",
     "mystery_filter",
     "reveal_planted_bug",
     "summarise",
+    "verdict_line",
+    "verdict_table",
 ]
 
 #: Time step, s.
@@ -436,3 +444,171 @@ def mystery_filter(seed: int = 0, *, n_runs: int = 50, n_steps: int = 300) -> Ho
     bug = reveal_planted_bug(seed)
     runs = camera_follower_runs(n_runs, n_steps, seed=seed, **_BUG_SETTINGS[bug])
     return summarise(runs, q_scale=float("nan"), fault="hidden")
+
+
+# ------------------------------------------------------------ words and figures (no matplotlib import)
+#: Line colours of the checks drawn together, in order (the first is the correct filter's).
+COLORS = ("C0", "C3", "C1", "C2", "C4")
+#: Axis labels of the run-averaged statistics; both are numbers without a unit.
+NEES_LABEL = "run-averaged NEES [-] (3 dof)"
+NIS_LABEL = "run-averaged NIS [-] (2 dof)"
+TIME_LABEL = "time t [s]"
+
+
+def verdict_line(name: str, verdict: Verdict) -> str:
+    """One line for a title: ``"NEES passes: mean 3.05, 97% in band"``.
+
+    Examples
+    --------
+    >>> verdict_line("NIS", honesty_check(n_runs=50, n_steps=300).nis_verdict)    # doctest: +ELLIPSIS
+    'NIS passes: mean 2..., ...% in band'
+    """
+    result = "passes" if verdict.passed else "fails"
+    return f"{name} {result}: mean {verdict.time_mean:.3g}, {verdict.share_in_band:.0%} in band"
+
+
+def verdict_table(checks: dict) -> str:
+    """A Markdown table of the NEES and NIS verdicts of several checks, one row each.
+
+    Parameters
+    ----------
+    checks : dict
+        ``{label: HonestyCheck}``.
+
+    Returns
+    -------
+    str
+        Markdown (a notebook shows it with ``IPython.display.Markdown``).
+
+    Examples
+    --------
+    >>> print(verdict_table({"correct": honesty_check(n_runs=10, n_steps=30)}).splitlines()[0])
+    | filter | mean NEES | steps in band | NEES verdict | mean NIS | steps in band | NIS verdict |
+    """
+    rows = ["| filter | mean NEES | steps in band | NEES verdict | mean NIS | steps in band | NIS verdict |",
+            "|---|---|---|---|---|---|---|"]
+    for label, h in checks.items():
+        cells = [label]
+        for v in (h.nees_verdict, h.nis_verdict):
+            cells += [f"{v.time_mean:.3g}", f"{v.share_in_band:.0%}", "pass" if v.passed else "FAIL"]
+        rows.append("| " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
+def _band(ax, band, n_runs: int, dof: int | None = None) -> None:
+    ax.axhspan(*band, color="0.5", alpha=0.3, lw=0, label=f"95 % band, {n_runs} runs")
+    if dof is not None:
+        ax.axhline(dof, color="k", lw=0.6, ls=":")
+
+
+def draw_checks(checks: dict, fig, *, titles: bool = True, windows=(), window_color: str | None = None):
+    """Run-averaged NEES (left) and NIS (right) of several checks, each with its 95 % band.
+
+    A panel gets a log scale when a curve on it goes above 30, else a linear one from 0.
+
+    Parameters
+    ----------
+    checks : dict
+        ``{label: HonestyCheck}``, all with the same number of runs (the bands are the first's).
+    fig : matplotlib.figure.Figure
+        An empty figure; two axes are added to it.
+    titles : bool, optional
+        With one check, write its two verdicts as the panels' titles (the mystery of
+        the exercise hides them).
+    windows : sequence of (float, float), optional
+        Time windows (s) to shade on both panels, e.g. a stale predecessor's.
+    window_color : str, optional
+        Their colour (the course's link-loss colour by default).
+
+    Returns
+    -------
+    tuple of matplotlib.axes.Axes
+        ``(ax_nees, ax_nis)``.
+    """
+    if not checks:
+        raise ValueError("checks must hold at least one HonestyCheck")
+    if window_color is None:
+        from lfteach.plotting import LINK_LOSS_COLOR as window_color
+    ax_e, ax_n = fig.subplots(1, 2)
+    first = next(iter(checks.values()))
+    panels = [(ax_e, first.nees_band, 3, NEES_LABEL), (ax_n, first.nis_band, 2, NIS_LABEL)]
+    for ax, band, dof, label in panels:
+        _band(ax, band, first.n_runs, dof)
+        for start, end in windows:
+            ax.axvspan(start, end, color=window_color, alpha=0.12, lw=0)
+        ax.set(xlabel=TIME_LABEL, ylabel=label)
+    for (label, h), color in zip(checks.items(), COLORS * len(checks), strict=False):
+        ax_e.plot(h.t, h.anees, color=color, lw=1.2, label=label)
+        ax_n.plot(h.t, h.anis, color=color, lw=1.2, label=label)
+    for ax, key in [(ax_e, "anees"), (ax_n, "anis")]:          # a log scale only where needed
+        if max(getattr(h, key).max() for h in checks.values()) > 30:
+            ax.set_yscale("log")
+        else:
+            ax.set_ylim(bottom=0)
+    if titles and len(checks) == 1:
+        ax_e.set_title(verdict_line("NEES", first.nees_verdict), fontsize=9)
+        ax_n.set_title(verdict_line("NIS", first.nis_verdict), fontsize=9)
+    ax_e.legend(fontsize=7, loc="upper left")
+    return ax_e, ax_n
+
+
+def draw_jacobian_faults(checks: dict, fig, *, paper: str = "paper", flipped: str = "flipped"):
+    """The errata figure: three panels of run-averaged statistics for the camera Jacobians.
+
+    Left, the NEES of every check but the flipped entry's, on a log scale (the paper's
+    ``d alpha / d x`` climbs by orders of magnitude); middle, the NEES of every check but
+    the paper's, on a linear scale from 0 to 8 (the flipped ``d alpha / d y`` leaves its
+    band on both sides); right, every NIS on a log scale.
+
+    Parameters
+    ----------
+    checks : dict
+        ``{label: HonestyCheck}``; the checks whose ``fault`` is ``paper`` and ``flipped``
+        are kept off the middle and the left panel.
+    fig : matplotlib.figure.Figure
+        An empty figure; three axes are added to it.
+    paper, flipped : str, optional
+        The ``fault`` names of the two broken Jacobians.
+
+    Returns
+    -------
+    tuple of matplotlib.axes.Axes
+        ``(ax_paper, ax_flipped, ax_nis)``.
+    """
+    if not checks:
+        raise ValueError("checks must hold at least one HonestyCheck")
+    ax_p, ax_f, ax_n = fig.subplots(1, 3)
+    first = next(iter(checks.values()))
+    for ax, band in [(ax_p, first.nees_band), (ax_f, first.nees_band), (ax_n, first.nis_band)]:
+        _band(ax, band, first.n_runs)
+        ax.set_xlabel(TIME_LABEL)
+    for (label, h), color in zip(checks.items(), COLORS * len(checks), strict=False):
+        if h.fault != flipped:
+            ax_p.plot(h.t, h.anees, color=color, lw=1.2, label=label)
+        if h.fault != paper:
+            ax_f.plot(h.t, h.anees, color=color, lw=1.2, label=label)
+        ax_n.plot(h.t, h.anis, color=color, lw=1.2, label=label)
+    ax_p.set(yscale="log", ylabel=NEES_LABEL, title="the paper's ∂α/∂x (log scale)")
+    ax_f.set(ylim=(0, 8), ylabel=NEES_LABEL, title="a flipped ∂α/∂y (linear scale)")
+    ax_n.set(yscale="log", ylabel=NIS_LABEL, title="their NIS")
+    for ax in (ax_p, ax_f, ax_n):
+        ax.legend(fontsize=7, loc="upper right")
+    return ax_p, ax_f, ax_n
+
+
+def draw_nees_widget(h: HonestyCheck, fig):
+    """The widget's figure on ``fig``: the run-averaged NEES of one check, both verdicts in its title.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    ax = fig.subplots()
+    _band(ax, h.nees_band, h.n_runs, 3)
+    label = f"{FAULT_LABELS.get(h.fault, h.fault)}, Q × {h.q_scale:.2g}"
+    ax.plot(h.t, h.anees, color="C0", lw=1.2, label=label)
+    ax.set(xlabel=TIME_LABEL, ylabel=NEES_LABEL, yscale="log" if h.anees.max() > 30 else "linear")
+    title = verdict_line("NEES", h.nees_verdict) + ";  " + verdict_line("NIS", h.nis_verdict)
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=7, loc="upper left")
+    return ax
