@@ -1,6 +1,7 @@
 """Notebook 13 (is the filter honest?): lessons.consistency against geometry, direct algebra,
 chi-square statistics and the recipe's verdicts, its figures drawn with every axis labelled; the
-exercise checks against scipy and by hand."""
+exercise checks against scipy and by hand. (The full system on trial is notebook 13b's:
+tests/test_course_correlated.py.)"""
 
 import functools
 import math
@@ -362,23 +363,6 @@ def test_planted_bug_check():
 def test_summarise_rejects_what_is_not_a_batch():
     with pytest.raises(ValueError, match=r"^runs"):
         lesson.summarise(np.zeros((3, 4)))
-
-
-def test_the_full_system_claims_of_notebook_13():
-    """The notebook states, without running it, what the larger Q0 of earlier versions does with the
-    cross-covariances ignored: the leader turns underconfident (about 1.7) and the followers look
-    less overconfident (about 11 and 18) than with the right Q0. Check the claim on a smaller batch."""
-    from lfteach import load_scenario, montecarlo
-
-    sc = load_scenario().with_values({"simulation": {"duration": 30.0}, "faults": [],
-                                      "estimator": {"cross_covariance": "ignored"}})
-    old = sc.with_values({"estimator": {"process_position_std": 0.01, "process_heading_std": 0.002}})
-    right = montecarlo.run(sc, n_runs=20, seed=13).consistency()["nees"]
-    larger = montecarlo.run(old, n_runs=20, seed=13).consistency()["nees"]
-    assert larger["leader"]["time_mean"] < 2.0 < 2.3 < right["leader"]["time_mean"] < 3.6
-    assert 6.0 < larger["follower_1"]["time_mean"] < larger["follower_2"]["time_mean"] < 40.0
-    assert right["follower_1"]["time_mean"] > 3 * larger["follower_1"]["time_mean"]
-    assert right["follower_2"]["time_mean"] > 3 * larger["follower_2"]["time_mean"]
 
 
 # --------------------------------------------------------------- exercise 4: a compass's NIS
