@@ -5,12 +5,16 @@ import math
 
 import numpy as np
 import pytest
+from figure_labels import unlabelled_axes
+from matplotlib.figure import Figure
 
 from lfteach import outages
 from lfteach.exercises import outages as ex
 from lfteach.lessons.outages import (
     GPS_STATUS_CODES,
     bursty_outage_runs,
+    draw_outage_runs,
+    draw_recovery,
     gps_monitor_series,
     gps_outage_recovery,
     quiet_logs,
@@ -105,6 +109,20 @@ def test_bursty_runs_reach_the_timeout_that_independent_outages_never_reach():
 def test_bursty_runs_name_a_bad_argument(kwargs, field):
     with pytest.raises(ValueError, match=rf"^{field}"):
         bursty_outage_runs(**kwargs)
+
+
+def test_the_outage_figure_draws_the_pattern_and_the_run_lengths_with_every_axis_labelled():
+    runs = bursty_outage_runs(duration=400.0, seed=3)
+    fig = Figure()
+    draw_outage_runs(runs, fig)
+    ax_strip, ax_hist = fig.axes
+    assert unlabelled_axes(fig) == []
+    assert ax_strip.get_xlabel() == "time [s]" and ax_hist.get_xlabel() == "outage length [s]"
+    assert sum(bar.get_height() for bar in ax_hist.patches) == len(runs.run_lengths)
+    assert ax_strip.get_xlim() == (0.0, 300.0) and "first 5 minutes" in ax_strip.get_title()
+    fig = Figure()
+    draw_outage_runs(bursty_outage_runs(0.0, duration=60.0), fig, shown=60.0)   # no outage at all
+    assert unlabelled_axes(fig) == [] and "first 1 minutes" in fig.axes[0].get_title()
 
 
 # ------------------------------------------------------------------ gps_monitor_series
@@ -208,6 +226,18 @@ def test_recovery_runs_that_end_inside_the_outage_have_no_first_fix():
 def test_recovery_names_a_bad_argument(kwargs, field):
     with pytest.raises(ValueError, match=rf"^{field}"):
         gps_outage_recovery(**kwargs)
+
+
+def test_the_recovery_figure_labels_every_axis(recovery):
+    fig = Figure()
+    draw_recovery(recovery, fig)
+    ax_err, ax_det, ax_nis = fig.axes
+    assert unlabelled_axes(fig) == []
+    assert ax_err.get_ylabel() == "position error [m]" and ax_det.get_xlabel() == "time [s]"
+    np.testing.assert_allclose(ax_err.lines[0].get_ydata(), recovery.rms_error)
+    np.testing.assert_allclose(ax_det.lines[0].get_ydata(), recovery.logdet)
+    assert sum(bar.get_height() for bar in ax_nis.patches) == np.isfinite(recovery.first_fix_nis).sum()
+    assert len(ax_err.patches) == 1                                   # the outage, shaded
 
 
 # ------------------------------------------------------------------ exercise checks

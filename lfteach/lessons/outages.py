@@ -14,6 +14,9 @@ Three functions, each pure numpy and seeded:
   EKF (encoders as input, GPS at every step), switches the GPS off for a while,
   and records the error, ``log det P`` and the NIS of the first fix after the
   outage, against the chi-square gate.
+
+:func:`draw_outage_runs` and :func:`draw_recovery` draw the notebook's figures of the
+first and the last of them on a matplotlib figure (the static ones and the widget's).
 """
 
 from __future__ import annotations
@@ -33,6 +36,8 @@ __all__ = [
     "OutageRuns",
     "Recovery",
     "bursty_outage_runs",
+    "draw_outage_runs",
+    "draw_recovery",
     "gps_monitor_series",
     "gps_outage_recovery",
     "quiet_logs",
@@ -403,3 +408,66 @@ def gps_outage_recovery(
         persistent_at=persistent_at,
         restored_at=restored_at,
     )
+
+
+# --------------------------------------------------------------------- figures (no matplotlib import)
+def draw_outage_runs(runs: OutageRuns, fig, *, shown: float = 300.0) -> None:
+    """Notebook 10's figure of :func:`bursty_outage_runs` on ``fig``: the outage pattern, the run lengths.
+
+    Parameters
+    ----------
+    runs : OutageRuns
+        From :func:`bursty_outage_runs`.
+    fig : matplotlib.figure.Figure
+        An empty figure; two axes are added to it.
+    shown : float, optional
+        How many seconds of the series the top strip shows.
+    """
+    ax_strip, ax_hist = fig.subplots(2, 1, height_ratios=(1, 2.2))
+    show = runs.t <= shown
+    ax_strip.fill_between(runs.t[show], 0, runs.mask[show], step="pre", color="tab:orange", lw=0)
+    ax_strip.set(xlim=(0, shown), ylim=(0, 1), yticks=[], xlabel="time [s]", ylabel="no fix",
+                 title=f"GPS outages in the first {shown / 60:g} minutes")
+    bins = np.arange(0.05, max(runs.run_lengths.max(initial=0.0), runs.timeout) + 0.6, 0.1)
+    ax_hist.hist(runs.run_lengths, bins=bins, color="tab:orange", alpha=0.8)
+    ax_hist.axvline(runs.timeout, color="k", ls="--", lw=1.2, label=f"timeout {runs.timeout:g} s")
+    ax_hist.set(xlabel="outage length [s]", ylabel="number of outages")
+    ax_hist.set_title(f"outage fraction {runs.fraction:.3f} (chain: {runs.expected_fraction:.3f});  "
+                      f"persistent share {runs.persistent_share:.2f} (chain: "
+                      f"{runs.expected_persistent_share:.2f})", fontsize=9)
+    ax_hist.legend(fontsize=8)
+
+
+def draw_recovery(rec: Recovery, fig) -> None:
+    """Notebook 10's figure of :func:`gps_outage_recovery` on ``fig``: error, ``log det P``, first NIS.
+
+    Left, the RMS position error over the runs against the filter's own
+    ``sqrt(P_xx + P_yy)``, with the moment the monitor declares the outage
+    persistent; middle, ``log det P``; right, the histogram of the NIS of the first
+    fix after the outage against the chi-square gate.
+
+    Parameters
+    ----------
+    rec : Recovery
+        From :func:`gps_outage_recovery`.
+    fig : matplotlib.figure.Figure
+        An empty figure; three axes are added to it.
+    """
+    ax_err, ax_det, ax_nis = fig.subplots(1, 3, width_ratios=(1.4, 1.4, 1))
+    for ax in (ax_err, ax_det):
+        if rec.outage.any():
+            lo, hi = rec.t[rec.outage][0], rec.t[rec.outage][-1] + (rec.t[1] - rec.t[0])
+            ax.axvspan(lo, hi, color="tab:orange", alpha=0.2, lw=0, label="GPS outage")
+        ax.set_xlabel("time [s]")
+    ax_err.plot(rec.t, rec.rms_error, label=f"RMS error over {rec.errors.shape[1]} runs")
+    ax_err.plot(rec.t, rec.predicted_std, "--", label="filter's √(P_xx + P_yy)")
+    ax_err.axvline(rec.persistent_at, color="tab:red", lw=1, label="declared persistent")
+    ax_err.set(ylabel="position error [m]", title="error and what the filter expects")
+    ax_err.legend(fontsize=7)
+    ax_det.plot(rec.t, rec.logdet)
+    ax_det.set(ylabel="log det P (det P in m⁴ rad²)", title="the uncertainty only grows in the outage")
+    ax_nis.hist(rec.first_fix_nis, bins=np.arange(0, 10.5, 0.5), color="C2")
+    ax_nis.axvline(rec.gate, color="k", ls="--", label=f"χ² gate {rec.gate:.2f}")
+    ax_nis.set(xlabel="NIS of the first fix after the outage (no unit)", ylabel="number of runs",
+               title="back in the gate")
+    ax_nis.legend(fontsize=7)
