@@ -1,14 +1,21 @@
-"""Notebook 11 (follower signal shortage): the stale-link runner and the exercise checks."""
+"""Notebook 11 (follower signal shortage): the stale-link runner, its figure and the exercise checks."""
 
 import math
 
 import numpy as np
 import pytest
+from figure_labels import unlabelled_axes
+from matplotlib.figure import Figure
 
 from lfteach import sensors
 from lfteach.exercises import signal_shortage as ex
 from lfteach.lessons.outages import quiet_logs
-from lfteach.lessons.signal_shortage import POLICIES, extrapolate_last_velocity, stale_link_runs
+from lfteach.lessons.signal_shortage import (
+    POLICIES,
+    draw_policies,
+    extrapolate_last_velocity,
+    stale_link_runs,
+)
 
 # ------------------------------------------------------------------ extrapolate_last_velocity
 
@@ -110,6 +117,24 @@ def test_after_the_link_returns_skip_recovers_at_once(runs):
     after = r.t >= 31.0
     assert r.rms_error[skip, after].max() < 0.5
     assert np.isfinite(r.nees).all()
+
+
+def test_the_policies_figure_draws_each_policy_with_every_axis_labelled(runs):
+    fig = Figure()
+    draw_policies(runs, fig)
+    ax_err, ax_nees = fig.axes
+    assert unlabelled_axes(fig) == []
+    assert ax_err.get_ylabel() == "follower position error [m]" and ax_nees.get_xlabel() == "time [s]"
+    for i in range(len(POLICIES)):
+        np.testing.assert_allclose(ax_err.lines[2 * i].get_ydata(), runs.rms_error[i])
+        np.testing.assert_allclose(ax_err.lines[2 * i + 1].get_ydata(), runs.predicted_std[i])
+        np.testing.assert_allclose(ax_nees.lines[i].get_ydata(), runs.nees[i])
+    assert len(ax_err.patches) == 1                                   # the link loss, shaded
+    with quiet_logs():
+        quiet = stale_link_runs(0.0, loss_start=1.0, recovery=1.0, n_runs=2)
+    fig = Figure()
+    draw_policies(quiet, fig)                                         # no loss: nothing shaded
+    assert unlabelled_axes(fig) == [] and not fig.axes[0].patches
 
 
 @pytest.mark.parametrize(("kwargs", "field"), [
@@ -231,195 +256,6 @@ def test_the_runner_is_silent_but_reports_the_monitor_events():
     assert r.comm_lost_at == pytest.approx(5.9) and r.comm_restored_at == pytest.approx(7.0)
 
 
-# ------------------------------------------------------------------ a predecessor that stops
-
-
-@pytest.fixture(scope="module")
-def stopped():
-    from lfteach.lessons.signal_shortage import stopped_predecessor_runs
-
-    return stopped_predecessor_runs()          # a 12 s loss from 35 s; the leader brakes at ~38 s
-
-
-def test_the_papers_fallback_hits_a_stopped_leader_and_the_camera_keeps_the_gap(stopped):
-    from lfteach.lessons.signal_shortage import LEADER_BRAKES_AT, STEERING_POLICIES
-
-    r = stopped
-    assert r.policies == STEERING_POLICIES == ("last_velocity", "camera")
-    assert (r.loss_start, r.loss_end) == (35.0, 47.0)
-    assert r.link_lost[(r.t >= 35.0 + 1e-9) & (r.t < 47.0 - 1e-9)].all()
-    assert not r.link_lost[r.t < 34.95].any()
-    # the leader: 38 m to the glide-in at 1 m/s, standing still some seconds later; the same in both runs
-    assert abs(r.leader_brakes_at - LEADER_BRAKES_AT) <= 0.5
-    assert r.leader_brakes_at < r.leader_stopped_at < 47.0
-    assert (r.leader_speed[r.t >= r.leader_stopped_at] == 0.0).all()
-    lv, cam = 0, 1
-    assert r.min_gap["last_velocity"] < 0.30                   # closer than a wheel base: the robots touched
-    assert r.time_below_safe["last_velocity"] > 1.0
-    assert r.min_gap["camera"] > r.safe_distance == 1.5 and r.time_below_safe["camera"] == 0.0
-    assert r.min_gap["last_velocity"] == pytest.approx(r.gap[lv].min())
-    # behind the standing leader the camera-guided follower stands about 3 m back, before the link returns
-    standing = (r.t > r.leader_stopped_at + 3.0) & r.link_lost
-    assert standing.any() and np.all(np.abs(r.gap[cam][standing] - r.desired_distance) < 0.2)
-    # without feedforward the gap opens (by up to about v / kp = 1 m) while the leader still drives
-    driving = (r.t > 36.0) & (r.t < r.leader_brakes_at)
-    assert 3.4 < r.gap[cam][driving].max() < 4.2
-    kinds = [k for _, k, _ in r.events["last_velocity"]]
-    assert kinds.index("safe_distance_violated") < kinds.index("safe_distance_restored")
-    assert not [k for _, k, _ in r.events["camera"] if k.startswith("safe_distance")]
-
-
-def test_a_loss_that_ends_before_the_leader_brakes_is_harmless_for_both():
-    from lfteach.lessons.signal_shortage import stopped_predecessor_runs
-
-    r = stopped_predecessor_runs(2.0, 3.0)                     # 35 s to 37 s; braking from ~38 s
-    assert min(r.min_gap.values()) > r.safe_distance
-    r = stopped_predecessor_runs(0.0, 3.0)
-    assert r.loss_start == r.loss_end and not r.link_lost.any()
-    assert not [e for e in r.events["camera"] if e[1] == "fault_start"]
-
-
-def test_blind_and_deaf_the_follower_stops_within_the_blind_stop_time():
-    from lfteach.lessons.signal_shortage import stopped_predecessor_runs
-
-    r = stopped_predecessor_runs(camera_loss=(36.0, 40.0))
-    ev = {k: (t, d) for t, k, d in r.events["camera"]}
-    assert ev["blind_stop"][0] == 36.0 and ev["blind_stop_ended"] == (40.0, "after 4.0 s")
-    assert "within 2 s" in ev["blind_stop"][1]
-    v = r.follower_speed[1]
-    assert (v[(r.t >= 36.0 + 2.0 - 1e-9) & (r.t < 40.0 - 1e-9)] == 0.0).all()    # sim.BLIND_STOP_TIME = 2 s
-    assert v[(r.t > 40.0) & (r.t < 42.0)].max() > 0.5                  # it sees again, and drives on
-    assert r.camera_lost[(r.t >= 36.0) & (r.t < 40.0 - 1e-9)].all() and r.camera_lost.sum() == 40
-    assert "blind_stop" not in [k for _, k, _ in r.events["last_velocity"]]      # that policy never looks
-
-
-@pytest.mark.parametrize(("kwargs", "field"), [
-    ({"loss_duration": -1.0}, "loss_duration"),
-    ({"stop_after": 31.0}, "stop_after"),
-    ({"stop_after": float("nan")}, "stop_after"),
-    ({"camera_loss": (40.0, 36.0)}, "camera_loss"),
-    ({"camera_loss": 3.0}, "camera_loss"),
-    ({"seed": -1}, "seed"),
-])
-def test_stopped_predecessor_runs_names_a_bad_value(kwargs, field):
-    from lfteach.lessons.signal_shortage import stopped_predecessor_runs
-
-    with pytest.raises(ValueError, match=rf"^{field}"):
-        stopped_predecessor_runs(**kwargs)
-
-
-# ------------------------------------------------------------------ the stop-and-go drive (exercise 4)
-
-
-def test_the_stop_and_go_drive_with_the_librarys_rule():
-    from lfteach.lessons.signal_shortage import stop_and_go_run
-    from lfteach.pid import safe_speed
-
-    r = stop_and_go_run(safe_speed)
-    assert r.t[-1] == pytest.approx(30.0) and r.t.shape == (301,)
-    # the predecessor by hand: stands 2 s, 8 m at 1 m/s, stands, 6 m, stands
-    assert r.predecessor[[0, 20, 100, 160, 220, 300]] == pytest.approx([1.2, 1.2, 9.2, 9.2, 15.2, 15.2])
-    np.testing.assert_allclose(np.diff(r.follower), r.speed[:-1] * r.dt, atol=1e-12)
-    np.testing.assert_allclose(r.measured[1:], r.gap[:-1])          # the rule sees last step's gap
-    opened = int(np.argmax(r.gap >= r.safe_distance))
-    assert (r.speed[:opened] == 0.0).all() and r.speed.min() >= 0.0 and r.speed.max() <= r.command
-    assert r.gap[opened:].min() >= r.safe_distance - 1e-12
-    # behind a predecessor at 1 m/s it settles where the rule allows 1 m/s: safe + command * T
-    assert r.gap[99] == pytest.approx(r.safe_distance + r.command * r.safety_time, abs=0.01)
-    assert r.gap[-1] == pytest.approx(r.safe_distance, abs=1e-3)
-
-
-def test_the_stop_and_go_drive_names_a_bad_rule_or_value():
-    from lfteach.lessons.signal_shortage import stop_and_go_run
-
-    with pytest.raises(ValueError, match="not a number"):
-        stop_and_go_run(lambda v, g, s, T: "fast")
-    with pytest.raises(ValueError, match="not a finite number"):
-        stop_and_go_run(lambda v, g, s, T: float("nan"))
-    for field in ("safe_distance", "safety_time", "dt", "duration"):
-        with pytest.raises(ValueError, match=rf"^{field}"):
-            stop_and_go_run(min, **{field: 0.0})
-    with pytest.raises(ValueError, match=r"^command"):
-        stop_and_go_run(min, command=-1.0)
-
-
-def test_safe_speed_check_passes_the_reference_and_a_hand_written_rule():
-    from lfteach.pid import safe_speed
-
-    assert ex.check_safe_speed(safe_speed).ok
-    fb = ex.check_safe_speed(lambda v, gap, safe, T: min(v, max(0.0, (gap - safe) / T)))
-    assert fb.ok and "never reversed" in fb.message and "10 cases" in fb.message
-    for args in ex.SAFE_SPEED_CASES:                       # the cases by hand
-        v, gap, safe, T = args
-        assert safe_speed(*args) == pytest.approx(min(v, max(0.0, (gap - safe) / T)), abs=1e-12)
-
-
-def test_safe_speed_check_reports_not_attempted():
-    assert ex.check_safe_speed(_not_yet).status == "not attempted"
-    assert ex.check_safe_speed(lambda *a: None).status == "not attempted"
-    assert ex.check_safe_speed(None).status == "not attempted"
-
-
-def test_safe_speed_check_diagnoses_the_typical_mistakes():
-    mistakes = {
-        # the sign: the margin taken the wrong way round: drives while too close
-        (lambda v, g, s, T: min(v, max(0.0, (s - g) / T))): ("already at or inside", "gap - safe_distance"),
-        # divided by the time step: closes the margin in one step and overshoots on a late reading
-        (lambda v, g, s, T: min(v, max(0.0, (g - s) / 0.1))): ("closing it to 1.400 m", "time step"),
-        # no clamp at 0: backs up inside the safe distance
-        (lambda v, g, s, T: min(v, (g - s) / T)): ("reversed", "never reverse"),
-        # multiplied by the safety time: invisible with T = 1 s, caught on the cases
-        (lambda v, g, s, T: min(v, max(0.0, (g - s) * T))): ("(1.2, 1.9, 1.5, 0.5)", "do not multiply"),
-        (lambda v, g, s, T: max(v, max(0.0, (g - s) / T))): ("already at or inside", "min(v, limit)"),
-        (lambda v, g, s, T: max(0.0, (g - s) / T)): ("expected 1, got 1.5", "the limit itself"),
-        (lambda v, g, s, T: v if g > s else 0.0): ("closing it to", "only at the line"),
-        (lambda v, g, s, T: 0.0): ("never moved", "gap now"),
-        (lambda v, g, s, T: 2.0): ("asked for 1 m/s", "only slow down"),
-    }
-    for fn, words in mistakes.items():
-        fb = ex.check_safe_speed(fn)
-        assert fb.status == "incorrect" and all(w in fb.message for w in words), fb
-
-
-def test_safe_speed_check_catches_a_follower_that_never_resumes():
-    def latched():
-        stopped = False
-
-        def rule(v, gap, safe, T):
-            nonlocal stopped
-            stopped = stopped or gap < safe + 0.05          # an emergency stop that is never released
-            return 0.0 if stopped else min(v, max(0.0, (gap - safe) / T))
-
-        return rule
-
-    fb = ex.check_safe_speed(latched())
-    assert fb.status == "incorrect" and "drove off at t = 2 s" in fb.message and "flag" in fb.message, fb
-
-    def sticky():                                           # resumes the first time, not the second
-        calls = []
-
-        def rule(v, gap, safe, T):
-            calls.append(gap)
-            if len(calls) > 100 and gap < safe + 0.05:
-                calls.append(None)
-            return 0.0 if None in calls else min(v, max(0.0, (gap - safe) / T))
-
-        return rule
-
-    fb = ex.check_safe_speed(sticky())
-    assert fb.status == "incorrect" and "drove off at t = 16 s" in fb.message
-    assert "did not drive on" in fb.message
-
-
-def test_safe_speed_check_reports_a_crash_or_a_non_number():
-    fb = ex.check_safe_speed(lambda v, g, s, T: 1 / 0)
-    assert fb.status == "incorrect" and "ZeroDivisionError" in fb.message
-    fb = ex.check_safe_speed(lambda v, g, s, T: "slow")
-    assert fb.status == "incorrect" and "return a speed" in fb.message
-    fb = ex.check_safe_speed(lambda v, g, s, T: v if g > 2.9 else float("nan"))
-    assert fb.status == "incorrect" and "not a finite number" in fb.message
-
-
 # ------------------------------------------------------------------ blind spots of exercises 2 and 3
 
 
@@ -470,7 +306,7 @@ def test_extrapolation_check_names_every_angle_in_degrees():
                 given, fb)
 
 
-# ------------------------------------------------------------------ exercise 5: a braking predecessor
+# ------------------------------------------------------------------ exercise 4: a braking predecessor
 
 
 def _braking_by_hand(v, a, brake_after, age, *, stops=True, delay=True, clamp=True, stop_factor=2.0):
