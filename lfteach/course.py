@@ -196,16 +196,16 @@ COURSE: tuple[Lesson, ...] = (
         "13-is-the-filter-honest",
         "Is the filter honest?",
         "NEES and NIS: checking the uncertainty a filter reports, over many runs, with a chi-square test",
-        "Eqs. (9)-(21), Sec. VI-VIII",
-        ("lfteach.consistency", "lfteach.montecarlo"),
+        "Eqs. (9)-(21)",
+        ("lfteach.consistency",),
     ),
     Lesson(
         "13b",
         "13b-correlated-errors",
         "Correlated errors down the chain",
-        "a follower's error shares its predecessor's; the consider update keeps the cross-covariance",
-        "Eqs. (14)-(21), erratum 6",
-        ("lfteach.crosscov",),
+        "the full system on trial: a follower's error shares its predecessor's; the consider update",
+        "Eqs. (14)-(21), Sec. VI-VIII, erratum 6",
+        ("lfteach.montecarlo", "lfteach.crosscov"),
     ),
 )
 

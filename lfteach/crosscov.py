@@ -6,7 +6,7 @@ Erratum 6 folds that estimate's covariance into the camera noise, which would
 be right if the predecessor's error were fresh at every step. It is not: it
 changes slowly, and after a few updates the follower's error *is* largely the
 predecessor's error. Folding the same error in again at every step averages it
-away as if it were noise, and the follower becomes overconfident (notebook 13
+away as if it were noise, and the follower becomes overconfident (notebook 13b
 measures it).
 
 The remedy is bookkeeping. Robot ``k`` keeps ``E[e_k e_j^T]``, the

@@ -520,7 +520,7 @@ class EstimatorConfig:
         ``"tracked"``: each follower keeps the cross-covariance of its error with the errors of
         the robots ahead and fuses its camera with a consider update (:mod:`lfteach.crosscov`);
         ``"ignored"``: the predecessor's covariance is folded into the camera noise at every step
-        as if its error were fresh (erratum 6 alone; overconfident followers, notebook 13).
+        as if its error were fresh (erratum 6 alone; overconfident followers, notebook 13b).
     lowpass_alpha : float
         Smoothing factor of Eq. (22), in (0, 1].
     initial_position_std, initial_heading_std : float
