@@ -29,6 +29,7 @@ import numpy as np
 from lfteach.angles import wrap_angle
 from lfteach.exercises import Feedback, check_function, format_value
 from lfteach.exercises.gps import check_jacobian_cases, safe_jacobian_attempt
+from lfteach.progress import exercise
 from lfteach.sensors import camera_jacobian, camera_model, camera_residual
 
 __all__ = [
@@ -106,6 +107,7 @@ def _diagnose_model(got, expected, args) -> str | None:
     return None
 
 
+@exercise("06", 1)
 def check_camera_model(h) -> Feedback:
     """Check ``h(x, leader_xy) -> [d, alpha]`` (Eq. 14) with alpha wrapped to [-pi, pi).
 
@@ -141,6 +143,7 @@ _HINTS = {
 }
 
 
+@exercise("06", 2)
 def check_camera_jacobian(H) -> Feedback:
     """Check ``H(x, leader_xy) -> (2, 3)`` (Eqs. 15-20) against finite differences of the camera model.
 
@@ -199,6 +202,7 @@ def _diagnose_residual(got, expected, args) -> str | None:
     return None
 
 
+@exercise("06", 3)
 def check_bearing_residual(residual) -> Feedback:
     """Check ``residual(z, z_pred) -> [d - d_pred, wrap(alpha - alpha_pred)]`` (Eq. 21, erratum 4).
 
@@ -326,6 +330,7 @@ def _with_theta(H, column):
     return H
 
 
+@exercise("06", 4)
 def check_offset_camera_jacobian(H) -> Feedback:
     """Check ``H(x, leader_xy, a) -> (2, 3)``, the Jacobian of :func:`offset_camera_model`.
 
@@ -451,6 +456,7 @@ def _marker_variants():
     ]
 
 
+@exercise("06", 5)
 def check_marker_jacobian(H) -> Feedback:
     """Check ``H(x, leader_xy) -> (2, 3)``, the Jacobian of :func:`marker_model`, against finite differences.
 

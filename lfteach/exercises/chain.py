@@ -40,6 +40,7 @@ from lfteach.exercises import (
     not_attempted,
 )
 from lfteach.lessons.chain import linear_chain, link_ratios, link_response
+from lfteach.progress import exercise
 
 __all__ = [
     "GAP_CASES",
@@ -118,6 +119,7 @@ _RATIO_MISTAKES = [
 ]
 
 
+@exercise("12b", 1)
 def check_link_ratios(fn) -> Feedback:
     """Check ``fn(peaks)``: ``peaks[k+1] / peaks[k]`` for each link, shape ``(F - 1,)``.
 
@@ -241,6 +243,7 @@ def _stop_cases():
     return [tuple(exercise_gaps(case)) for case in range(len(GAP_CASES))]
 
 
+@exercise("12b", 2)
 def check_stop_ratios(fn) -> Feedback:
     """Check ``fn(t, gaps, desired, t_stop)``: the stop's ratio per link from a gap array.
 
@@ -330,6 +333,7 @@ _GAIN_CASES = [
 ]
 
 
+@exercise("12b", 3)
 def check_link_gain(fn) -> Feedback:
     """Check ``fn(kp, dt, omega, delay)``: ``|H|`` of the P-only link on raw positions.
 
@@ -393,6 +397,7 @@ _CONVOY_CASES = [
 ]
 
 
+@exercise("12b", 4)
 def check_longest_convoy(fn) -> Feedback:
     """Check ``fn(first_peak, ratio, limit)``: the most followers whose peaks all stay within ``limit``.
 

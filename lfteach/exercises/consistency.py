@@ -41,6 +41,7 @@ from lfteach.exercises import (
     not_attempted,
 )
 from lfteach.lessons.consistency import PLANTED_BUGS, reveal_planted_bug
+from lfteach.progress import exercise
 
 __all__ = [
     "BAND_SETTING",
@@ -109,6 +110,7 @@ _NEES_CASES = [
 ]
 
 
+@exercise("13", 1)
 def check_nees(fn) -> Feedback:
     """Check ``fn(truth, estimate, P) -> float``: the NEES ``e^T P^-1 e`` of one pose, heading wrapped.
 
@@ -174,6 +176,7 @@ def _band_mistakes() -> list[tuple[object, str]]:
     ]
 
 
+@exercise("13", 2)
 def check_band(value) -> Feedback:
     """Check ``(low, high)``, the 95 % band of a run-averaged NIS (2 dof) over 30 runs.
 
@@ -261,6 +264,7 @@ def parse_bug(answer) -> str | None:
     return found.pop() if len(found) == 1 else None
 
 
+@exercise("13", 3)
 def check_planted_bug(answer, seed: int) -> Feedback:
     """Check the learner's diagnosis of ``mystery_filter(seed)``.
 
@@ -410,6 +414,7 @@ def _compass_hint(got, expected, args) -> str:
             "the NIS is y**2 / S.")
 
 
+@exercise("13", 4)
 def check_compass_nis(fn) -> Feedback:
     """Check ``fn(z, x_prior, P_prior, sigma_deg) -> float``: the NIS of a compass reading.
 

@@ -41,6 +41,7 @@ from lfteach.exercises import (
     matches,
     not_attempted,
 )
+from lfteach.progress import exercise
 from lfteach.sensors import camera_jacobian, camera_jacobian_leader
 
 __all__ = [
@@ -327,6 +328,7 @@ def _check(fn, reference, cases, mistakes, *, name, what, table, fallback) -> Fe
     return correct(name, what)
 
 
+@exercise("13b", 1)
 def check_consider_S(fn) -> Feedback:
     """Check ``fn(H, J, P, C, P_l, R) -> S``: the innovation covariance with the cross terms.
 
@@ -355,6 +357,7 @@ def check_consider_S(fn) -> Feedback:
     )
 
 
+@exercise("13b", 2)
 def check_relative_cross(fn) -> Feedback:
     """Check ``fn(P, C, P_l, R) -> C'``: the cross-covariance after one relative-position update.
 

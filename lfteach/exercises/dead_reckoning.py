@@ -43,6 +43,7 @@ from lfteach.exercises import (
     not_attempted,
 )
 from lfteach.kinematics import wheel_to_body
+from lfteach.progress import exercise
 
 __all__ = ["check_heading_std", "check_integrate_encoders", "check_lateral_std", "check_radius_drift"]
 
@@ -91,6 +92,7 @@ def _diagnose_integrate(got, expected, args) -> str | None:
     ])
 
 
+@exercise("02", 1)
 def check_integrate_encoders(fn: Callable) -> Feedback:
     """Check ``fn(x0, readings, dt, wheel_radius, wheel_base) -> poses``.
 
@@ -162,6 +164,7 @@ def _diagnose_heading(got, expected, args) -> str | None:
     ])
 
 
+@exercise("02", 2)
 def check_heading_std(fn: Callable) -> Feedback:
     """Check ``fn(n_steps, dt, noise_std, wheel_radius, wheel_base) -> std`` of the heading, rad.
 
@@ -227,6 +230,7 @@ def _diagnose_lateral(got, expected, args) -> str | None:
     return None
 
 
+@exercise("02", 3)
 def check_lateral_std(fn: Callable) -> Feedback:
     """Check ``fn(n_steps, dt, speed, noise_std, wheel_radius, wheel_base) -> std`` of the sideways error, m.
 
@@ -320,6 +324,7 @@ def _diagnose_radius(got, expected, args) -> str | None:
             "is the sum of v theta dt over the drive.")
 
 
+@exercise("02", 4)
 def check_radius_drift(fn: Callable) -> Feedback:
     """Check ``fn(duration, speed, eps, wheel_base) -> offset``, the drift from a wheel that is too big (m).
 

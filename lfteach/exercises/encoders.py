@@ -39,6 +39,7 @@ from lfteach.exercises import (
     not_attempted,
 )
 from lfteach.exercises.gps import mistake_diagnosis, safe_jacobian_attempt
+from lfteach.progress import exercise
 from lfteach.sensors import encoder_input_jacobian, encoder_model
 
 __all__ = [
@@ -99,6 +100,7 @@ def _body_velocity_jacobian(x, dt) -> np.ndarray:
     return np.array([[c * dt, 0.0], [s * dt, 0.0], [0.0, dt]])
 
 
+@exercise("05", 1)
 def check_input_jacobian(V) -> Feedback:
     """Check ``V(x, dt, r, b) -> (3, 2)``, the Jacobian of Eq. (2) with respect to the wheel speeds.
 
@@ -146,6 +148,7 @@ def _diagnose_model(got, expected, args) -> str | None:
     return None
 
 
+@exercise("05", 2)
 def check_encoder_model(h_enc) -> Feedback:
     """Check ``h_enc(x, r, b)``: wheel speeds from the augmented state (design b).
 
@@ -180,6 +183,7 @@ _HINTS = {
 }
 
 
+@exercise("05", 3)
 def check_encoder_jacobian(H_enc) -> Feedback:
     """Check ``H_enc(x, r, b) -> (2, 5)`` against finite differences of the library's ``h_enc``.
 
@@ -259,6 +263,7 @@ def _unequal_variants():
     ]
 
 
+@exercise("05", 4)
 def check_input_jacobian_unequal(V) -> Feedback:
     """Check ``V(x, dt, r_l, r_r, b) -> (3, 2)`` for wheels of different radii ``r_l != r_r``.
 
@@ -350,6 +355,7 @@ def _gyro_variants():
     ]
 
 
+@exercise("05", 5)
 def check_input_jacobian_gyro(V) -> Feedback:
     """Check ``V(x, dt, r) -> (3, 3)``: Eq. (2) with ``v`` from the encoders and ``omega`` from a gyro.
 

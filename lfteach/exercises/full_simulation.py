@@ -30,6 +30,7 @@ from lfteach.exercises import (
     not_attempted,
 )
 from lfteach.lessons.outages import quiet_logs
+from lfteach.progress import exercise
 from lfteach.result import SimResult
 from lfteach.scenario import Scenario, load_scenario
 from lfteach.sim import simulate
@@ -74,6 +75,7 @@ def _leader_gps_windows(sc: Scenario) -> list[tuple[float, float]]:
     return [(f.start, f.end) for f in sc.faults_for("leader", "gps_outage")]
 
 
+@exercise("12", 1)
 def check_persistent_outage(changes, seed: int = 0) -> Feedback:
     """Check a change to :func:`exercise_scenario` that makes the leader's GPS outage persistent.
 
@@ -182,6 +184,7 @@ _RMSE_MISTAKES = [
 ]
 
 
+@exercise("12", 2)
 def check_rmse(fn, result: SimResult) -> Feedback:
     """Check ``fn(result, robot) -> float``: the RMS position error of one robot over the run.
 
@@ -214,6 +217,7 @@ def check_rmse(fn, result: SimResult) -> Feedback:
 # -------------------------------------------------------- exercise 3: the event list
 
 
+@exercise("12", 3)
 def check_comm_lost_time(value, result: SimResult, robot: str = "follower_1") -> Feedback:
     """Check the time at which ``robot`` declared its link lost (its first ``comm_lost`` event).
 

@@ -47,6 +47,7 @@ from lfteach.exercises import (
     matches,
     not_attempted,
 )
+from lfteach.progress import exercise
 from lfteach.sensors import camera_jacobian, gps_jacobian, noise_covariance
 
 __all__ = [
@@ -80,6 +81,7 @@ def _close(a, b) -> bool:
     return a.shape == b.shape and bool(np.allclose(a, b, rtol=1e-9, atol=1e-12))
 
 
+@exercise("04", 1)
 def check_innovation_covariance(S) -> Feedback:
     """Check ``S = H P H^T + R`` (Eq. 10) for :data:`P_EXERCISE`, :data:`R_EXERCISE` and the GPS ``H``.
 
@@ -163,6 +165,7 @@ def _diagnose_gain(got, expected, args) -> str | None:
     return None
 
 
+@exercise("04", 2)
 def check_kalman_gain(gain) -> Feedback:
     """Check a learner's ``gain(P, H, R) -> K = P H^T (H P H^T + R)^-1`` (Eqs. 10-11).
 
@@ -207,6 +210,7 @@ def _diagnose_joseph(got, expected, args) -> str | None:
     return None
 
 
+@exercise("04", 3)
 def check_joseph(joseph) -> Feedback:
     """Check a learner's Joseph-form update ``joseph(P, K, H, R)`` (Eq. 13, erratum 5).
 
@@ -430,6 +434,7 @@ def _compass_P_variants():
     ]
 
 
+@exercise("04", 4)
 def check_compass_update(compass_update) -> Feedback:
     """Check ``compass_update(x, P, z, sigma) -> (x_new, P_new)``: Eqs. (9)-(13) with ``h(x) = theta``.
 
@@ -550,6 +555,7 @@ def _beacon_variants():
     ]
 
 
+@exercise("04", 5)
 def check_beacon_jacobian(H) -> Feedback:
     """Check ``H(x, beacon) -> (1, 3)``, the Jacobian of :func:`beacon_range`, against finite differences.
 

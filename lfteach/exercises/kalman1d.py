@@ -50,6 +50,7 @@ from lfteach.exercises import (
     matches,
     not_attempted,
 )
+from lfteach.progress import exercise
 
 __all__ = ["check_linear_update", "check_steady_state", "check_step", "check_two_fixes"]
 
@@ -269,6 +270,7 @@ _STEP_VARIANTS = _variants([
 ])
 
 
+@exercise("02b", 1)
 def check_step(step) -> Feedback:
     """Check ``step(x, P, u, z, dt, Q, R) -> (x_new, P_new)``: one prediction and one update.
 
@@ -334,6 +336,7 @@ _STEADY_VARIANTS = _variants([
 ])
 
 
+@exercise("02b", 2)
 def check_steady_state(steady_state) -> Feedback:
     """Check ``steady_state(speed_std, dt, fix_std) -> (K, P)``: where a filter with a fix every step settles.
 
@@ -405,6 +408,7 @@ _LINEAR_VARIANTS = _variants([
 ])
 
 
+@exercise("02b", 3)
 def check_linear_update(linear_update) -> Feedback:
     """Check ``linear_update(x, P, z, h, c, R) -> (x_new, P_new)`` for a sensor ``z = h x + c + v``.
 
@@ -499,6 +503,7 @@ _TWO_VARIANTS = _variants([
 ])
 
 
+@exercise("02b", 4)
 def check_two_fixes(two_fixes) -> Feedback:
     """Check ``two_fixes(x, P, z1, std1, z2, std2) -> (x_new, P_new)``: two fixes fused at once.
 

@@ -32,6 +32,7 @@ from lfteach.exercises import (
     known_mistake,
 )
 from lfteach.kinematics import body_to_wheel, unicycle_step, wheel_to_body
+from lfteach.progress import exercise
 
 __all__ = [
     "check_bicycle_step",
@@ -72,6 +73,7 @@ def _diagnose_body(got, expected, args) -> str | None:
     ])
 
 
+@exercise("01", 1)
 def check_body_to_wheel(fn: Callable) -> Feedback:
     """Check ``fn(v, omega, wheel_radius, wheel_base) -> (omega_l, omega_r)``, the inverse of Eq. (1)'s drive.
 
@@ -135,6 +137,7 @@ def _diagnose_step(got, expected, args) -> str | None:
     ])
 
 
+@exercise("01", 2)
 def check_wheel_step(fn: Callable) -> Feedback:
     """Check ``fn(x, wheels, dt, wheel_radius, wheel_base) -> x_next``: Eq. (2) driven by wheel speeds.
 
@@ -160,6 +163,7 @@ def check_wheel_step(fn: Callable) -> Feedback:
 
 
 # ------------------------------------------------------------------ the turn radius
+@exercise("01", 3)
 def check_turn_radius(value, omega_l: float = TURN_EXERCISE[0], omega_r: float = TURN_EXERCISE[1],
                       wheel_radius: float = TURN_EXERCISE[2], wheel_base: float = TURN_EXERCISE[3]
                       ) -> Feedback:
@@ -265,6 +269,7 @@ def _diagnose_centre_or_explain(got, expected, args) -> str:
     )
 
 
+@exercise("01", 4)
 def check_turn_centre(fn: Callable) -> Feedback:
     """Check ``fn(pose, wheels, wheel_radius, wheel_base) -> [x_c, y_c]``, the centre of the turn (m).
 
@@ -362,6 +367,7 @@ def _diagnose_bicycle_or_explain(got, expected, args) -> str:
     )
 
 
+@exercise("01", 5)
 def check_bicycle_step(fn: Callable) -> Feedback:
     """Check ``fn(pose, u, dt, wheelbase) -> pose_next``: one Euler step of a car-like robot.
 

@@ -41,6 +41,7 @@ from lfteach.exercises import (
     incorrect,
 )
 from lfteach.lowpass import lowpass_alpha, lowpass_angle_step, lowpass_step
+from lfteach.progress import exercise
 
 __all__ = [
     "check_alpha_for_cutoff",
@@ -95,6 +96,7 @@ def _diagnose_step(got, expected, args):
     return None
 
 
+@exercise("07", 1)
 def check_lowpass_step(fn) -> Feedback:
     """Check ``fn(previous, x, alpha)``: one step of Eq. (22), for floats and arrays.
 
@@ -146,6 +148,7 @@ def _diagnose_angle(got, expected, args):
     return None
 
 
+@exercise("07", 2)
 def check_angle_step(fn) -> Feedback:
     """Check ``fn(previous, theta, alpha)``: one step of Eq. (22) on the circle.
 
@@ -167,6 +170,7 @@ def check_angle_step(fn) -> Feedback:
     )
 
 
+@exercise("07", 3)
 def check_alpha_for_cutoff(value, cutoff_hz: float = 0.5, dt: float = 0.1) -> Feedback:
     """Check a value of ``alpha`` for a cutoff frequency ``cutoff_hz`` at step ``dt``.
 
@@ -305,6 +309,7 @@ _DELAY_MISTAKES = [
 ]
 
 
+@exercise("07", 4)
 def check_sine_delay(fn) -> Feedback:
     """Check ``fn(alpha, f, dt)``: the delay in seconds of a sine of ``f`` Hz through Eq. (22).
 
@@ -477,6 +482,7 @@ _COMPASS_CASES = [
 ]
 
 
+@exercise("07", 5)
 def check_compass_filter(fn) -> Feedback:
     """Check ``fn(headings_deg, alpha)``: Eq. (22) on compass headings in degrees.
 

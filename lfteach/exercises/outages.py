@@ -44,6 +44,7 @@ from lfteach.exercises import (
     not_attempted,
 )
 from lfteach.lessons.outages import quiet_logs
+from lfteach.progress import exercise
 
 __all__ = [
     "CLAMP_CASES",
@@ -81,6 +82,7 @@ _RUN_MISTAKES = [
 ]
 
 
+@exercise("10", 1)
 def check_probability_of_run(fn) -> Feedback:
     """Check ``fn(p, n)``: the chance that ``n`` given steps are all outages, each with probability ``p``.
 
@@ -189,6 +191,7 @@ _RULE_MISTAKES = [
 ]
 
 
+@exercise("10", 2)
 def check_persistent_rule(fn) -> Feedback:
     """Check ``fn(ts, fix_valid, timeout)``: flags of the steps in a persistent GPS outage (§VII).
 
@@ -260,6 +263,7 @@ def _share(mean_duration=1.0, dt=0.1, timeout=2.0) -> float:
     return outages.probability_outage_lasts(p_end, outages.steps_to_timeout(timeout, dt))
 
 
+@exercise("10", 3)
 def check_persistent_share(value) -> Feedback:
     """Check the share of bursty outages (mean 1 s, dt 0.1 s) that outlast a 2 s timeout.
 
@@ -447,6 +451,7 @@ def _interval_hint(got, expected, args) -> str:
             f"{up * p_s * q:.6g}; the mean time between them is dt over that.")
 
 
+@exercise("10", 4)
 def check_persistent_interval(fn) -> Feedback:
     """Check ``fn(p_start, mean_duration, dt, timeout)``: seconds between persistent outages, on average.
 
@@ -580,6 +585,7 @@ def _clamp_hint(got, expected, args) -> str:
             f"d * Phi(-a) = {d * _cdf(-a):.6g}; the bias is the first minus the last.")
 
 
+@exercise("10", 5)
 def check_clamp_bias(fn) -> Feedback:
     """Check ``fn(distance, sigma)``: the bias of the map clamp (Eq. 33) in closed form.
 

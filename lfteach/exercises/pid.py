@@ -34,6 +34,7 @@ from lfteach.exercises import (
     incorrect,
 )
 from lfteach.pid import PIDConfig, PIDState, distance_keeping_step, pid_init, pid_step
+from lfteach.progress import exercise
 
 __all__ = [
     "accel_error_run",
@@ -92,6 +93,7 @@ def _diagnose_speed(got, expected, args):
     return None
 
 
+@exercise("08", 1)
 def check_follower_speed(fn) -> Feedback:
     """Check ``fn(d_desired, d_actual, v_leader, kp)``: the P + feedforward speed command.
 
@@ -148,6 +150,7 @@ def _diagnose_clamp(got, expected, args):
     return None
 
 
+@exercise("08", 2)
 def check_integral_clamp(fn) -> Feedback:
     """Check ``fn(integral, error, ki, dt, limit)``: one anti-windup integral update.
 
@@ -171,6 +174,7 @@ def check_integral_clamp(fn) -> Feedback:
     )
 
 
+@exercise("08", 3)
 def check_standing_error(value, v_leader: float = 0.8, kp: float = 0.5,
                          d_desired: float = 2.0) -> Feedback:
     """Check the standing error ``d_actual - d_desired`` of a P follower without feedforward.
@@ -296,6 +300,7 @@ _ACCEL_MISTAKES = [
 ]
 
 
+@exercise("08", 4)
 def check_accel_error(fn) -> Feedback:
     """Check ``fn(accel, kp, ki)``: the settled error of a PI follower behind an accelerating leader.
 

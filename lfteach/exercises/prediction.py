@@ -49,6 +49,7 @@ from lfteach.exercises import (
     not_attempted,
 )
 from lfteach.kinematics import unicycle_jacobian_u, unicycle_jacobian_x, unicycle_step, wheel_jacobian
+from lfteach.progress import exercise
 from lfteach.sensors import encoder_process_noise, encoder_to_body
 
 __all__ = [
@@ -177,6 +178,7 @@ def _jacobian_feedback(fn, model, cases, *, name, shape, angular_outputs, output
     return correct(name, "")
 
 
+@exercise("03", 1)
 def check_motion_jacobian(fn: Callable) -> Feedback:
     """Check ``fn(x, u, dt) -> F``, the 3x3 Jacobian of the Euler step with respect to the pose.
 
@@ -274,6 +276,7 @@ def _diagnose_cov(P_got, x, P, u, dt, s, r, b) -> str:
                                   "at the prior mean and M = sigma^2 I.")
 
 
+@exercise("03", 2)
 def check_predict_step(fn: Callable) -> Feedback:
     """Check ``fn(x, P, wheels, dt, noise_std, wheel_radius, wheel_base) -> (x_pred, P_pred)``.
 
@@ -335,6 +338,7 @@ def check_predict_step(fn: Callable) -> Feedback:
 DET_EXERCISE_P0 = np.diag([0.04, 0.09, 0.01])
 
 
+@exercise("03", 3)
 def check_det_without_noise(value, P0=DET_EXERCISE_P0) -> Feedback:
     """Check ``det P`` after any number of prediction steps with ``Q = 0``, starting from ``P0``.
 
@@ -450,6 +454,7 @@ _CAR_HINTS = {
 }
 
 
+@exercise("03", 4)
 def check_car_jacobian(fn: Callable) -> Feedback:
     """Check ``fn(x, u, dt, wheelbase) -> F``, the 4x4 Jacobian of a car whose state carries its speed.
 
@@ -563,6 +568,7 @@ def _diagnose_speed_noise_or_explain(got, expected, args) -> str:
     )
 
 
+@exercise("03", 5)
 def check_speed_noise_Q(fn: Callable) -> Feedback:
     """Check ``fn(pose, wheels, dt, kappa, wheel_radius, wheel_base) -> Q``, encoder noise growing with speed.
 

@@ -43,6 +43,7 @@ from lfteach.exercises import (
     incorrect,
 )
 from lfteach.paths import straight
+from lfteach.progress import exercise
 from lfteach.pure_pursuit import find_lookahead, pure_pursuit_curvature
 
 __all__ = [
@@ -155,6 +156,7 @@ def _diagnose_curvature(got, expected, args):
     return None
 
 
+@exercise("09", 1)
 def check_curvature(fn) -> Feedback:
     """Check ``fn(x_r, y_r)``: the pure pursuit curvature of a target in the robot's frame.
 
@@ -217,6 +219,7 @@ def _diagnose_frame(got, expected, args):
     return None
 
 
+@exercise("09", 2)
 def check_robot_frame(fn) -> Feedback:
     """Check ``fn(pose, point)``: a world point in the robot's frame, ``[x_r, y_r]``.
 
@@ -266,6 +269,7 @@ def _degree_curvatures(pose, target):
     return out
 
 
+@exercise("09", 3)
 def check_target_curvature(value, pose=(1.0, 2.0, math.pi / 2), target=(0.0, 4.0)) -> Feedback:
     """Check a value of ``kappa`` for one robot pose and target (defaults: the notebook's).
 
@@ -399,6 +403,7 @@ _LOOKAHEAD_MISTAKES = [
 ]
 
 
+@exercise("09", 4)
 def check_lookahead_for_radius(fn) -> Feedback:
     """Check ``fn(offset, radius)``: the lookahead that turns a robot back to a straight path on ``radius``.
 

@@ -38,6 +38,7 @@ from lfteach.exercises import (
     not_attempted,
 )
 from lfteach.lessons.safety import STOP_AND_GO_PROFILE, stop_and_go_run
+from lfteach.progress import exercise
 
 __all__ = [
     "LAYER_SPEED_CASES",
@@ -119,6 +120,7 @@ def _safe_speed_hint(fn, args) -> str:
     return ""
 
 
+@exercise("11b", 1)
 def check_safe_speed(fn) -> Feedback:
     """Check ``fn(v, gap, safe_distance, safety_time) -> float``: the braking rule of the safety layer.
 
@@ -378,6 +380,7 @@ def _layer_hint(fn):
     return diagnose
 
 
+@exercise("11b", 2)
 def check_layer_speed(fn) -> Feedback:
     """Check ``fn(v, gap, bearing, safe_distance, safety_time) -> float``: only the closing part is capped.
 

@@ -40,6 +40,7 @@ from lfteach.exercises import (
     not_attempted,
 )
 from lfteach.lessons.outages import quiet_logs
+from lfteach.progress import exercise
 
 __all__ = [
     "BRAKING_CASES",
@@ -113,6 +114,7 @@ _MESSAGE_CASES = [
 ]
 
 
+@exercise("11", 1)
 def check_accept_message(fn) -> Feedback:
     """Check ``fn(stamp, last_stamp, t) -> bool``: accept a message only if it is new and possible.
 
@@ -212,6 +214,7 @@ _R_MISTAKES = [
 ]
 
 
+@exercise("11", 2)
 def check_effective_noise(fn) -> Feedback:
     """Check ``fn(x, leader_xy, R_cam, P_leader) -> (2, 2)``: ``R_cam + J_l P_l J_l^T`` (erratum 6).
 
@@ -313,6 +316,7 @@ def _degree_mistakes(v: float, w: float, T: float) -> list[tuple[float, str]]:
     ]
 
 
+@exercise("11", 3)
 def check_extrapolation_error(value) -> Feedback:
     """Check the distance between the leader and its straight-line extrapolation (exercise 3).
 
@@ -471,6 +475,7 @@ def _braking_hint(got, expected, args) -> str:
             f"drove {guess - expected:.6g} m in all; the distance is the difference.")
 
 
+@exercise("11", 4)
 def check_braking_error(fn) -> Feedback:
     """Check ``fn(speed, deceleration, brake_after, age)``: the lead of the last-velocity guess, m.
 
