@@ -166,7 +166,7 @@ def test_index_and_a_lesson_in_a_headless_browser(built, request):
 
         page.locator("nav.lf-top a[rel=prev]").click()
         page.wait_for_load_state("load")
-        assert page.url.endswith("/" + site.page_name(lesson("11")))
+        assert page.url.endswith("/" + site.page_name(lesson("11b")))   # the lesson before 12
         page.locator("nav.lf-bottom a.lf-index").click()
         assert page.url.endswith("/index.html")
         page.get_by_role("link", name="00 Start here").click()
