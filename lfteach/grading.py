@@ -364,8 +364,8 @@ def export_nbgrader(
     >>> import tempfile, pathlib
     >>> out = pathlib.Path(tempfile.mkdtemp()) / "course"
     >>> course = export_nbgrader(out)
-    >>> course[0].name, course[0].points, len(course)
-    ('01-kinematics', 3, 13)
+    >>> course[0].name, course[0].points, len(course)    # every lesson after 00, a point per exercise
+    ('01-kinematics', 5, 17)
     >>> sorted(p.name for p in out.iterdir())
     ['nbgrader_config.py', 'source']
     >>> export_nbgrader(out)

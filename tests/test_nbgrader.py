@@ -19,6 +19,7 @@ import ast
 import copy
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -28,11 +29,13 @@ from cli_checks import one_line_error
 
 from lfteach import cli
 from lfteach._exercisegen import cell_lines
+from lfteach.course import COURSE
 from lfteach.grading import POINTS_PER_EXERCISE, export_nbgrader
 
 ROOT = Path(__file__).resolve().parents[1]
 EXERCISES = ROOT / "notebooks" / "exercises"
-ASSIGNMENTS = sorted(p.stem for p in (ROOT / "notebooks" / "solutions").glob("[0-9][0-9]-*.ipynb"))[1:]
+ASSIGNMENTS = sorted(p.stem for p in (ROOT / "notebooks" / "solutions").glob("*.ipynb")
+                     if not p.stem.startswith("00-"))
 #: The graded round trip: the fastest notebook of the course to execute (benchmarks/README.md).
 GRADED = "03-ekf-prediction"
 #: One wrong but runnable answer: the sign of the Jacobian's d x / d theta entry flipped.
@@ -174,7 +177,7 @@ def course(tmp_path_factory):
 
 def test_release_of_every_assignment_is_the_exercise_notebook(course):
     assert not course["api"]["failed"], course["api"]["failed"]
-    assert len(ASSIGNMENTS) == 13
+    assert ASSIGNMENTS == sorted(les.slug for les in COURSE if les.number != "00")   # every lesson but 00
     releases = [(course["every"], name) for name in ASSIGNMENTS] + [(course["graded"], GRADED)]
     for folder, name in releases:
         release = folder / "release" / name / f"{name}.ipynb"
@@ -184,18 +187,20 @@ def test_release_of_every_assignment_is_the_exercise_notebook(course):
 
 def test_autograde_gives_full_none_and_all_but_one(course):
     grades = course["grades"]
-    exercises = ["exercise-1", "exercise-2", "exercise-3"]
+    text = (ROOT / "notebooks" / "solutions" / f"{GRADED}.ipynb").read_text()
+    n = len(re.findall(r"### Exercise \d+ ", text))   # the graded notebook's exercises
+    exercises = [f"exercise-{i}" for i in range(1, n + 1)]
     p = float(POINTS_PER_EXERCISE)
     for student in grades:
-        assert grades[student]["max_score"] == 3 * p
+        assert grades[student]["max_score"] == n * p
         # only the test cells carry points; the answer cells are graded by them
         assert sorted(grades[student]["cells"]) == exercises, grades[student]
     assert grades["solution"]["cells"] == dict.fromkeys(exercises, p)
-    assert grades["solution"]["score"] == 3 * p
+    assert grades["solution"]["score"] == n * p
     assert grades["untouched"]["cells"] == dict.fromkeys(exercises, 0.0)
     assert grades["untouched"]["score"] == 0.0
-    assert grades["one-wrong"]["cells"] == {"exercise-1": 0.0, "exercise-2": p, "exercise-3": p}
-    assert grades["one-wrong"]["score"] == 2 * p
+    assert grades["one-wrong"]["cells"] == {**dict.fromkeys(exercises, p), "exercise-1": 0.0}
+    assert grades["one-wrong"]["score"] == (n - 1) * p
 
 
 def test_zero_points_come_from_the_hidden_assert_and_the_checks_feedback(course):
@@ -248,9 +253,9 @@ def test_export_marks_every_cell(tmp_path):
                 assert "solution-check" not in "".join(cell["source"])
             else:
                 assert (meta["solution"], meta["grade"], meta["locked"]) == (False, False, True)
-        # every exercise (three or more) is an answer cell followed by its test cell
+        # every exercise (two or more) is an answer cell followed by its test cell
         n = kinds.count("answer")
-        assert n >= 3, a.name
+        assert n >= 2, a.name
         assert kinds == ["answer", "test"] * n, (a.name, kinds)
         assert (a.exercises, a.points) == (n, n * POINTS_PER_EXERCISE)
     assert sorted(p.name for p in (tmp_path / "c" / "source").iterdir()) == ASSIGNMENTS

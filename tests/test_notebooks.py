@@ -130,7 +130,7 @@ def test_each_notebook_has_the_course_structure(path):
     if _number(path) != "00":
         assert "## Exercises" in md, f"{path.name} needs a '## Exercises' section"
         checks = re.findall(r"\bcheck_\w+\(", code)
-        assert len(checks) >= 2, f"{path.name}: 2-4 exercises, each with a check (found {len(checks)})"
+        assert len(checks) >= 2, f"{path.name}: two exercises or more, each with a check ({len(checks)})"
         assert "<details>" in md, f"{path.name}: exercise hints go in <details>"
         assert re.search(r"plt\.|plotting\.|interactive_figure", code), f"{path.name} needs a figure"
         assert re.search(r"^\s*assert\b", code, re.M), (

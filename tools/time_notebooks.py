@@ -23,7 +23,7 @@ def main(argv: list[str]) -> int:
     wanted = set(argv)
     rows, total = [], 0.0
     for sol in sorted((ROOT / "notebooks" / "solutions").glob("*.ipynb")):
-        if wanted and sol.name[:2] not in wanted:
+        if wanted and sol.stem.split("-")[0] not in wanted:
             continue
         times = []
         for path in (sol, ROOT / "notebooks" / "exercises" / sol.name):
