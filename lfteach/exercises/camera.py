@@ -27,8 +27,13 @@ from __future__ import annotations
 import numpy as np
 
 from lfteach.angles import wrap_angle
-from lfteach.exercises import Feedback, check_function, format_value
-from lfteach.exercises.gps import check_jacobian_cases, safe_jacobian_attempt
+from lfteach.exercises import (
+    Feedback,
+    check_function,
+    check_jacobian_attempt,
+    check_jacobian_cases,
+    format_value,
+)
 from lfteach.progress import exercise
 from lfteach.sensors import camera_jacobian, camera_model, camera_residual
 
@@ -163,7 +168,7 @@ def check_camera_jacobian(H) -> Feedback:
     points = [np.array([20.0, 22.0, 0.3]), np.array([28.0, 21.0, 2.0]),
               np.array([31.0, 30.0, 0.5]),            # leader behind: bearing near +/-pi
               np.array([22.0, 29.0, -1.0])]
-    return safe_jacobian_attempt(
+    return check_jacobian_attempt(
         H, camera_model, points, name="camera Jacobian H", args=(JACOBIAN_LEADER,),
         angular_outputs=(1,), output_names=("d", "alpha"), input_names=("x", "y", "theta"), hints=_HINTS,
     )

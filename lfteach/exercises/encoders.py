@@ -35,10 +35,11 @@ from lfteach.exercises import (
     NotAttempted,
     call_attempt,
     check_function,
+    check_jacobian_attempt,
     incorrect,
+    mistake_diagnosis,
     not_attempted,
 )
-from lfteach.exercises.gps import mistake_diagnosis, safe_jacobian_attempt
 from lfteach.progress import exercise
 from lfteach.sensors import encoder_input_jacobian, encoder_model
 
@@ -200,7 +201,7 @@ def check_encoder_jacobian(H_enc) -> Feedback:
     points = [np.array([3.0, 4.0, 1.0, 0.8, 0.4])]
     points += [np.array([*rng.uniform(0, 50, 2), rng.uniform(-3, 3), rng.uniform(-1.5, 1.5),
                          rng.uniform(-1, 1)]) for _ in range(3)]
-    return safe_jacobian_attempt(
+    return check_jacobian_attempt(
         H_enc, encoder_model, points, name="encoder Jacobian H_enc", args=(R_WHEEL, B_WHEEL),
         output_names=("omega_l", "omega_r"), input_names=_STATE_NAMES, hints=_HINTS,
     )

@@ -32,19 +32,16 @@ from lfteach import ekf
 from lfteach.angles import wrap_angle
 from lfteach.ekf import joseph_update
 from lfteach.exercises import (
-    CORRECT,
-    INCORRECT,
     Feedback,
     NotAttempted,
     attempted,
     call_attempt,
     check_function,
-    check_jacobian_attempt,
+    check_jacobian_cases,
     correct,
-    diagnose_by_variants,
     format_value,
     incorrect,
-    matches,
+    mistake_diagnosis,
     not_attempted,
 )
 from lfteach.progress import exercise
@@ -57,12 +54,9 @@ __all__ = [
     "check_beacon_jacobian",
     "check_compass_update",
     "check_innovation_covariance",
-    "check_jacobian_cases",
     "check_joseph",
     "check_kalman_gain",
     "compass_model",
-    "mistake_diagnosis",
-    "safe_jacobian_attempt",
 ]
 
 #: The predicted covariance of the S exercise (m^2, m^2, rad^2; m rad off the diagonal).
@@ -233,123 +227,6 @@ def check_joseph(joseph) -> Feedback:
 
 # ------------------------------------------------------------------- transfer exercises
 #
-# Helpers the transfer checks of notebooks 04-06 share (lfteach.exercises.encoders and
-# lfteach.exercises.camera import them): a known wrong variant first, else an answer that does
-# not change with the case, which is what a matrix written out for the notebook's example does.
-
-
-def _same_args(a, b) -> bool:
-    if len(a) != len(b):
-        return False
-    return all(np.array_equal(np.asarray(u), np.asarray(v)) for u, v in zip(a, b, strict=True))
-
-
-def _same_answer_elsewhere(fn, cases, reference, got, expected, args) -> str | None:
-    """A message if ``fn`` returns ``got`` on another case too, whose right answer is not ``expected``."""
-    for k, other in enumerate(cases, start=1):
-        if _same_args(other, args):
-            continue
-        try:
-            if matches(reference(*other), expected):
-                continue
-            if matches(call_attempt(fn, *other), got):
-                return (f"your answer here is the same as for test case {k}, whose right answer differs: it "
-                        "does not follow its inputs. A matrix written out for one example only fits that "
-                        "example; build the answer from the arguments.")
-        except Exception:  # a learner's function that fails on the other case tells us nothing here
-            continue
-    return None
-
-
-def mistake_diagnosis(fn, cases, reference, variants, *, rtol=1e-9, atol=1e-12):
-    """A ``diagnose`` for :func:`lfteach.exercises.check_function`: a known mistake, else a hard-coded answer.
-
-    Parameters
-    ----------
-    fn : callable
-        The learner's function (called again on the other cases to tell a hard-coded answer).
-    cases : sequence of tuple
-        The check's cases, the positional arguments of each call.
-    reference : callable
-        The right answer, with ``fn``'s signature.
-    variants : sequence of (callable, str)
-        Known wrong versions with ``fn``'s signature, and what each mistake is.
-    rtol, atol : float, optional
-        How close the learner's answer must be to a variant's.
-
-    Returns
-    -------
-    callable
-        ``diagnose(got, expected, args) -> str or None``; it never raises.
-
-    Examples
-    --------
-    >>> cases = [(1.0,), (2.0,)]
-    >>> diag = mistake_diagnosis(lambda x: 3.0, cases, lambda x: 2 * x, [(lambda x: -2 * x, "the sign")])
-    >>> diag(-4.0, 4.0, (2.0,))
-    'the sign'
-    >>> diag(3.0, 4.0, (2.0,))[:40]
-    'your answer here is the same as for test'
-    """
-    by_variant = diagnose_by_variants(variants, rtol=rtol, atol=atol)
-
-    def diagnose(got, expected, args):
-        try:
-            return by_variant(got, expected, args) or _same_answer_elsewhere(
-                fn, cases, reference, got, expected, args)
-        except Exception:
-            return None
-
-    return diagnose
-
-
-def safe_jacobian_attempt(jacobian, model, points, *, name, **kwargs) -> Feedback:
-    """:func:`lfteach.exercises.check_jacobian_attempt`; an answer that is not numbers is reported.
-
-    (There, a learner's ``dict`` or ``object`` reaches ``np.asarray(J, dtype=float)``, whose
-    ``TypeError`` it does not catch.)
-    """
-    try:
-        return check_jacobian_attempt(jacobian, model, points, name=name, **kwargs)
-    except Exception as exc:
-        return incorrect(name, "it returned something that is not an array of numbers "
-                               f"({type(exc).__name__}: {exc}); return a 2-D numpy array, "
-                               "np.array([[...], ...]).")
-
-
-def check_jacobian_cases(jacobian, model, reference, cases, variants, *, name, what,
-                                  angular_outputs=(), output_names=None, input_names=None,
-                                  shape_hint=None, where=None) -> Feedback:
-    """A Jacobian against finite differences case by case (``cases`` are ``(x, *args)``), naming a mistake.
-
-    :func:`lfteach.exercises.check_jacobian_attempt` names the entry that is off; a
-    variant of ``variants`` (wrong Jacobians with the learner's signature) that gives
-    the learner's matrix on the failing case says which mistake it is; ``where(*args)``,
-    if given, describes the case's other arguments (a beacon's position). Never raises.
-    """
-    diagnose = mistake_diagnosis(jacobian, cases, reference, variants, atol=1e-9)
-    for x, *args in cases:
-        fb = safe_jacobian_attempt(jacobian, model, [x], name=name, args=tuple(args),
-                                    angular_outputs=angular_outputs, output_names=output_names,
-                                    input_names=input_names)
-        if fb.status == CORRECT:
-            continue
-        if fb.status == INCORRECT:
-            try:
-                got = np.asarray(call_attempt(jacobian, np.asarray(x, dtype=float), *args), dtype=float)
-            except Exception:
-                return fb
-            expected = reference(x, *args)
-            if got.shape != expected.shape:
-                extra = shape_hint
-            else:
-                extra = diagnose(got, expected, (x, *args))
-            message = f"{where(*args)}, {fb.message}" if where is not None else fb.message
-            fb = incorrect(name, f"{message}\n{extra}" if extra else message)
-        return fb
-    return correct(name, what)
-
-
 # ---------------------------------------------------------------------- a compass, h(x) = theta
 
 
