@@ -130,11 +130,12 @@ def _save(page, lab, name, attempts: int = 3):
 def _saved_outputs(lab, name):
     """The saved notebook's code cells, or None while the server is still writing the file (a read
     of a half-written notebook is answered with 500, or with 400 "Unreadable Notebook" when what is
-    on disk so far does not parse)."""
+    on disk so far does not parse, and with 404 in the instant the new file replaces the old one:
+    seen once in CI with notebook 12, the largest)."""
     try:
         model = lab.api(f"/api/contents/{name}?content=1")["content"]
     except urllib.error.HTTPError as exc:
-        if exc.code in (400, 500):
+        if exc.code in (400, 404, 500):
             return None
         raise
     return [c for c in model["cells"] if c["cell_type"] == "code"]
