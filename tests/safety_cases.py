@@ -124,3 +124,27 @@ DEAF_AT_THE_CROSSING = {
                {"kind": "comm_loss", "robot": "follower_3", "start": 92.20590465084167,
                 "end": 140.47439489304838}],
 }
+
+#: Found by the long fuzzing run after the two fixes above, not solved (a strict xfail in
+#: tests/test_safety.py): a 30 m figure eight driven lap after lap, six followers without GPS, the
+#: leader at 95 % of their top speed. follower_6, deaf for its first 44 s, comes back with its position
+#: estimate 0.4-0.7 m off (camera re-seeds); stepping aside at the crowded crossing, it is where its
+#: own broadcast does not say, and follower_5, braking only for robots in its lane *by their
+#: broadcasts*, drives past the lane test at 1.4 m/s to 1.12 m of it (safe 1.39 m, margin 0.22 m).
+#: A lane test that widens with the two positions' uncertainty (as gap_std does for the predecessor)
+#: is the likely fix.
+UNSEEN_WHILE_STEPPING_ASIDE = {
+    "simulation": {"dt": 0.1, "duration": 86.0, "map_size": 30.0, "seed": 1090933},
+    "leader": {"path": "figure_eight", "speed": 1.3268956352083956, "laps": "until_end"},
+    "followers": {"count": 6, "desired_distance": 2.7839513157962217, "max_speed": 1.3967322475877848,
+                  "safe_distance": "auto", "gps": False},
+    "sensors": {"camera_range_std": 0.027558783984041768, "camera_bearing_std": 0.0188399489184357,
+                "gps_noise_std": 0.2966778662846761, "encoder_noise_std": 0.0296612965302335,
+                "comm_drop_probability": 0.0, "gps_outage_probability": 0.0},
+    "faults": [{"kind": "comm_loss", "robot": "follower_1", "start": 39.04395754357128,
+                "end": 67.81301902268876},
+               {"kind": "comm_loss", "robot": "follower_1", "start": 0.0, "end": 23.11856009308313},
+               {"kind": "comm_loss", "robot": "follower_6", "start": 0.0, "end": 44.091170252115475},
+               {"kind": "comm_loss", "robot": "follower_2", "start": 7.255772031966212,
+                "end": 43.087480022245835}],
+}

@@ -28,6 +28,7 @@ from safety_cases import (
     LONG_BLIND_STOP,
     RESEEDS_FIGHT,
     STRETCHED_AT_THE_CROSSING,
+    UNSEEN_WHILE_STEPPING_ASIDE,
 )
 from strategies import examples, to_toml
 
@@ -451,6 +452,17 @@ def test_a_follower_that_loses_its_radio_does_not_drive_into_a_robot_standing_in
     deaf = (res.t > 92.3) & (res.t < 115.0)
     assert res.events_of("giving_way", "follower_3")
     assert res.commands[deaf, res.robots.index("follower_3"), 0].min() == 0.0   # it waited
+
+# ------------------------------------------------------------------ a known limit (reported, not fixed here)
+@pytest.mark.xfail(strict=True, reason="reported: give_way tests a robot's lane by its broadcast position; "
+                   "a follower whose own estimate is 0.5 m off, stepping aside at a crowded crossing, is not "
+                   "where it says, and the robot behind it drives past the lane test into its safe distance")
+def test_a_robot_gives_way_to_a_follower_whose_estimate_is_off():
+    """``UNSEEN_WHILE_STEPPING_ASIDE`` (found by the long fuzzing run): follower_5 comes to 1.12 m of
+    follower_6 (safe 1.39 m, margin 0.22 m). The fix lies in ``give_way``: a lane and a distance that
+    allow for the uncertainty of both positions, as ``gap_std`` does for the predecessor."""
+    sc = _scenario(UNSEEN_WHILE_STEPPING_ASIDE)
+    check_safety(sc, simulate(sc))
 
 # ------------------------------------------------------------------ behind the map's edge
 def test_followers_that_start_behind_the_map_edge_keep_their_heading_and_their_gaps():
