@@ -23,10 +23,11 @@ MODULES = (
 
 #: The course notebook (issue "The course") where each module's idea is taught.
 NOTEBOOK = {
-    "angles": "06", "kinematics": "01", "dead_reckoning": "02", "ekf": "03, 04",
-    "lowpass": "07", "pid": "08", "pure_pursuit": "09", "paths": "09", "outages": "10, 11",
+    "angles": "06", "kinematics": "01", "dead_reckoning": "02", "ekf": "02b, 03, 04",
+    "lowpass": "07", "pid": "08, 11b", "pure_pursuit": "09", "paths": "09", "outages": "10, 11",
+    "crosscov": "13b",
 }
-SENSOR_NOTEBOOK = {"gps": "04", "encoder": "05", "camera": "06", "noise": "04"}
+SENSOR_NOTEBOOK = {"gps_fix_to_fuse": "10", "gps": "04", "encoder": "05", "camera": "06", "noise": "04"}
 
 BEGIN, END = "<!-- equation-index:begin -->", "<!-- equation-index:end -->"
 

@@ -22,6 +22,7 @@ import argparse
 import contextlib
 import json
 import logging
+import os
 import sys
 from pathlib import Path
 
@@ -609,6 +610,13 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("lfteach: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # the reader went away (``lfteach progress --json | head``): stop quietly. As the Python docs
+        # advise (the note on SIGPIPE in the signal module), point stdout at devnull, so that the
+        # interpreter's final flush does not raise again.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 1
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -147,6 +147,16 @@ def test_console_script_runs_without_traceback(tmp_path):
     assert "Traceback" not in proc.stderr
 
 
+def test_a_reader_that_goes_away_ends_the_output_quietly(tmp_path):
+    """``lfteach scenario | head -0``: the pipe is closed before the command writes. No traceback of a
+    BrokenPipeError (nor of the interpreter's last flush), and the exit code says it did not finish."""
+    proc = subprocess.Popen([sys.executable, "-m", "lfteach", "scenario"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, cwd=tmp_path)
+    proc.stdout.close()                       # the reader is gone before the first line is written
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=60) == 1, err
+    assert "Traceback" not in err and "BrokenPipe" not in err, err
+
 def test_run_messages_progress_and_quiet(tmp_path, capsys):
     """Monitor messages reach stderr as ``lfteach: ...`` lines unless --quiet; --progress draws a bar."""
     import logging
