@@ -183,6 +183,11 @@ BLIND_STOP_TIME = 2.0
 GAP_SIGMAS = 2.0
 #: Speed (m/s) at which a follower steps out of another robot's way (:func:`step_aside`).
 STEP_ASIDE_SPEED = 0.3
+#: How much wider (m) the lane is for a robot already given way to (:func:`give_way`): it must step
+#: that far clear of the lane before the robot drives on. Its broadcast position can be half a metre
+#: off after a deaf spell (``UNSEEN_WHILE_STEPPING_ASIDE`` in tests/safety_cases.py), and without the
+#: margin the two switch on and off at the lane's edge.
+YIELD_CLEARANCE = 0.5
 
 #: The random streams of each robot, in the order they are spawned (:func:`robot_streams`).
 STREAMS = ("init", "encoders", "gps", "gps_outages", "camera", "link")
@@ -682,7 +687,10 @@ def give_way(run, r: _Robot, k: int, t: float, pose, v):
     The nearest one it brakes for on a fresh broadcast is kept in ``r.yielding_to`` and broadcast: a
     follower given way to steps aside (:func:`step_aside`), or the two could wait
     for each other for ever (a follower turning after its predecessor towards its
-    own follower; the leader at the crossing, the convoy stopped behind it).
+    own follower; the leader at the crossing, the convoy stopped behind it). The
+    robot it gives way to must clear a lane ``YIELD_CLEARANCE`` wider before this
+    one drives on: its broadcast position is an estimate, and a follower stepping
+    aside just past the lane's edge by its own estimate may still stand in it.
     Returns the speed.
     """
     ops, sc = run.ops, run.sc
@@ -706,7 +714,8 @@ def give_way(run, r: _Robot, k: int, t: float, pose, v):
         side = dy * c - dx * s
         age = t - seen_t
         fresh = age <= BROADCAST_STALE_AFTER
-        in_way = (fresh | was_standing) & (dx * c + dy * s > 0.0) & (side * side < safe * safe)
+        lane = ops.where(r.yielding_to == other.index, safe + YIELD_CLEARANCE, safe)  # hysteresis
+        in_way = (fresh | was_standing) & (dx * c + dy * s > 0.0) & (side * side < lane * lane)
         if not ops.any(in_way):
             continue
         distance = ops.hypot(dx, dy) - fastest * ops.where(in_way & fresh, age, 0.0)

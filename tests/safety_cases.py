@@ -125,14 +125,12 @@ DEAF_AT_THE_CROSSING = {
                 "end": 140.47439489304838}],
 }
 
-#: Found by the long fuzzing run after the two fixes above, not solved (a strict xfail in
-#: tests/test_safety.py): a 30 m figure eight driven lap after lap, six followers without GPS, the
-#: leader at 95 % of their top speed. follower_6, deaf for its first 44 s, comes back with its position
-#: estimate 0.4-0.7 m off (camera re-seeds); stepping aside at the crowded crossing, it is where its
-#: own broadcast does not say, and follower_5, braking only for robots in its lane *by their
-#: broadcasts*, drives past the lane test at 1.4 m/s to 1.12 m of it (safe 1.39 m, margin 0.22 m).
-#: A lane test that widens with the two positions' uncertainty (as gap_std does for the predecessor)
-#: is the likely fix.
+#: Found by the long fuzzing run after the two fixes above: a 30 m figure eight driven lap after lap,
+#: six followers without GPS, the leader at 95 % of their top speed. follower_6, deaf for its first
+#: 44 s, comes back with its position estimate 0.4-0.7 m off (camera re-seeds); stepping aside at the
+#: crowded crossing, it left follower_5's lane by its own broadcast but not in truth, and follower_5
+#: drove on at 1.4 m/s to 1.12 m of it (safe 1.39 m, margin 0.22 m). The robot given way to must now
+#: clear a lane ``sim.YIELD_CLEARANCE`` wider before the other drives on.
 UNSEEN_WHILE_STEPPING_ASIDE = {
     "simulation": {"dt": 0.1, "duration": 86.0, "map_size": 30.0, "seed": 1090933},
     "leader": {"path": "figure_eight", "speed": 1.3268956352083956, "laps": "until_end"},

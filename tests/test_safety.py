@@ -33,6 +33,7 @@ from safety_cases import (
 from strategies import examples, to_toml
 
 from lfteach import cli, load_scenario, montecarlo, paths, sim, simulate
+from lfteach._engine.single import Single
 from lfteach.result import load_result
 
 # ------------------------------------------------------------------ the margin
@@ -453,16 +454,45 @@ def test_a_follower_that_loses_its_radio_does_not_drive_into_a_robot_standing_in
     assert res.events_of("giving_way", "follower_3")
     assert res.commands[deaf, res.robots.index("follower_3"), 0].min() == 0.0   # it waited
 
-# ------------------------------------------------------------------ a known limit (reported, not fixed here)
-@pytest.mark.xfail(strict=True, reason="reported: give_way tests a robot's lane by its broadcast position; "
-                   "a follower whose own estimate is 0.5 m off, stepping aside at a crowded crossing, is not "
-                   "where it says, and the robot behind it drives past the lane test into its safe distance")
-def test_a_robot_gives_way_to_a_follower_whose_estimate_is_off():
-    """``UNSEEN_WHILE_STEPPING_ASIDE`` (found by the long fuzzing run): follower_5 comes to 1.12 m of
-    follower_6 (safe 1.39 m, margin 0.22 m). The fix lies in ``give_way``: a lane and a distance that
-    allow for the uncertainty of both positions, as ``gap_std`` does for the predecessor."""
+# ------------------------------------------------------------------ giving way to an estimate
+def _leader_meets(side: float, yielding_to: int) -> float:
+    """The leader's speed after give_way, at 1.5 m/s with follower_3 broadcast 1.5 m ahead, ``side`` m
+    to its left, standing; ``yielding_to`` is whom the leader gave way to last step (-1: nobody)."""
+    sc = load_scenario().with_values({"simulation": {"duration": 1.0}, "followers": {"count": 3},
+                                      "sensors": {"comm_drop_probability": 0.0}, "faults": []})
+    run = sim.Run(sc, 0, [()], Single())
+    leader = run.robots[0]
+    poses = [(0.0, 0.0, 0.0), (-3.0, 0.0, 0.0), (-6.0, 0.0, 0.0), (1.5, side, 1.6)]
+    for r, pose in zip(run.robots, poses, strict=True):
+        r.message = sim.Message(0.0, pose, pose, 0.0, 0.0, (0.01, 0.0, 0.01))
+        r.v_cmd = 0.0
+    leader.yielding_to = yielding_to
+    return sim.give_way(run, leader, 0, 0.0, (0.0, 0.0, 0.0), 1.5)
+
+
+def test_a_robot_given_way_to_must_clear_a_lane_wider_by_the_yield_clearance():
+    """Hysteresis: a robot just outside the lane (the safe distance to the side) is let pass by a robot
+    that was not giving way to it, and still braked for by one that was, until it is
+    ``YIELD_CLEARANCE`` clear."""
+    safe = load_scenario().followers.safe_distance
+    just_out = safe + 0.5 * sim.YIELD_CLEARANCE
+    assert _leader_meets(just_out, yielding_to=-1) == 1.5
+    assert _leader_meets(just_out, yielding_to=3) < 1.5
+    assert _leader_meets(safe + 1.1 * sim.YIELD_CLEARANCE, yielding_to=3) == 1.5
+    assert _leader_meets(0.5 * safe, yielding_to=-1) < 1.5          # inside the lane: braked for by all
+
+
+def test_a_robot_waits_until_a_follower_whose_estimate_is_off_has_stepped_clear(monkeypatch):
+    """``UNSEEN_WHILE_STEPPING_ASIDE`` (found by the long fuzzing run): follower_6's estimate is 0.5 m
+    off after a deaf spell; stepping aside for follower_5, it left the lane by its broadcast (1.40 m
+    to the side at 46.6 s, safe 1.39 m) and not in truth (1.11 m), and follower_5 drove on to 1.12 m
+    of it (margin 0.22 m). With the clearance the case keeps every gap; without it, it fails again."""
     sc = _scenario(UNSEEN_WHILE_STEPPING_ASIDE)
     check_safety(sc, simulate(sc))
+    monkeypatch.setattr(sim, "YIELD_CLEARANCE", 0.0)
+    with pytest.raises(AssertionError, match="follower_6"):
+        check_safety(sc, simulate(sc))
+
 
 # ------------------------------------------------------------------ behind the map's edge
 def test_followers_that_start_behind_the_map_edge_keep_their_heading_and_their_gaps():
