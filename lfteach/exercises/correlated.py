@@ -11,7 +11,7 @@
   update. Names the gain without ``C J^T``, ``S`` without its cross terms, ``C`` ignored
   altogether, ``- K J P_l`` left out or added, a sign of ``H`` or ``J`` (only one of
   them: flipping both is the same sensor read the other way), ``(I - K H)`` forgotten,
-  a heading column in ``H``, and an answer that does not follow its inputs.
+  and an answer that does not follow its inputs.
 
 Both checks never raise: an answer that is not a matrix of the right shape gets a message.
 
