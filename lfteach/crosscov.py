@@ -35,8 +35,15 @@ and after its camera update with gain ``K`` (:func:`update_cross`),
 
 A step whose pair did not arrive (a lost message) is bridged with the last
 pair received: the robots ahead move their errors in much the same way from one
-step to the next. That is an approximation, and an approximate ``C`` can claim
-more correlation than the two covariances allow; :func:`limit_cross` scales it
+step to the next. Only for a short while, though (``sim.BROADCAST_STALE_AFTER``,
+a dropped message or two): over a link loss the robots ahead fuse readings the
+follower never hears of, and a pair carried on for seconds would have their
+errors move as they did before the loss (a robot that fused nothing then, moved
+on by its prediction alone, keeps the shared error for ever). The follower then
+forgets the transitions (``None``: the cross-covariances with those robots are
+zero from there on) and starts counting again when it hears. Both are
+approximations, and an approximate ``C`` can claim more correlation than the
+two covariances allow; :func:`limit_cross` scales it
 back before each update so that the part of the predecessor's position error
 the follower's error explains, ``(C^T P^-1 C)[:2, :2]``, stays below
 ``CROSS_LIMIT`` times its position covariance. With every message received,

@@ -428,7 +428,9 @@ def listen(run, r: _Robot, k: int, t: float, msg: Message):
     ``cross_covariance = "tracked"`` the cross-covariances with the robots ahead
     are carried through the step here (:mod:`lfteach.crosscov`); a lost message is
     bridged with the last transitions received (the robots ahead move their errors
-    in much the same way from one step to the next).
+    in much the same way from one step to the next) for ``BROADCAST_STALE_AFTER``,
+    and after that the transitions are forgotten: over a link loss the robots ahead
+    correct their errors in ways this follower does not hear of.
     """
     ops = run.ops
     stamp = None if msg is None else ops.stamp(r.link_off[k], msg.t)
@@ -443,6 +445,9 @@ def listen(run, r: _Robot, k: int, t: float, msg: Message):
     if run.tracked:
         if ops.any(fresh):
             r.relay = ops.where_rows(fresh, (*msg.relay, (msg.M, msg.N)), r.relay)
+        lost = ops.no(fresh) & (t - r.last.t > BROADCAST_STALE_AFTER)
+        if ops.any(lost):
+            r.relay = ops.where_rows(lost, (ops.no_transition(r.est),) * len(r.relay), r.relay)
         r.cross = r.est.cross_predict(r.cross, r.relay)
     return fresh, mode
 
@@ -699,6 +704,8 @@ def give_way(run, r: _Robot, k: int, t: float, pose, v):
     heard = ops.no(r.link_off[k])
     x, y, th = ops.split(pose)
     c, s = ops.cos(th), ops.sin(th)
+    P_xx, _, P_yy = r.est.P_xy()
+    own_var = P_xx + P_yy
     capped = v
     closest = ops.fill(math.inf)
     yielding_to = ops.fill(-1, int)
@@ -706,10 +713,11 @@ def give_way(run, r: _Robot, k: int, t: float, pose, v):
         if other.index in (r.index, r.index - 1):
             continue
         ox, oy, _ = ops.split(other.message.pose)
-        held = r.others.get(other.index, (-math.inf, 0.0, 0.0, False))
+        o_xx, _, o_yy = other.message.P_xy
+        held = r.others.get(other.index, (-math.inf, 0.0, 0.0, False, 0.0))
         standing = other.v_cmd <= SAME_POINT  # the command it broadcast with its pose
-        seen_t, seen_x, seen_y, was_standing = r.others[other.index] = ops.where_rows(
-            heard, (t, ox, oy, standing), held)
+        seen_t, seen_x, seen_y, was_standing, seen_var = r.others[other.index] = ops.where_rows(
+            heard, (t, ox, oy, standing, o_xx + o_yy), held)
         dx, dy = seen_x - x, seen_y - y
         side = dy * c - dx * s
         age = t - seen_t
@@ -718,7 +726,8 @@ def give_way(run, r: _Robot, k: int, t: float, pose, v):
         in_way = (fresh | was_standing) & (dx * c + dy * s > 0.0) & (side * side < lane * lane)
         if not ops.any(in_way):
             continue
-        distance = ops.hypot(dx, dy) - fastest * ops.where(in_way & fresh, age, 0.0)
+        distance = (ops.hypot(dx, dy) - fastest * ops.where(in_way & fresh, age, 0.0)
+                    - GAP_SIGMAS * (own_var + seen_var) ** 0.5)  # what the two positions may be off
         limit = ops.safe_speed(v, distance, safe, SAFETY_TIME)
         nearest = in_way & (limit < v) & (distance < closest)
         closest = ops.where(nearest, distance, closest)
@@ -752,6 +761,32 @@ def yielded_to(run, r: _Robot, k: int):
         found = found | now
     r.yielder = (x, y, th)
     return found
+
+
+def predecessor_coming(run, r: _Robot, pose, t: float):
+    """Whether the predecessor drives at this follower: ``(mask, its pose)`` to step out of its lane.
+
+    Robots that hear this follower give way to it (:func:`give_way`); a predecessor
+    whose radio is out does not know it is there, and where its path turns back
+    (steering after its own predecessor across a figure eight) it may drive at its
+    follower, which cannot reverse out of the way. The follower sees it with its
+    camera: where the reading puts it (relative to this follower, so its position
+    estimate's error drops out) and the heading it broadcast give its lane; when
+    this follower stands in it, ahead of it and less than ``safe_distance`` to the
+    side, while it moves, the follower steps aside (:func:`step_aside`) as for a
+    robot that gives way to it.
+    """
+    ops, msg = run.ops, r.last
+    x, y, th = ops.split(pose)
+    d, alpha = ops.split(r.z_cam)
+    px, py = x + d * ops.cos(th + alpha), y + d * ops.sin(th + alpha)
+    p_th = ops.split(msg.pose)[2]
+    c, s = ops.cos(p_th), ops.sin(p_th)
+    ahead, side = (x - px) * c + (y - py) * s, (y - py) * c - (x - px) * s
+    lane = run.sc.followers.safe_distance + YIELD_CLEARANCE
+    coming = (r.seen & (t - msg.t <= BROADCAST_STALE_AFTER) & (r.heard_cmd > SAME_POINT) & (ahead > 0.0)
+              & (side * side < lane * lane))
+    return coming, (px, py, p_th)
 
 
 def step_aside(run, yielder, pose):
@@ -841,6 +876,10 @@ def control(run, r: _Robot, t: float, prev: _Robot | None):
     else:
         r.heard_cmd = ops.where(r.fresh, prev.v_cmd, r.heard_cmd)
         r.make_way = yielded_to(run, r, run.k)
+        if run.camera_policy:
+            coming, ahead_of = predecessor_coming(run, r, pose, t)
+            r.yielder = ops.where_rows(coming & ops.no(r.make_way), ahead_of, r.yielder)
+            r.make_way = r.make_way | coming
         v, w = steer_follower(run, r, pose, t, filtered)
     v, w = ops.command(v, w)
     r.v_cmd = v

@@ -146,3 +146,43 @@ UNSEEN_WHILE_STEPPING_ASIDE = {
                {"kind": "comm_loss", "robot": "follower_2", "start": 7.255772031966212,
                 "end": 43.087480022245835}],
 }
+
+
+#: Found by the long fuzzing run (session 10): six followers without GPS on a 30 m figure eight, 15 %
+#: of messages dropped. follower_5 is deaf from the start (it hears no one, so it knows of no robot
+#: but its predecessor, by camera) and its estimate is 1.5 m off (sigma 1.1 m); after a blind stop it
+#: drives after its predecessor across the leader's lane. The leader gives way by follower_5's
+#: broadcast, which puts it 1.5 m farther off, creeps on, and comes to 0.22 m of it. Giving way now
+#: takes ``GAP_SIGMAS`` times both positions' uncertainty off the distance, as the safety layer does.
+GIVEN_WAY_TO_AN_ESTIMATE = {
+    "simulation": {"dt": 0.05, "duration": 38.85, "map_size": 30.0, "seed": 1367},
+    "leader": {"path": "figure_eight", "speed": 1.2334875571572628, "laps": 1},
+    "followers": {"count": 6, "desired_distance": 3.3933607220508244, "max_speed": 1.3799319268091486,
+                  "safe_distance": "auto", "gps": False},
+    "sensors": {"camera_range_std": 0.05, "camera_bearing_std": 0.052359877559829876,
+                "gps_noise_std": 0.2073068658509387, "encoder_noise_std": 0.0597490569245934,
+                "comm_drop_probability": 0.14761217845038396, "gps_outage_probability": 0.0},
+    "faults": [{"kind": "comm_loss", "robot": "follower_2", "start": 0.0, "end": 38.31582523154838},
+               {"kind": "comm_loss", "robot": "follower_5", "start": 0.0, "end": 33.8659342036615},
+               {"kind": "camera_loss", "robot": "follower_5", "start": 0.0, "end": 0.5},
+               {"kind": "camera_loss", "robot": "follower_5", "start": 12.346845300964418,
+                "end": 19.237751017320406}],
+}
+
+#: Found by the long fuzzing run (session 10): three followers without GPS, follower_2 deaf for 30 s.
+#: follower_3 stands (its gap is short of the desired one) as follower_2, steering after follower_1
+#: by camera where the figure eight turns back, drives past it 1.28 m away (safe 1.70 m). follower_2
+#: hears no one and cannot know; follower_3 cannot reverse. It now steps out of its predecessor's
+#: lane when the camera puts it there (``sim.predecessor_coming``).
+PASSED_BY_A_DEAF_PREDECESSOR = {
+    "simulation": {"dt": 0.1, "duration": 38.9, "map_size": 30.0, "seed": 0},
+    "leader": {"path": "figure_eight", "speed": 1.2334875571572628, "laps": 1},
+    "followers": {"count": 3, "desired_distance": 3.3933607220508244, "max_speed": 1.3799319268091486,
+                  "safe_distance": "auto", "gps": False},
+    "sensors": {"camera_range_std": 0.0625, "camera_bearing_std": 0.017453292519943295, "gps_noise_std": 1.0,
+                "encoder_noise_std": 0.0625, "comm_drop_probability": 0.0, "gps_outage_probability": 0.0},
+    "faults": [{"kind": "comm_loss", "robot": "follower_1", "start": 0.0, "end": 22.0},
+               {"kind": "comm_loss", "robot": "follower_2", "start": 0.0, "end": 30.0},
+               {"kind": "camera_loss", "robot": "follower_2", "start": 0.0, "end": 1.0},
+               {"kind": "camera_loss", "robot": "follower_1", "start": 0.0, "end": 3.0}],
+}

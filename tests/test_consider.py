@@ -255,3 +255,28 @@ def test_the_full_system_is_honest_only_with_the_cross_covariances_kept():
     for robot in ("follower_1", "follower_2"):
         v = ignored["nees"][robot]
         assert not v["passed"] and v["time_mean"] > 3.6, robot
+
+
+def test_a_long_link_loss_is_not_bridged_with_stale_transitions():
+    """follower_1 deaf from 0 to 20 s, follower_2 from 10 to 40 s, no GPS on the followers (20 runs).
+    A lost message is bridged with the last ``(M, N)`` pairs received, but for at most
+    ``BROADCAST_STALE_AFTER``: bridged for 30 s with follower_1's pair of a step in which it fused
+    nothing, the cross-covariances of the robots behind follower_2 claimed most of its error as
+    theirs, and when it heard again and corrected its estimate, they took its correction for their
+    own: follower_3's time-mean NEES was 642 and follower_4's 70. With the transitions forgotten they
+    are 3.8 and 4.4 (a transient overconfidence right after follower_2 hears again is left; the
+    band is [2.5, 3.6]), and every robot whose chain was not cut passes the recipe."""
+    from lfteach import load_scenario, montecarlo
+
+    sc = load_scenario().with_values({
+        "simulation": {"duration": 50.0, "map_size": 50.0},
+        "leader": {"path": "circle", "speed": 0.8},
+        "followers": {"count": 4, "desired_distance": 2.5, "max_speed": 1.2, "gps": False},
+        "sensors": {"comm_drop_probability": 0.0, "gps_outage_probability": 0.0},
+        "faults": [{"kind": "comm_loss", "robot": "follower_1", "start": 0.0, "end": 20.0},
+                   {"kind": "comm_loss", "robot": "follower_2", "start": 10.0, "end": 40.0}]})
+    verdicts = montecarlo.run(sc, n_runs=20, seed=3).consistency()["nees"]
+    for robot in ("leader", "follower_1", "follower_2"):
+        assert verdicts[robot]["passed"], (robot, verdicts[robot]["reason"])
+    for robot in ("follower_3", "follower_4"):
+        assert verdicts[robot]["time_mean"] < 5.0, (robot, verdicts[robot]["reason"])

@@ -23,9 +23,11 @@ from hypothesis import strategies as st
 from safety_cases import (
     CORRECTED_WHILE_BLIND,
     DEAF_AT_THE_CROSSING,
+    GIVEN_WAY_TO_AN_ESTIMATE,
     HALF_A_TURN_OFF,
     HEADING_ASTRAY,
     LONG_BLIND_STOP,
+    PASSED_BY_A_DEAF_PREDECESSOR,
     RESEEDS_FIGHT,
     STRETCHED_AT_THE_CROSSING,
     UNSEEN_WHILE_STEPPING_ASIDE,
@@ -441,13 +443,22 @@ def test_a_robot_gives_way_within_the_distance_its_braking_rule_needs():
             assert s.t < e.t and _seconds(e) == pytest.approx(e.t - s.t, abs=0.051)
 
 
-def test_a_follower_that_loses_its_radio_does_not_drive_into_a_robot_standing_in_its_way():
+def _nobody_coming(run, r, pose, t):
+    """``sim.predecessor_coming`` as it was before: no follower steps out of its predecessor's lane."""
+    return run.ops.fill(False, bool), r.yielder
+
+
+def test_a_follower_that_loses_its_radio_does_not_drive_into_a_robot_standing_in_its_way(monkeypatch):
     """``DEAF_AT_THE_CROSSING`` (found by the long fuzzing run): follower_4 stands at the figure
     eight's crossing as follower_3, its predecessor, comes round at it; follower_3 loses its radio,
     steers after follower_2 by camera, and the camera sees follower_2 only. Before a deaf robot held
     the robots that stood where it last heard them, follower_3 drove to 0.35 m of follower_4 (safe
-    1.72 m). Now it waits for the robot it last heard standing in its way, and every gap is kept."""
+    1.72 m). Now it waits for the robot it last heard standing in its way, and every gap is kept.
+    (follower_4 also steps out of its predecessor's lane now, ``predecessor_coming``, and then
+    follower_3 never has to wait: that is left out here, to test the waiting.)"""
     sc = _scenario(DEAF_AT_THE_CROSSING)
+    check_safety(sc, simulate(sc))
+    monkeypatch.setattr(sim, "predecessor_coming", _nobody_coming)
     res = simulate(sc)
     check_safety(sc, res)
     deaf = (res.t > 92.3) & (res.t < 115.0)
@@ -482,15 +493,39 @@ def test_a_robot_given_way_to_must_clear_a_lane_wider_by_the_yield_clearance():
     assert _leader_meets(0.5 * safe, yielding_to=-1) < 1.5          # inside the lane: braked for by all
 
 
-def test_a_robot_waits_until_a_follower_whose_estimate_is_off_has_stepped_clear(monkeypatch):
-    """``UNSEEN_WHILE_STEPPING_ASIDE`` (found by the long fuzzing run): follower_6's estimate is 0.5 m
-    off after a deaf spell; stepping aside for follower_5, it left the lane by its broadcast (1.40 m
-    to the side at 46.6 s, safe 1.39 m) and not in truth (1.11 m), and follower_5 drove on to 1.12 m
-    of it (margin 0.22 m). With the clearance the case keeps every gap; without it, it fails again."""
+def test_a_robot_waits_until_a_follower_whose_estimate_is_off_has_stepped_clear():
+    """``UNSEEN_WHILE_STEPPING_ASIDE`` (found by the long fuzzing run): follower_6's estimate was 0.5 m
+    off after a deaf spell, its filter sure of it; stepping aside for follower_5, it left the lane by
+    its broadcast (1.40 m to the side at 46.6 s, safe 1.39 m) and not in truth (1.11 m), and follower_5
+    drove on to 1.12 m of it (margin 0.22 m). Two changes hold it now: the lane ``YIELD_CLEARANCE``
+    wider for the robot given way to, and the cross-covariances no longer bridged over a long link
+    loss (the filters behind follower_2 had claimed 99 % of its error as theirs when it heard again,
+    a NEES of 10^5; ``test_consider``)."""
     sc = _scenario(UNSEEN_WHILE_STEPPING_ASIDE)
     check_safety(sc, simulate(sc))
-    monkeypatch.setattr(sim, "YIELD_CLEARANCE", 0.0)
-    with pytest.raises(AssertionError, match="follower_6"):
+
+
+def test_giving_way_allows_for_what_both_positions_may_be_off(monkeypatch):
+    """``GIVEN_WAY_TO_AN_ESTIMATE``: the leader gives way to a deaf follower whose broadcast position is
+    1.5 m off; taking ``GAP_SIGMAS`` sigma of both positions off the distance, it stops in time.
+    Without the margin it creeps on to 0.22 m."""
+    sc = _scenario(GIVEN_WAY_TO_AN_ESTIMATE)
+    res = simulate(sc)
+    check_safety(sc, res)
+    assert res.events_of("giving_way", "leader")
+    monkeypatch.setattr(sim, "GAP_SIGMAS", 0.0)
+    with pytest.raises(AssertionError, match="two robots"):
+        check_safety(sc, simulate(sc))
+
+
+def test_a_follower_steps_out_of_the_way_of_a_deaf_predecessor_coming_at_it(monkeypatch):
+    """``PASSED_BY_A_DEAF_PREDECESSOR``: follower_2, deaf, drives past follower_3, which stands; the
+    camera puts follower_2 in a lane follower_3 stands in, and follower_3 steps aside. Without
+    stepping aside the gap comes to 1.28 m (safe 1.70 m)."""
+    sc = _scenario(PASSED_BY_A_DEAF_PREDECESSOR)
+    check_safety(sc, simulate(sc))
+    monkeypatch.setattr(sim, "predecessor_coming", _nobody_coming)
+    with pytest.raises(AssertionError, match="follower_3"):
         check_safety(sc, simulate(sc))
 
 
