@@ -179,8 +179,11 @@ BROADCAST_STALE_AFTER = 0.5
 SAFETY_TIME = 1.0
 #: Blind and deaf (a stale broadcast and no camera reading), a follower slows to a stop within this (s).
 BLIND_STOP_TIME = 2.0
-#: Standard deviations (:func:`gap_std`) the safety layer takes off an estimated gap (no camera reading).
-GAP_SIGMAS = 2.0
+#: Standard deviations (:func:`gap_std`) the safety layer takes off an estimated gap (no camera reading),
+#: and giving way off the distance to another robot's broadcast position. A 2-D error beyond k sigma of
+#: sqrt(tr P) has probability exp(-k^2) (Rayleigh): 1.8 % at 2, 0.01 % at 3. Two were not enough for a
+#: follower blind and without GPS for a minute from a start 2.8 sigma off (``BLIND_FROM_A_BAD_START``).
+GAP_SIGMAS = 3.0
 #: Speed (m/s) at which a follower steps out of another robot's way (:func:`step_aside`).
 STEP_ASIDE_SPEED = 0.3
 #: How much wider (m) the lane is for a robot already given way to (:func:`give_way`): it must step

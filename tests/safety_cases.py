@@ -186,3 +186,21 @@ PASSED_BY_A_DEAF_PREDECESSOR = {
                {"kind": "camera_loss", "robot": "follower_2", "start": 0.0, "end": 1.0},
                {"kind": "camera_loss", "robot": "follower_1", "start": 0.0, "end": 3.0}],
 }
+
+#: Found by the long fuzzing run (session 10): three followers without GPS on a circle; follower_3's
+#: camera is out for its first 63 s, so it knows where it is only by dead reckoning from its start,
+#: which happened to be 2.0 m off (sigma 0.71 m: a 2.8 sigma draw, Eq. 1's initial spread). Keeping
+#: its estimated gap short by two sigma, it drove to 0.44 m behind follower_2 (safe 0.75 m); with
+#: three (``sim.GAP_SIGMAS``) it keeps 1.3 m.
+BLIND_FROM_A_BAD_START = {
+    "simulation": {"dt": 0.1, "duration": 71.5, "map_size": 30.0, "seed": 2079891},
+    "leader": {"path": "circle", "speed": 0.45, "laps": 1},
+    "followers": {"count": 3, "desired_distance": 1.5, "max_speed": 1.5, "safe_distance": "auto",
+                  "gps": False},
+    "sensors": {"camera_range_std": 0.03125, "camera_bearing_std": 0.017453292519943295, "gps_noise_std": 1.0,
+                "encoder_noise_std": 0.015625, "comm_drop_probability": 0.0, "gps_outage_probability": 0.0},
+    "faults": [{"kind": "camera_loss", "robot": "follower_3", "start": 43.992156009980576,
+                "end": 63.405667169799216},
+               {"kind": "comm_loss", "robot": "follower_3", "start": 0.0, "end": 1.5},
+               {"kind": "camera_loss", "robot": "follower_3", "start": 0.0, "end": 45.60127582554696}],
+}

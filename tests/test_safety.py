@@ -21,6 +21,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 from safety_cases import (
+    BLIND_FROM_A_BAD_START,
     CORRECTED_WHILE_BLIND,
     DEAF_AT_THE_CROSSING,
     GIVEN_WAY_TO_AN_ESTIMATE,
@@ -515,6 +516,16 @@ def test_giving_way_allows_for_what_both_positions_may_be_off(monkeypatch):
     assert res.events_of("giving_way", "leader")
     monkeypatch.setattr(sim, "GAP_SIGMAS", 0.0)
     with pytest.raises(AssertionError, match="two robots"):
+        check_safety(sc, simulate(sc))
+
+
+def test_a_follower_blind_from_a_bad_start_keeps_three_sigma_of_its_estimated_gap(monkeypatch):
+    """``BLIND_FROM_A_BAD_START``: follower_3, blind and without GPS for 63 s from a start 2.0 m off
+    (sigma 0.71 m), keeps every gap with three sigma off its estimated gap, and not with two."""
+    sc = _scenario(BLIND_FROM_A_BAD_START)
+    check_safety(sc, simulate(sc))
+    monkeypatch.setattr(sim, "GAP_SIGMAS", 2.0)
+    with pytest.raises(AssertionError, match="follower_3"):
         check_safety(sc, simulate(sc))
 
 
