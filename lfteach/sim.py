@@ -781,7 +781,7 @@ def predecessor_coming(run, r: _Robot, pose, t: float):
     """
     ops, msg = run.ops, r.last
     x, y, th = ops.split(pose)
-    d, alpha = ops.split(r.z_cam)
+    d, alpha = (ops.where(r.seen, v, 0.0) for v in ops.split(r.z_cam))  # a valid reading only
     px, py = x + d * ops.cos(th + alpha), y + d * ops.sin(th + alpha)
     p_th = ops.split(msg.pose)[2]
     c, s = ops.cos(p_th), ops.sin(p_th)
