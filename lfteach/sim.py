@@ -336,6 +336,7 @@ class _Robot:
     relay: tuple = ()  # the (M, N) pairs of the robots ahead, as last received
     pid: object = None
     progress: object = 0.0
+    arrived: object = False  # the leader has reached the end of its open path (and stays there)
     message: Message | None = None  # this step's broadcast
     seen: object = False  # this step's camera reading of the predecessor is valid
     z_cam: object = None  # ... and that reading (range, bearing)
@@ -540,18 +541,25 @@ def broadcast(run, r: _Robot, t: float) -> Message:
 
 
 def steer_leader(run, r: _Robot, pose):
-    """The leader's command: pure pursuit on its path (Eq. 26, erratum 3), giving way (:func:`give_way`)."""
+    """The leader's command: pure pursuit on its path (Eq. 26, erratum 3), giving way (:func:`give_way`).
+
+    At the end of an open path (or of its last lap) it stops, and stays stopped.
+    """
     sc = run.sc
     rob = sc.robot
     cmd = run.ops.pure_pursuit_step(sc.route, pose, r.progress, lookahead=sc.leader.lookahead,
                                     speed=sc.leader.speed, wheel_radius=rob.wheel_radius,
                                     wheel_base=rob.wheel_base, max_wheel_speed=rob.max_wheel_speed)
     r.progress = cmd.progress
+    # at the end of an open path it stays there: its estimate wanders on with the GPS noise, and chasing
+    # it the leader would creep round and round its end point, turning to face its own convoy
+    r.arrived = r.arrived | cmd.done
+    v, omega = run.ops.where(r.arrived, 0.0, cmd.v), run.ops.where(r.arrived, 0.0, cmd.omega)
     if not run.camera_policy:
-        return cmd.v, cmd.omega
-    v = give_way(run, r, run.k, run.t[run.k], pose, cmd.v)
+        return v, omega
+    slowed = give_way(run, r, run.k, run.t[run.k], pose, v)
     # slowed for a robot in the way, it keeps to its path: the same curvature
-    return v, cmd.omega * v / run.ops.maximum(cmd.v, SAME_POINT)
+    return slowed, omega * slowed / run.ops.maximum(v, SAME_POINT)
 
 
 def steer_follower(run, r: _Robot, pose, t: float, filtered: bool):

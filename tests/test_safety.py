@@ -390,6 +390,22 @@ def test_lfteach_run_for_180_s_keeps_the_convoy_driving_without_a_violation(tmp_
     assert metrics["min_separation_m"] > load_scenario().followers.safe_distance
 
 
+@pytest.mark.parametrize("path", ["straight", "lane_change"])
+def test_at_the_end_of_an_open_path_the_leader_stops_for_good(path):
+    """Once at its end point (by its estimate), the leader stands for the rest of the run. Its
+    estimate wanders on with the GPS noise; before, the leader chased it and crept round its end
+    point, turning to face its own convoy (0.06 m/s, 200 s into a 300 s run on the straight path)."""
+    sc = load_scenario().with_values({"simulation": {"duration": 150.0}, "leader": {"path": path},
+                                      "faults": []})
+    res = simulate(sc, seed=1)
+    v, w = res.commands[:, 0, 0], res.commands[:, 0, 1]
+    arrived = int(np.argmax((v == 0.0) & (res.t > 10.0)))
+    assert 0 < arrived < res.n_steps - 200, "the leader never arrived"
+    assert np.all(v[arrived:] == 0.0) and np.all(w[arrived:] == 0.0)
+    drift = np.hypot(*(res.truth[arrived:, 0, :2] - res.truth[arrived, 0, :2]).T).max()
+    assert drift < 1e-9, f"the leader moved {drift:.3f} m after it arrived"
+
+
 # ------------------------------------------------------------------ 6. robots in each other's way
 def _longest_standstill(v, dt) -> float:
     """The longest run of steps (s) with a speed command below 0.05 m/s."""
