@@ -647,9 +647,13 @@ def gap_std(r: _Robot, msg: Message):
     follower's, while its camera is out, is not, and the shared error becomes a gap
     error at once.
     """
-    P_xx, _, P_yy = r.est.P_xy()
-    L_xx, _, L_yy = msg.P_xy
-    return (P_xx + P_yy + L_xx + L_yy) ** 0.5
+    return (position_var(r.est.P_xy()) + position_var(msg.P_xy)) ** 0.5
+
+
+def position_var(P_xy):
+    """``tr P_xy``, m^2: the variance of a position estimate's distance error, both axes together."""
+    P_xx, _, P_yy = P_xy
+    return P_xx + P_yy
 
 
 def safety_layer(run, r: _Robot, v, gap, bearing):
@@ -698,7 +702,9 @@ def give_way(run, r: _Robot, k: int, t: float, pose, v):
     is the safe side to err on. A robot (not the predecessor: the camera and the
     distance keeper watch that one) in the lane ahead, less than ``safe_distance``
     to the side of the heading, caps the speed as the predecessor does in
-    :func:`safety_layer`, at ``(distance - safe_distance) / SAFETY_TIME``; one
+    :func:`safety_layer`, at ``(distance - safe_distance) / SAFETY_TIME``, the
+    distance shortened by ``GAP_SIGMAS`` standard deviations of both positions
+    (the broadcast one is an estimate, and its covariance comes with it); one
     passing farther to the side is let pass.
     The nearest one it brakes for on a fresh broadcast is kept in ``r.yielding_to`` and broadcast: a
     follower given way to steps aside (:func:`step_aside`), or the two could wait
@@ -715,8 +721,7 @@ def give_way(run, r: _Robot, k: int, t: float, pose, v):
     heard = ops.no(r.link_off[k])
     x, y, th = ops.split(pose)
     c, s = ops.cos(th), ops.sin(th)
-    P_xx, _, P_yy = r.est.P_xy()
-    own_var = P_xx + P_yy
+    own_var = position_var(r.est.P_xy())
     capped = v
     closest = ops.fill(math.inf)
     yielding_to = ops.fill(-1, int)
@@ -724,11 +729,10 @@ def give_way(run, r: _Robot, k: int, t: float, pose, v):
         if other.index in (r.index, r.index - 1):
             continue
         ox, oy, _ = ops.split(other.message.pose)
-        o_xx, _, o_yy = other.message.P_xy
         held = r.others.get(other.index, (-math.inf, 0.0, 0.0, False, 0.0))
         standing = other.v_cmd <= SAME_POINT  # the command it broadcast with its pose
         seen_t, seen_x, seen_y, was_standing, seen_var = r.others[other.index] = ops.where_rows(
-            heard, (t, ox, oy, standing, o_xx + o_yy), held)
+            heard, (t, ox, oy, standing, position_var(other.message.P_xy)), held)
         dx, dy = seen_x - x, seen_y - y
         side = dy * c - dx * s
         age = t - seen_t
@@ -737,8 +741,9 @@ def give_way(run, r: _Robot, k: int, t: float, pose, v):
         in_way = (fresh | was_standing) & (dx * c + dy * s > 0.0) & (side * side < lane * lane)
         if not ops.any(in_way):
             continue
+        # as gap_std for the predecessor: what the two positions may be off, as if independent
         distance = (ops.hypot(dx, dy) - fastest * ops.where(in_way & fresh, age, 0.0)
-                    - GAP_SIGMAS * (own_var + seen_var) ** 0.5)  # what the two positions may be off
+                    - GAP_SIGMAS * (own_var + seen_var) ** 0.5)
         limit = ops.safe_speed(v, distance, safe, SAFETY_TIME)
         nearest = in_way & (limit < v) & (distance < closest)
         closest = ops.where(nearest, distance, closest)
@@ -783,9 +788,9 @@ def predecessor_coming(run, r: _Robot, pose, t: float):
     follower, which cannot reverse out of the way. The follower sees it with its
     camera: where the reading puts it (relative to this follower, so its position
     estimate's error drops out) and the heading it broadcast give its lane; when
-    this follower stands in it, ahead of it and less than ``safe_distance`` to the
-    side, while it moves, the follower steps aside (:func:`step_aside`) as for a
-    robot that gives way to it.
+    this follower stands in it, ahead of it and less than ``safe_distance +
+    YIELD_CLEARANCE`` to the side (the heading is an estimate), while it moves, the
+    follower steps aside (:func:`step_aside`) as for a robot that gives way to it.
     """
     ops, msg = run.ops, r.last
     x, y, th = ops.split(pose)
