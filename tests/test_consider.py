@@ -264,7 +264,7 @@ def test_a_long_link_loss_is_not_bridged_with_stale_transitions():
     nothing, the cross-covariances of the robots behind follower_2 claimed most of its error as
     theirs, and when it heard again and corrected its estimate, they took its correction for their
     own: follower_3's time-mean NEES was 642 and follower_4's 70. With the transitions forgotten they
-    are 3.8 and 4.4 (a transient overconfidence right after follower_2 hears again is left; the
+    are 3.75 and 4.0 (a transient overconfidence right after follower_2 hears again is left; the
     band is [2.5, 3.6]), and every robot whose chain was not cut passes the recipe."""
     from lfteach import load_scenario, montecarlo
 
