@@ -38,7 +38,9 @@ What happens in one step ``k`` (time ``t_k = k dt``), robot by robot, leader fir
      (``cross_covariance = "tracked"``) the follower also keeps the
      cross-covariance of its error with the errors of the robots ahead and
      fuses with a consider update (:mod:`lfteach.crosscov`), so an error it
-     shares with its predecessor is not counted again at every step;
+     shares with its predecessor is not counted again at every step (over a
+     link loss longer than ``BROADCAST_STALE_AFTER`` it forgets what it shared
+     with the robots ahead, and starts counting again when it hears);
      ``"ignored"`` folds the predecessor's covariance into the camera noise
      and nothing more. A late or missing message means no camera update that
      step, so a stale position is never fused as if it were exact. After
@@ -56,7 +58,8 @@ What happens in one step ``k`` (time ``t_k = k dt``), robot by robot, leader fir
    without a message, and back on the next one.
 6. **Control**, robot by robot in convoy order. The leader follows its path
    with pure pursuit (erratum 3: the differential-drive curvature law), lap
-   after lap on a closed path (``[leader] laps``). A follower steers toward its
+   after lap on a closed path (``[leader] laps``); at the end of an open path
+   it stops for good. A follower steers toward its
    predecessor, ``omega = heading_gain * bearing``, and sets its speed with the
    PID distance keeper of Eq. (25) (sign of erratum 7). Its feedforward is the
    speed the predecessor commanded this step, the second part of its broadcast
@@ -75,8 +78,11 @@ What happens in one step ``k`` (time ``t_k = k dt``), robot by robot, leader fir
    speeds are saturated keeping the curvature, and the truth moves with them.
    Every robot, the leader too, also gives way (``"camera"``) to any robot in
    the lane ahead of it, which it knows of from that robot's broadcast (every
-   robot hears every broadcast), and a follower given way to steps aside: the
-   figure eight crosses itself, and a convoy can double back after a long stop.
+   robot hears every broadcast), allowing for what both positions may be off,
+   and a follower given way to steps aside: the figure eight crosses itself,
+   and a convoy can double back after a long stop. A follower also steps out
+   of its predecessor's lane when its camera puts it there (a predecessor that
+   cannot hear does not know its follower is in the way).
    The simulator's referee compares the *true* gaps with ``safe_distance``
    (events ``safe_distance_violated`` and ``safe_distance_restored``); no robot
    sees what it finds.
