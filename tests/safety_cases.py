@@ -204,3 +204,25 @@ BLIND_FROM_A_BAD_START = {
                {"kind": "comm_loss", "robot": "follower_3", "start": 0.0, "end": 1.5},
                {"kind": "camera_loss", "robot": "follower_3", "start": 0.0, "end": 45.60127582554696}],
 }
+
+#: Found by the long fuzzing run at the end of session 10, not solved (a strict xfail in
+#: tests/test_safety.py): five followers without GPS on a 40 m figure eight, the leader as fast as
+#: they are. follower_3 and follower_4 both lose their radios (38.4 s and 41.7 s). follower_3, steering
+#: after follower_2 by camera where the path turns back, drives past follower_4, which stands, 1.68 m
+#: away (safe 2.33 m, margin 0.32 m). ``predecessor_coming`` needs the predecessor's broadcast heading,
+#: and follower_4 hears nothing: only its camera says the predecessor is closing in on it.
+BOTH_DEAF_AT_THE_TURN = {
+    "simulation": {"dt": 0.1, "duration": 62.3, "map_size": 40.0, "seed": 0},
+    "leader": {"path": "figure_eight", "speed": 1.4633729232814559, "laps": 1},
+    "followers": {"count": 5, "desired_distance": 4.653220149390451, "max_speed": 1.4633729232814559,
+                  "safe_distance": "auto", "gps": False},
+    "sensors": {"camera_range_std": 0.05920434913421416, "camera_bearing_std": 0.008726646259971648,
+                "gps_noise_std": 0.9992759621427432, "encoder_noise_std": 0.0732951959586323,
+                "comm_drop_probability": 0.0, "gps_outage_probability": 0.0},
+    "faults": [{"kind": "comm_loss", "robot": "follower_3", "start": 38.44081142118945,
+                "end": 64.3594506023259},
+               {"kind": "comm_loss", "robot": "follower_1", "start": 57.335196524271524,
+                "end": 78.82680344092229},
+               {"kind": "comm_loss", "robot": "follower_4", "start": 41.748853304549385,
+                "end": 58.50639123921462}],
+}

@@ -22,6 +22,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 from safety_cases import (
     BLIND_FROM_A_BAD_START,
+    BOTH_DEAF_AT_THE_TURN,
     CORRECTED_WHILE_BLIND,
     DEAF_AT_THE_CROSSING,
     GIVEN_WAY_TO_AN_ESTIMATE,
@@ -554,6 +555,18 @@ def test_a_follower_steps_out_of_the_way_of_a_deaf_predecessor_coming_at_it(monk
     monkeypatch.setattr(sim, "predecessor_coming", _nobody_coming)
     with pytest.raises(AssertionError, match="follower_3"):
         check_safety(sc, simulate(sc))
+
+
+# ------------------------------------------------------------------ a known limit (reported, not fixed here)
+@pytest.mark.xfail(strict=True, reason="reported: a follower that hears nothing cannot tell that its "
+                   "predecessor, deaf too, is coming at it (predecessor_coming needs the broadcast heading); "
+                   "it stands, and the predecessor passes inside the safe distance")
+def test_a_follower_that_hears_nothing_steps_out_of_the_way_of_a_deaf_predecessor():
+    """``BOTH_DEAF_AT_THE_TURN``: follower_4 stands while follower_3 drives past it at 1.68 m (safe
+    2.33 m, margin 0.32 m). The fix lies in ``predecessor_coming``: the camera's track of the
+    predecessor (its range closing while the follower stands) instead of the broadcast heading."""
+    sc = _scenario(BOTH_DEAF_AT_THE_TURN)
+    check_safety(sc, simulate(sc))
 
 
 # ------------------------------------------------------------------ behind the map's edge
