@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from exercise_cases import named_on_every_case, only_on
 from filterpy.kalman import ExtendedKalmanFilter
 
 from lfteach import errata
@@ -143,23 +144,6 @@ def _todo(*args):
     raise NotImplementedError
 
 
-def _only_on(case, wrong, right):
-    """A learner whose mistake shows on this one case only: right everywhere else."""
-    def fn(*args):
-        same = all(np.array_equal(np.asarray(a), np.asarray(b)) for a, b in zip(args, case, strict=True))
-        return (wrong if same else right)(*args)
-    return fn
-
-
-def _named_on_every_case(check, cases, right, wrong, text):
-    """The mistake is named on every case where it changes the answer, and there are at least two."""
-    shown = [c for c in cases if not np.allclose(wrong(*c), right(*c), rtol=1e-6, atol=1e-9)]
-    assert len(shown) >= 2, (text, len(shown))
-    for case in shown:
-        fb = check(_only_on(case, wrong, right))
-        assert fb.status == "incorrect" and text in fb.message, (text, fb)
-
-
 def test_camera_model_check():
     assert ex.check_camera_model(_h_by_hand).ok
     assert ex.check_camera_model(_todo).status == "not attempted"
@@ -207,7 +191,7 @@ def test_camera_model_check_names_degrees_and_a_bearing_in_0_to_2pi(bearing, tex
     assert len(shown) >= 2
     key = "[0, 2 pi)" if "2 pi" in text else text
     for case in shown:
-        fb = ex.check_camera_model(_only_on(case, wrong, _h_by_hand))
+        fb = ex.check_camera_model(only_on(case, wrong, _h_by_hand))
         assert fb.status == "incorrect" and key in fb.message, (case, fb)
 
 
@@ -270,7 +254,7 @@ def test_bearing_residual_check():
         shown = [c for c in ex._RESIDUAL_CASES if not np.allclose(fn(*c), by_hand(*c))]
         assert len(shown) >= 2, which
         for case in shown:
-            fb = ex.check_bearing_residual(_only_on(case, fn, by_hand))
+            fb = ex.check_bearing_residual(only_on(case, fn, by_hand))
             assert fb.status == "incorrect" and "this is an absolute value" in fb.message, (which, case, fb)
     fb = ex.check_bearing_residual(lambda z, zp: np.abs(np.subtract(z, zp)))
     assert "this is an absolute value" in fb.message and "not wrapped" in fb.message, fb
@@ -338,7 +322,7 @@ def test_offset_camera_jacobian_check():
         fb = ex.check_offset_camera_jacobian(wrong)
         assert fb.status == "incorrect" and text in fb.message, (text, fb)
         assert "camera" in fb.message and "m ahead" in fb.message
-        _named_on_every_case(ex.check_offset_camera_jacobian, ex._offset_cases(), _offset, wrong, text)
+        named_on_every_case(ex.check_offset_camera_jacobian, ex._offset_cases(), _offset, wrong, text)
 
 
 def test_offset_camera_check_catches_a_hard_coded_answer_and_explains_other_failures():
@@ -403,7 +387,7 @@ def test_marker_jacobian_check():
             return _marker(*a, **kw)
         fb = ex.check_marker_jacobian(wrong)
         assert fb.status == "incorrect" and text in fb.message, (text, fb)
-        _named_on_every_case(ex.check_marker_jacobian, ex._marker_cases(), _marker, wrong, text)
+        named_on_every_case(ex.check_marker_jacobian, ex._marker_cases(), _marker, wrong, text)
 
 
 def test_marker_check_catches_a_hard_coded_answer_and_explains_other_failures():

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from exercise_cases import named_on_every_case
 from filterpy.kalman import ExtendedKalmanFilter
 
 from lfteach.exercises import encoders as ex
@@ -197,23 +198,6 @@ def test_encoder_jacobian_check():
 # ------------------------------------------------------------------ the transfer exercises
 
 
-def _only_on(case, wrong, right):
-    """A learner whose mistake shows on this one case only: right everywhere else."""
-    def fn(*args):
-        same = all(np.array_equal(np.asarray(a), np.asarray(b)) for a, b in zip(args, case, strict=True))
-        return (wrong if same else right)(*args)
-    return fn
-
-
-def _named_on_every_case(check, cases, right, wrong, text):
-    """The mistake is named on every case where it changes the answer, and there are at least two."""
-    shown = [c for c in cases if not np.allclose(wrong(*c), right(*c), rtol=1e-6, atol=1e-12)]
-    assert len(shown) >= 2, (text, len(shown))
-    for case in shown:
-        fb = check(_only_on(case, wrong, right))
-        assert fb.status == "incorrect" and text in fb.message, (text, fb)
-
-
 def _V_lr_by_finite_differences(x, dt, r_l, r_r, b):
     def f(w):
         v, om = (r_l * w[0] + r_r * w[1]) / 2, (r_r * w[1] - r_l * w[0]) / b
@@ -255,7 +239,7 @@ def test_unequal_wheels_input_jacobian_check():
             return _V_lr(*a, **kw)
         fb = ex.check_input_jacobian_unequal(wrong)
         assert fb.status == "incorrect" and text in fb.message, (text, fb)
-        _named_on_every_case(ex.check_input_jacobian_unequal, cases, _V_lr, wrong, text)
+        named_on_every_case(ex.check_input_jacobian_unequal, cases, _V_lr, wrong, text, atol=1e-12)
     fb = ex.check_input_jacobian_unequal(lambda x, dt, r_l, r_r, b: _G(x, dt))
     assert fb.status == "incorrect" and "G = df/d[v, omega]" in fb.message, fb
 
@@ -310,7 +294,7 @@ def test_gyro_input_jacobian_check():
             return _V_gyro(*a, **kw)
         fb = ex.check_input_jacobian_gyro(wrong)
         assert fb.status == "incorrect" and text in fb.message, (text, fb)
-        _named_on_every_case(ex.check_input_jacobian_gyro, cases, _V_gyro, wrong, text)
+        named_on_every_case(ex.check_input_jacobian_gyro, cases, _V_gyro, wrong, text, atol=1e-12)
     for three_by_two in (lambda x, dt, r: _V_gyro(x, dt, r)[:, :2], lambda x, dt, r: _G(x, dt),
                          lambda x, dt, r: _V(x, dt, r, 0.30)):
         fb = ex.check_input_jacobian_gyro(three_by_two)

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from exercise_cases import named_on_every_case
 from filterpy.kalman import ExtendedKalmanFilter
 
 from lfteach.exercises import gps as ex
@@ -287,29 +288,6 @@ def test_joseph_check():
 # ------------------------------------------------------------------ the transfer exercises
 
 
-def _only_on(case, wrong, right):
-    """A learner whose mistake shows on this one case only: right everywhere else."""
-    def fn(*args):
-        same = all(np.array_equal(np.asarray(a), np.asarray(b)) for a, b in zip(args, case, strict=True))
-        return (wrong if same else right)(*args)
-    return fn
-
-
-def _differs(a, b):
-    if isinstance(a, tuple):
-        return any(_differs(u, v) for u, v in zip(a, b, strict=True))
-    return np.shape(a) != np.shape(b) or not np.allclose(a, b, rtol=1e-6, atol=1e-9)
-
-
-def _named_on_every_case(check, cases, right, wrong, text):
-    """The mistake is named on every case where it changes the answer, and there are at least two."""
-    shown = [c for c in cases if _differs(wrong(*c), right(*c))]
-    assert len(shown) >= 2, (text, len(shown))
-    for case in shown:
-        fb = check(_only_on(case, wrong, right))
-        assert fb.status == "incorrect" and text in fb.message, (text, fb)
-
-
 def _compass_by_scalars(x, P, z, sigma):
     # the update of a scalar measurement of theta, written out: S = P22 + sigma^2, K = P[:, 2] / S
     y = math.remainder(z - x[2], 2 * math.pi)
@@ -357,7 +335,7 @@ def test_compass_update_check():
             return _compass(*a, **kw)
         fb = ex.check_compass_update(wrong)
         assert fb.status == "incorrect" and text in fb.message, (text, fb)
-        _named_on_every_case(ex.check_compass_update, ex._compass_cases(), _compass, wrong, text)
+        named_on_every_case(ex.check_compass_update, ex._compass_cases(), _compass, wrong, text)
 
 
 def test_compass_update_check_catches_a_hard_coded_answer_and_explains_other_failures():
@@ -405,7 +383,7 @@ def test_beacon_jacobian_check():
         fb = ex.check_beacon_jacobian(wrong)
         assert fb.status == "incorrect" and text in fb.message, (text, fb)
         assert "with the beacon at" in fb.message
-        _named_on_every_case(ex.check_beacon_jacobian, cases, _beacon, wrong, text)
+        named_on_every_case(ex.check_beacon_jacobian, cases, _beacon, wrong, text)
 
 
 def test_beacon_jacobian_check_catches_a_hard_coded_answer_a_shape_and_others():

@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+from exercise_cases import named_on_every_case, only_on
 from filterpy.kalman import KalmanFilter
 from scipy.stats import chi2
 
@@ -242,26 +243,6 @@ def _todo(*args):
     raise NotImplementedError
 
 
-def _differs(a, b):
-    return not np.allclose(np.asarray(a, dtype=float), np.asarray(b, dtype=float), rtol=1e-9, atol=1e-12)
-
-
-def _only_on(case, wrong, right):
-    def fn(*args):
-        same = all(np.array_equal(np.asarray(a), np.asarray(b)) for a, b in zip(args, case, strict=True))
-        return wrong(*args) if same else right(*args)
-    return fn
-
-
-def _named_on_every_case(check, cases, right, wrong, text):
-    """The mistake is named on every case where it changes the answer, and there are at least two."""
-    shown = [c for c in cases if _differs(wrong(*c), right(*c))]
-    assert len(shown) >= 2, (text, len(shown))
-    for case in shown:
-        fb = check(_only_on(case, wrong, right))
-        assert fb.status == "incorrect" and text in fb.message, (text, case, fb)
-
-
 def _assert_check(check, cases, right, mistakes):
     assert check(right).ok, check(right)
     assert check(_todo).status == "not attempted"
@@ -269,7 +250,7 @@ def _assert_check(check, cases, right, mistakes):
     for text, wrong in mistakes.items():
         fb = check(wrong)
         assert fb.status == "incorrect" and text in fb.message, (text, fb)
-        _named_on_every_case(check, cases, right, wrong, text)
+        named_on_every_case(check, cases, right, wrong, text, rtol=1e-9, atol=1e-12)
 
 
 def _assert_unknown_and_hard_coded(check, cases, right, first_case_text):
@@ -389,7 +370,7 @@ def test_steady_state_check_catches_a_hard_coded_answer_and_explains_other_failu
 
 def test_two_mistakes_with_the_same_numbers_are_both_named():
     # on the notebook's numbers (dt = speed_std = 0.1) Q = speed_std dt and Q = speed_std² coincide
-    fb = ex.check_steady_state(_only_on(ex._STEADY_CASES[0], STEADY_MISTAKES["Q is missing dt"], _steady))
+    fb = ex.check_steady_state(only_on(ex._STEADY_CASES[0], STEADY_MISTAKES["Q is missing dt"], _steady))
     assert "Two known mistakes" in fb.message and "Q is missing dt" in fb.message
     assert "not speed_std dt" in fb.message
 
