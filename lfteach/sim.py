@@ -82,7 +82,9 @@ What happens in one step ``k`` (time ``t_k = k dt``), robot by robot, leader fir
    and a follower given way to steps aside: the figure eight crosses itself,
    and a convoy can double back after a long stop. A follower also steps out
    of its predecessor's lane when its camera puts it there (a predecessor that
-   cannot hear does not know its follower is in the way).
+   cannot hear does not know its follower is in the way); the lane's heading
+   is the broadcast one, or, when the follower hears nothing either, the
+   heading of its camera's own track of the predecessor.
    The simulator's referee compares the *true* gaps with ``safe_distance``
    (events ``safe_distance_violated`` and ``safe_distance_restored``); no robot
    sees what it finds.
@@ -197,6 +199,13 @@ STEP_ASIDE_SPEED = 0.3
 #: off after a deaf spell (``UNSEEN_WHILE_STEPPING_ASIDE`` in tests/safety_cases.py), and without the
 #: margin the two switch on and off at the lane's edge.
 YIELD_CLEARANCE = 0.5
+#: How long (s) the camera's track of the predecessor (:func:`track_predecessor`) averages its velocity
+#: over. Its noise is about the noise of one reading's position divided by this; it lags by about as much.
+TRACK_TIME = 1.0
+#: Standard deviations of the track's noise a speed must exceed for the predecessor to count as moving.
+#: The track's 2-D speed noise is below this with probability ``1 - exp(-TRACK_SIGMAS^2)`` or more
+#: (the bound is the noise of both axes, on each).
+TRACK_SIGMAS = 3.0
 
 #: The random streams of each robot, in the order they are spawned (:func:`robot_streams`).
 STREAMS = ("init", "encoders", "gps", "gps_outages", "camera", "link")
@@ -351,6 +360,8 @@ class _Robot:
     heard_cmd: object = 0.0  # the predecessor's commanded speed, as last received (the feedforward)
     make_way: object = False  # a robot gives way to this follower: it steps aside ...
     yielder: tuple = (0.0, 0.0, 0.0)  # ... out of the lane of that robot's broadcast pose
+    odometry: object = None  # the pose dead-reckoned from the encoders alone (track_predecessor's frame)
+    track: tuple = ()  # the camera's track of the predecessor in that frame: (x, y, vx, vy, readings)
     blind: object = False  # blind and deaf: stopping (blind_stop)
     blind_since: object = 0.0
     violated: object = False  # the true gap is below the safe distance (the referee's)
@@ -785,6 +796,34 @@ def yielded_to(run, r: _Robot, k: int):
     return found
 
 
+def track_predecessor(run, r: _Robot) -> None:
+    """The camera's own track of the predecessor: how it moves, from this follower's readings alone.
+
+    A follower that hears nothing has no broadcast heading of its predecessor, but
+    its camera still sees it. Each valid reading puts the predecessor at a point
+    of the follower's *dead-reckoned* frame (its pose carried by its own encoders
+    alone, ``r.odometry``: no GPS fix, camera update or re-seed moves that frame,
+    so a correction of the follower's estimate is not taken for a move of its
+    predecessor). Consecutive points give a velocity, ``(q_k - q_{k-1}) / dt``,
+    averaged over ``TRACK_TIME``: the mean of the first ones, then an exponential
+    average of weight ``dt / TRACK_TIME``. A step without a valid reading starts
+    the track afresh. ``r.track`` is ``(qx, qy, vx, vy, readings in a row)``.
+    """
+    ops, dt = run.ops, run.dt
+    v, w = r.est.velocity()
+    r.odometry = ops.drive(r.odometry, v, w, dt)
+    ox, oy, oth = ops.split(r.odometry)
+    d, alpha = (ops.where(r.seen, v, 0.0) for v in ops.split(r.z_cam))  # a valid reading only
+    qx, qy = ox + d * ops.cos(oth + alpha), oy + d * ops.sin(oth + alpha)
+    last_x, last_y, vx, vy, n = r.track
+    n = ops.where(r.seen, n + 1, 0)
+    weight = ops.maximum(dt / TRACK_TIME, 1.0 / ops.maximum(n - 1, 1))
+    moved = n >= 2
+    vx = ops.where(moved, vx + weight * ((qx - last_x) / dt - vx), 0.0)
+    vy = ops.where(moved, vy + weight * ((qy - last_y) / dt - vy), 0.0)
+    r.track = (qx, qy, vx, vy, n)
+
+
 def predecessor_coming(run, r: _Robot, pose, t: float):
     """Whether the predecessor drives at this follower: ``(mask, its pose)`` to step out of its lane.
 
@@ -792,22 +831,33 @@ def predecessor_coming(run, r: _Robot, pose, t: float):
     whose radio is out does not know it is there, and where its path turns back
     (steering after its own predecessor across a figure eight) it may drive at its
     follower, which cannot reverse out of the way. The follower sees it with its
-    camera: where the reading puts it (relative to this follower, so its position
-    estimate's error drops out) and the heading it broadcast give its lane; when
-    this follower stands in it, ahead of it and less than ``safe_distance +
-    YIELD_CLEARANCE`` to the side (the heading is an estimate), while it moves, the
-    follower steps aside (:func:`step_aside`) as for a robot that gives way to it.
+    camera: the reading puts it relative to this follower (so its position
+    estimate's error drops out), and its heading is the one it broadcast while the
+    broadcast is fresh, else the heading of the camera's own track of it
+    (:func:`track_predecessor`, once it has averaged over ``TRACK_TIME``; a
+    follower that hears nothing still sees where its predecessor goes). When this
+    follower stands in that lane, ahead of the predecessor and less than
+    ``safe_distance + YIELD_CLEARANCE`` to the side (the heading is an estimate),
+    while the predecessor moves (its broadcast command, or a track faster than
+    ``TRACK_SIGMAS`` times its noise), the follower steps aside
+    (:func:`step_aside`) as for a robot that gives way to it.
     """
-    ops, msg = run.ops, r.last
+    ops, msg, sen = run.ops, r.last, run.sc.sensors
     x, y, th = ops.split(pose)
     d, alpha = (ops.where(r.seen, v, 0.0) for v in ops.split(r.z_cam))  # a valid reading only
     px, py = x + d * ops.cos(th + alpha), y + d * ops.sin(th + alpha)
-    p_th = ops.split(msg.pose)[2]
+    told = t - msg.t <= BROADCAST_STALE_AFTER
+    _, _, vx, vy, n = r.track
+    # the track's speed noise: a reading's position noise (range, and bearing across it) over TRACK_TIME
+    noise = TRACK_SIGMAS * (sen.camera_range_std**2 + (d * sen.camera_bearing_std) ** 2) ** 0.5 / TRACK_TIME
+    tracked = (n * run.dt >= TRACK_TIME) & (vx * vx + vy * vy > noise * noise)
+    moving = ops.where(told, r.heard_cmd > SAME_POINT, tracked)
+    # the track's heading is in the dead-reckoned frame: turned into the frame of ``pose``
+    p_th = ops.where(told, ops.split(msg.pose)[2], th + ops.atan2(vy, vx) - ops.split(r.odometry)[2])
     c, s = ops.cos(p_th), ops.sin(p_th)
     ahead, side = (x - px) * c + (y - py) * s, (y - py) * c - (x - px) * s
     lane = run.sc.followers.safe_distance + YIELD_CLEARANCE
-    coming = (r.seen & (t - msg.t <= BROADCAST_STALE_AFTER) & (r.heard_cmd > SAME_POINT) & (ahead > 0.0)
-              & (side * side < lane * lane))
+    coming = r.seen & moving & (ahead > 0.0) & (side * side < lane * lane)
     return coming, (px, py, p_th)
 
 
@@ -875,6 +925,7 @@ def estimate(run, r: _Robot, k: int, t: float, prev: _Robot | None) -> None:
         z_cam, cam_nis = sense_camera(run, r, k, t, prev, msg, fresh)
         if run.camera_policy:
             watch_predecessor(run, r, k, t)
+            track_predecessor(run, r)
     r.message = broadcast(run, r, t)
     ops.write(k, r, SENSED, (ops.steps(z_gps), ops.steps(z_enc), ops.steps(z_cam), gps_mode, link_mode,
                              gps_nis, cam_nis))
@@ -1322,6 +1373,7 @@ class Run:
                 v_cmd=zero, blind=ops.fill(False, bool), blind_since=zero, violated=ops.fill(False, bool),
                 violated_since=zero, giving_way=ops.fill(False, bool), giving_way_since=zero,
                 yielding_to=ops.fill(-1, int), make_way=ops.fill(False, bool), yielder=(zero, zero, zero),
+                odometry=ops.poses(x0), track=(zero, zero, zero, zero, ops.fill(0, int)),
             )
             if has_gps:
                 r.gps_mon = gps_monitor_init(0.0)._replace(t_last_valid=zero,

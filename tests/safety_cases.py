@@ -205,12 +205,13 @@ BLIND_FROM_A_BAD_START = {
                {"kind": "camera_loss", "robot": "follower_3", "start": 0.0, "end": 45.60127582554696}],
 }
 
-#: Found by the long fuzzing run at the end of session 10, not solved (a strict xfail in
-#: tests/test_safety.py): five followers without GPS on a 40 m figure eight, the leader as fast as
-#: they are. follower_3 and follower_4 both lose their radios (38.4 s and 41.7 s). follower_3, steering
-#: after follower_2 by camera where the path turns back, drives past follower_4, which stands, 1.68 m
-#: away (safe 2.33 m, margin 0.32 m). ``predecessor_coming`` needs the predecessor's broadcast heading,
-#: and follower_4 hears nothing: only its camera says the predecessor is closing in on it.
+#: Found by the long fuzzing run at the end of session 10: five followers without GPS on a 40 m
+#: figure eight, the leader as fast as they are. follower_3 and follower_4 both lose their radios
+#: (38.4 s and 41.7 s). follower_3, steering after follower_2 by camera where the path turns back,
+#: drives past follower_4, which stands, 1.68 m away (safe 2.33 m, margin 0.32 m): follower_4 had
+#: begun to step out of its lane by follower_3's broadcast heading, and stopped when that went stale.
+#: Fixed by the camera's own track of the predecessor (``sim.track_predecessor``), which gives the
+#: lane's heading without a broadcast: follower_4 steps aside, and the gap stays above 2.5 m.
 BOTH_DEAF_AT_THE_TURN = {
     "simulation": {"dt": 0.1, "duration": 62.3, "map_size": 40.0, "seed": 0},
     "leader": {"path": "figure_eight", "speed": 1.4633729232814559, "laps": 1},

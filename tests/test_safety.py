@@ -38,6 +38,7 @@ from strategies import examples, to_toml
 
 from lfteach import cli, load_scenario, montecarlo, paths, sim, simulate
 from lfteach._engine.single import Single
+from lfteach.angles import wrap_angle
 from lfteach.result import load_result
 
 # ------------------------------------------------------------------ the margin
@@ -557,16 +558,88 @@ def test_a_follower_steps_out_of_the_way_of_a_deaf_predecessor_coming_at_it(monk
         check_safety(sc, simulate(sc))
 
 
-# ------------------------------------------------------------------ a known limit (reported, not fixed here)
-@pytest.mark.xfail(strict=True, reason="reported: a follower that hears nothing cannot tell that its "
-                   "predecessor, deaf too, is coming at it (predecessor_coming needs the broadcast heading); "
-                   "it stands, and the predecessor passes inside the safe distance")
-def test_a_follower_that_hears_nothing_steps_out_of_the_way_of_a_deaf_predecessor():
-    """``BOTH_DEAF_AT_THE_TURN``: follower_4 stands while follower_3 drives past it at 1.68 m (safe
-    2.33 m, margin 0.32 m). The fix lies in ``predecessor_coming``: the camera's track of the
-    predecessor (its range closing while the follower stands) instead of the broadcast heading."""
+def test_a_follower_that_hears_nothing_steps_out_of_the_way_of_a_deaf_predecessor(monkeypatch):
+    """``BOTH_DEAF_AT_THE_TURN``: follower_4 and its predecessor follower_3 both lose their radios, and
+    follower_3 comes round at the standing follower_4. Its broadcast heading is stale; the camera's
+    own track of follower_3 (``track_predecessor``) says where it goes, and follower_4 steps aside.
+    Without the track it stands, and follower_3 passes it at 1.68 m (safe 2.33 m, margin 0.32 m)."""
     sc = _scenario(BOTH_DEAF_AT_THE_TURN)
     check_safety(sc, simulate(sc))
+    monkeypatch.setattr(sim, "TRACK_SIGMAS", math.inf)        # the track never says "moving"
+    with pytest.raises(AssertionError, match="follower_4"):
+        check_safety(sc, simulate(sc))
+
+
+# ------------------------------------------------------------------ the camera's own track
+def _tracked(velocity, *, steps=40, turn=0.0, heading_error=0.0, jump=False, seed=1):
+    """follower_1 stands at the origin (turning on the spot at ``turn`` rad/s) and hears nothing; its
+    predecessor starts 5 m ahead of it and drives at ``velocity`` (x, y, m/s). The follower's estimate
+    (and with it its dead-reckoned frame) is ``heading_error`` rad off; with ``jump`` the estimate is
+    corrected by 1.1 m half way (a GPS fix, a re-seed). Returns the run, follower_1 and its true pose
+    after ``steps`` steps of camera readings with the scenario's noise."""
+    sc = load_scenario().with_values({"followers": {"count": 1}, "faults": []})
+    run = sim.Run(sc, 0, [()], Single())
+    r, sen, dt = run.robots[1], sc.sensors, sc.simulation.dt
+    rng = np.random.default_rng(seed)
+    r.last = sim.Message(-10.0, (5.0, 0.0, 0.0), (5.0, 0.0, 0.0), 0.0, 0.0, (0.01, 0.0, 0.01))  # stale
+    truth, lead = (0.0, 0.0, 0.0), np.array([5.0, 0.0])
+    r.odometry = (0.0, 0.0, heading_error)
+    wheel = turn * sc.robot.wheel_base / (2.0 * sc.robot.wheel_radius)
+    r.est.w = (-wheel, wheel)                                 # what the encoders read: a turn on the spot
+    for k in range(steps):
+        if jump and k == steps // 2:
+            x, y, th = r.est.x
+            r.est.x = (x + 1.0, y - 0.5, th)
+        truth = Single.drive(truth, 0.0, turn, dt)
+        lead = lead + np.asarray(velocity) * dt
+        dx, dy = lead - truth[:2]
+        r.z_cam = (math.hypot(dx, dy) + sen.camera_range_std * rng.standard_normal(),
+                   math.atan2(dy, dx) - truth[2] + sen.camera_bearing_std * rng.standard_normal())
+        r.seen = True
+        sim.track_predecessor(run, r)
+    return run, r, truth
+
+
+def test_the_camera_track_measures_the_predecessors_velocity_in_the_followers_own_frame():
+    """The track's velocity is the predecessor's, within its noise (a reading's noise over
+    ``TRACK_TIME``), while the follower turns on the spot (its dead-reckoned frame turns with it) and
+    when its estimate is corrected (the frame does not move with a correction)."""
+    sen = load_scenario().sensors
+    noise = (sen.camera_range_std**2 + (5.0 * sen.camera_bearing_std) ** 2) ** 0.5 / sim.TRACK_TIME
+    for velocity, turn, jump in [((-0.8, 0.0), 0.0, False), ((0.3, 0.6), 0.5, False),
+                                 ((0.0, -1.2), -0.8, False), ((-0.8, 0.0), 0.0, True)]:
+        _, r, _ = _tracked(velocity, turn=turn, jump=jump)
+        _, _, vx, vy, n = r.track
+        assert n == 40
+        assert math.hypot(vx - velocity[0], vy - velocity[1]) < 3.0 * noise, (velocity, turn, vx, vy)
+
+
+def test_the_camera_track_starts_afresh_after_a_step_without_a_reading():
+    _, r, _ = _tracked((-0.8, 0.0))
+    run = sim.Run(load_scenario().with_values({"followers": {"count": 1}, "faults": []}), 0, [()], Single())
+    r.seen = False
+    sim.track_predecessor(run, r)
+    assert r.track[4] == 0 and r.track[2:4] == (0.0, 0.0)
+
+
+@pytest.mark.parametrize("heading_error", [0.0, 0.4, -2.0])
+def test_a_deaf_follower_steps_aside_when_its_camera_track_says_the_predecessor_comes_at_it(heading_error):
+    """A predecessor 5 m ahead driving at the follower: coming, and the heading handed to
+    ``step_aside`` is its true one turned into the follower's estimated frame, however far off that
+    frame is. Driving away, across well to the side, or standing (only noise in the track): not."""
+    def coming(velocity):
+        run, r, truth = _tracked(velocity, heading_error=heading_error)
+        pose = (0.0, 0.0, truth[2] + heading_error)                # the follower's estimate
+        mask, (_, _, p_th) = sim.predecessor_coming(run, r, pose, 0.0)
+        return mask, wrap_angle(p_th - heading_error)   # back in the true frame
+
+    mask, p_th = coming((-0.8, 0.0))
+    assert mask and abs(wrap_angle(p_th - math.pi)) < 0.2
+    assert not coming((0.8, 0.0))[0]                                # driving away from it
+    assert not coming((0.0, 0.8))[0]                                # across, 5 m to its side
+    assert not coming((0.0, 0.0))[0]                                # standing
+    mask, p_th = coming((-0.6, 0.2))                               # at it, slantwise: 1.6 m to its side
+    assert mask and abs(wrap_angle(p_th - math.atan2(0.2, -0.6))) < 0.2
 
 
 # ------------------------------------------------------------------ behind the map's edge
