@@ -710,13 +710,14 @@ def give_way(run, r: _Robot, k: int, t: float, pose, v):
     works (a follower in a link loss hears no one), so each robot knows where the
     others were at their last broadcast it heard (held for at most
     ``BROADCAST_STALE_AFTER``, its distance shortened by what the fastest robot
-    can have driven since). A robot that stood still in its last broadcast is held
-    where it stood for as long as this one hears nothing: a follower that loses its
-    radio must not drive, steering after its predecessor by camera, into a robot
-    that was waiting in its way and cannot reverse out of it (the camera sees the
-    predecessor only). A robot that was moving has moved on; one that stood may have
-    left since, and then this one waits at a free spot until it hears again, which
-    is the safe side to err on. A robot (not the predecessor: the camera and the
+    can have driven since). A robot that stood still in its last broadcast, and this
+    robot's own follower, are held where they were for as long as this one hears
+    nothing (:func:`stays_put`): a follower that loses its radio must not drive,
+    steering after its predecessor by camera, into a robot that was waiting in its
+    way and cannot reverse out of it (the camera sees the predecessor only). Any
+    other robot that was moving has moved on; one held may have left since, and
+    then this one waits at a free spot until it hears again, which is the safe side
+    to err on. A robot (not the predecessor: the camera and the
     distance keeper watch that one) in the lane ahead, less than ``safe_distance``
     to the side of the heading, caps the speed as the predecessor does in
     :func:`safety_layer`, at ``(distance - safe_distance) / SAFETY_TIME``, the
@@ -747,7 +748,7 @@ def give_way(run, r: _Robot, k: int, t: float, pose, v):
             continue
         ox, oy, _ = ops.split(other.message.pose)
         held = r.others.get(other.index, (-math.inf, 0.0, 0.0, False, 0.0))
-        standing = other.v_cmd <= SAME_POINT  # the command it broadcast with its pose
+        standing = stays_put(r, other)
         seen_t, seen_x, seen_y, was_standing, seen_var = r.others[other.index] = ops.where_rows(
             heard, (t, ox, oy, standing, position_var(other.message.P_xy)), held)
         dx, dy = seen_x - x, seen_y - y
@@ -772,6 +773,23 @@ def give_way(run, r: _Robot, k: int, t: float, pose, v):
     r.giving_way_since = ops.where(braking & ops.no(r.giving_way), t, r.giving_way_since)
     r.giving_way, r.yielding_to = braking, yielding_to
     return capped
+
+
+def stays_put(r: _Robot, other: _Robot):
+    """Whether ``r``, once it hears no more, holds ``other`` where it last heard it (:func:`give_way`).
+
+    A robot that stood still in that broadcast (its command, sent with its pose)
+    may still stand there. So may this robot's own follower, moving or not: it
+    keeps its distance to this robot and never reverses, so when this robot
+    comes back towards it (its path turns back, the convoy bunched up) it has
+    stood still since this robot slowed, or at most followed this robot's own
+    trail, where its own stepping aside (:func:`predecessor_coming`) is the
+    second guard. A predecessor that lost its radio where its path turns back
+    (``DEAF_BACK_AT_ITS_FOLLOWER`` in tests/safety_cases.py) must not steer after
+    its own predecessor into the follower it last heard stepping aside, which
+    stopped just after.
+    """
+    return (other.v_cmd <= SAME_POINT) | (other.index == r.index + 1)
 
 
 def yielded_to(run, r: _Robot, k: int):

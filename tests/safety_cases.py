@@ -227,3 +227,25 @@ BOTH_DEAF_AT_THE_TURN = {
                {"kind": "comm_loss", "robot": "follower_4", "start": 41.748853304549385,
                 "end": 58.50639123921462}],
 }
+
+#: Found in session 11 by perturbing ``BOTH_DEAF_AT_THE_TURN`` (camera noise, seeds, fault times; 4 of
+#: 60 variants failed): follower_4 loses its radio at 37.5 s, when it last hears follower_5 stepping
+#: aside at 0.3 m/s; follower_5 stops 0.1 s later. Where the figure eight turns back follower_4 steers
+#: after follower_3 by camera, straight at follower_5, which it took to have moved on: follower_5 steps
+#: aside at 0.3 m/s from a predecessor coming at 1.4 m/s and is passed at 1.13 m (safe 2.26 m). A deaf
+#: robot now holds its own follower where it last heard it (``sim.stays_put``), and waits.
+DEAF_BACK_AT_ITS_FOLLOWER = {
+    "simulation": {"dt": 0.1, "duration": 62.3, "map_size": 40.0, "seed": 904496091},
+    "leader": {"path": "figure_eight", "speed": 1.4633729232814559, "laps": 1},
+    "followers": {"count": 5, "desired_distance": 4.526257065088107, "max_speed": 1.4633729232814559,
+                  "safe_distance": "auto", "gps": False},
+    "sensors": {"camera_range_std": 0.04076152515461017, "camera_bearing_std": 0.030855799452055015,
+                "gps_noise_std": 0.9992759621427432, "encoder_noise_std": 0.0732951959586323,
+                "comm_drop_probability": 0.0, "gps_outage_probability": 0.0},
+    "faults": [{"kind": "comm_loss", "robot": "follower_3", "start": 35.40378027233699,
+                "end": 69.32086250351217},
+               {"kind": "comm_loss", "robot": "follower_1", "start": 54.767351167334795,
+                "end": 76.39547811319332},
+               {"kind": "comm_loss", "robot": "follower_4", "start": 37.480754028459046,
+                "end": 56.084422429181984}],
+}

@@ -25,6 +25,7 @@ from safety_cases import (
     BOTH_DEAF_AT_THE_TURN,
     CORRECTED_WHILE_BLIND,
     DEAF_AT_THE_CROSSING,
+    DEAF_BACK_AT_ITS_FOLLOWER,
     GIVEN_WAY_TO_AN_ESTIMATE,
     HALF_A_TURN_OFF,
     HEADING_ASTRAY,
@@ -558,14 +559,39 @@ def test_a_follower_steps_out_of_the_way_of_a_deaf_predecessor_coming_at_it(monk
         check_safety(sc, simulate(sc))
 
 
+def _only_standing_robots_stay_put(r, other):
+    """``sim.stays_put`` as it was before: a deaf robot holds only the robots that stood still."""
+    return other.v_cmd <= sim.SAME_POINT
+
+
+def test_a_deaf_robot_holds_its_own_follower_where_it_last_heard_it(monkeypatch):
+    """``DEAF_BACK_AT_ITS_FOLLOWER``: follower_4, deaf, steers after follower_3 where the figure eight
+    turns back, at follower_5, which it last heard stepping aside and which has stopped since. Holding
+    its follower there, follower_4 waits; taking it to have moved on, it passes it at 1.13 m (safe
+    2.26 m), quicker than follower_5 can step aside."""
+    sc = _scenario(DEAF_BACK_AT_ITS_FOLLOWER)
+    res = simulate(sc)
+    check_safety(sc, res)
+    assert res.events_of("giving_way", "follower_4")
+    monkeypatch.setattr(sim, "stays_put", _only_standing_robots_stay_put)
+    with pytest.raises(AssertionError, match="follower_5"):
+        check_safety(sc, simulate(sc))
+
+
 def test_a_follower_that_hears_nothing_steps_out_of_the_way_of_a_deaf_predecessor(monkeypatch):
     """``BOTH_DEAF_AT_THE_TURN``: follower_4 and its predecessor follower_3 both lose their radios, and
-    follower_3 comes round at the standing follower_4. Its broadcast heading is stale; the camera's
-    own track of follower_3 (``track_predecessor``) says where it goes, and follower_4 steps aside.
-    Without the track it stands, and follower_3 passes it at 1.68 m (safe 2.33 m, margin 0.32 m)."""
+    follower_3 comes round at the standing follower_4. Two rules keep the gap, each on its own: follower_3
+    holds its follower where it last heard it and waits (``stays_put``), and follower_4, its broadcast
+    heading stale, steps aside by the camera's own track of follower_3 (``track_predecessor``). Without
+    both, follower_4 stands and follower_3 passes it at 1.68 m (safe 2.33 m, margin 0.32 m)."""
     sc = _scenario(BOTH_DEAF_AT_THE_TURN)
     check_safety(sc, simulate(sc))
+    with monkeypatch.context() as only_the_track:
+        only_the_track.setattr(sim, "stays_put", _only_standing_robots_stay_put)
+        check_safety(sc, simulate(sc))
     monkeypatch.setattr(sim, "TRACK_SIGMAS", math.inf)        # the track never says "moving"
+    check_safety(sc, simulate(sc))                              # only the hold
+    monkeypatch.setattr(sim, "stays_put", _only_standing_robots_stay_put)
     with pytest.raises(AssertionError, match="follower_4"):
         check_safety(sc, simulate(sc))
 
