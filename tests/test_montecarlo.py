@@ -8,7 +8,7 @@ import logging
 import numpy as np
 import pytest
 from cli_checks import one_line_error
-from safety_cases import CROSSING, DEAF_AT_THE_CROSSING
+from safety_cases import BOTH_DEAF_AT_THE_TURN, CROSSING, DEAF_AT_THE_CROSSING, DEAF_BACK_AT_ITS_FOLLOWER
 
 from lfteach import load_scenario, simulate
 from lfteach import montecarlo as mc
@@ -323,8 +323,11 @@ def test_cli_montecarlo_refuses_design_b_and_an_unwritable_folder(tmp_path, caps
     one_line_error(capsys, "--out")
 
 
-# the leader giving way at the figure eight's crossing, followers stepping aside (tests/safety_cases.py)
-@pytest.mark.parametrize("case", [CROSSING, DEAF_AT_THE_CROSSING], ids=["crossing", "deaf-at-the-crossing"])
+# the leader giving way at the figure eight's crossing, followers stepping aside, a deaf robot holding its
+# follower, a deaf follower stepping aside by its camera's track (tests/safety_cases.py)
+@pytest.mark.parametrize("case", [CROSSING, DEAF_AT_THE_CROSSING, BOTH_DEAF_AT_THE_TURN,
+                                  DEAF_BACK_AT_ITS_FOLLOWER],
+                         ids=["crossing", "deaf-at-the-crossing", "both-deaf-at-the-turn", "deaf-back"])
 def test_giving_way_and_stepping_aside_run_the_same_in_a_batch(case):
     sc = load_scenario().with_values(case)
     batch = mc.run(sc, n_runs=3, seed=4)
