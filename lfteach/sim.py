@@ -192,6 +192,11 @@ BLIND_STOP_TIME = 2.0
 #: sqrt(tr P) has probability exp(-k^2) (Rayleigh): 1.8 % at 2, 0.01 % at 3. Two were not enough for a
 #: follower blind and without GPS for a minute from a start 2.8 sigma off (``BLIND_FROM_A_BAD_START``).
 GAP_SIGMAS = 3.0
+#: Standard deviations of both positions by which :func:`give_way` widens the lane ahead, as it shortens
+#: the distance by ``GAP_SIGMAS``: a robot may be as much farther to the side as it may be nearer. A robot
+#: held where its estimate put it, 2.3 m from the truth, was driven into once that point left the lane
+#: (``HELD_WHERE_IT_SEEMED`` in tests/safety_cases.py).
+LANE_SIGMAS = GAP_SIGMAS
 #: Speed (m/s) at which a follower steps out of another robot's way (:func:`step_aside`).
 STEP_ASIDE_SPEED = 0.3
 #: How much wider (m) the lane is for a robot already given way to (:func:`give_way`): it must step
@@ -721,9 +726,10 @@ def give_way(run, r: _Robot, k: int, t: float, pose, v):
     distance keeper watch that one) in the lane ahead, less than ``safe_distance``
     to the side of the heading, caps the speed as the predecessor does in
     :func:`safety_layer`, at ``(distance - safe_distance) / SAFETY_TIME``, the
-    distance shortened by ``GAP_SIGMAS`` standard deviations of both positions
-    (the broadcast one is an estimate, and its covariance comes with it); one
-    passing farther to the side is let pass.
+    distance shortened by ``GAP_SIGMAS`` standard deviations of both positions,
+    and the lane widened by ``LANE_SIGMAS`` of them (the broadcast position is an
+    estimate, and its covariance comes with it); one passing farther to the side
+    is let pass.
     The nearest one it brakes for on a fresh broadcast is kept in ``r.yielding_to`` and broadcast: a
     follower given way to steps aside (:func:`step_aside`), or the two could wait
     for each other for ever (a follower turning after its predecessor towards its
@@ -756,12 +762,14 @@ def give_way(run, r: _Robot, k: int, t: float, pose, v):
         age = t - seen_t
         fresh = age <= BROADCAST_STALE_AFTER
         lane = ops.where(r.yielding_to == other.index, safe + YIELD_CLEARANCE, safe)  # hysteresis
-        in_way = (fresh | was_standing) & (dx * c + dy * s > 0.0) & (side * side < lane * lane)
+        # as gap_std for the predecessor: what the two positions may be off, as if independent; the robot
+        # may be that much nearer, and that much farther to the side
+        std = (own_var + seen_var) ** 0.5
+        reach = lane + LANE_SIGMAS * std
+        in_way = (fresh | was_standing) & (dx * c + dy * s > 0.0) & (side * side < reach * reach)
         if not ops.any(in_way):
             continue
-        # as gap_std for the predecessor: what the two positions may be off, as if independent
-        distance = (ops.hypot(dx, dy) - fastest * ops.where(in_way & fresh, age, 0.0)
-                    - GAP_SIGMAS * (own_var + seen_var) ** 0.5)
+        distance = ops.hypot(dx, dy) - fastest * ops.where(in_way & fresh, age, 0.0) - GAP_SIGMAS * std
         limit = ops.safe_speed(v, distance, safe, SAFETY_TIME)
         nearest = in_way & (limit < v) & (distance < closest)
         closest = ops.where(nearest, distance, closest)

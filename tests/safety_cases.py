@@ -249,3 +249,26 @@ DEAF_BACK_AT_ITS_FOLLOWER = {
                {"kind": "comm_loss", "robot": "follower_4", "start": 37.480754028459046,
                 "end": 56.084422429181984}],
 }
+
+#: Found in session 11 by perturbing ``UNSEEN_WHILE_STEPPING_ASIDE`` (2 of 40 variants failed): a
+#: 30 m figure eight, six followers without GPS. follower_6 is deaf for 47 s and its estimate drifts
+#: 2.3 m from the truth (sigma 1.1 m); follower_2, deaf from 8.9 s to 43 s, holds it where its last
+#: heard broadcast put it, gives way to it for 13 s, and drives on when that point leaves its lane,
+#: straight into follower_6 (0.15 m). The lane is now wider by the ``GAP_SIGMAS`` sigma of both
+#: positions, as the distance is shorter by it.
+HELD_WHERE_IT_SEEMED = {
+    "simulation": {"dt": 0.1, "duration": 86.0, "map_size": 30.0, "seed": 437154186},
+    "leader": {"path": "figure_eight", "speed": 1.3268956352083956, "laps": "until_end"},
+    "followers": {"count": 6, "desired_distance": 2.9557811974740953, "max_speed": 1.3967322475877848,
+                  "safe_distance": "auto", "gps": False},
+    "sensors": {"camera_range_std": 0.061395390369335445, "camera_bearing_std": 0.03221420548891513,
+                "gps_noise_std": 0.2966778662846761, "encoder_noise_std": 0.0296612965302335,
+                "comm_drop_probability": 0.0, "gps_outage_probability": 0.0},
+    "faults": [{"kind": "comm_loss", "robot": "follower_1", "start": 36.860541458181814,
+                "end": 70.1588929775264},
+               {"kind": "comm_loss", "robot": "follower_1", "start": 4.922768994784345,
+                "end": 24.075245776945195},
+               {"kind": "comm_loss", "robot": "follower_6", "start": 0.0, "end": 47.17172971052695},
+               {"kind": "comm_loss", "robot": "follower_2", "start": 8.923696512384058,
+                "end": 42.98564252458185}],
+}

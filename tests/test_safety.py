@@ -29,6 +29,7 @@ from safety_cases import (
     GIVEN_WAY_TO_AN_ESTIMATE,
     HALF_A_TURN_OFF,
     HEADING_ASTRAY,
+    HELD_WHERE_IT_SEEMED,
     LONG_BLIND_STOP,
     PASSED_BY_A_DEAF_PREDECESSOR,
     RESEEDS_FIGHT,
@@ -448,16 +449,21 @@ def test_robots_give_way_where_the_figure_eight_brings_them_together(case, monke
 
 def test_a_robot_gives_way_within_the_distance_its_braking_rule_needs():
     """``giving_way`` starts when the cap ``(d - safe) / SAFETY_TIME`` first falls below the speed:
-    at a distance between the safe distance (1 m here) and ``safe + v SAFETY_TIME`` (2.5 m at the
-    leader's 1.5 m/s); it ends with how long it lasted, and the two alternate per robot."""
+    at a distance (less the margin for both positions) of at most ``safe + v SAFETY_TIME`` (2.5 m at
+    the leader's 1.5 m/s; a robot that comes into the lane from the side, or as this one turns, can
+    be nearer already), and for the leader, which comes at its convoy's tail at the crossing from
+    afar, not below the safe distance (1 m here); it ends
+    with how long it lasted, and the two alternate per robot."""
     sc = load_scenario().with_values(STRETCHED_AT_THE_CROSSING)
     res = simulate(sc, seed=0)
     safe, top = sc.followers.safe_distance, sc.leader.speed * sim.SAFETY_TIME
+    met = res.events_of("giving_way", "leader")                     # the leader, driving at the crossing
+    assert met and all(safe - 0.005 <= float(re.search(r"(\d+\.\d+) m", e.detail).group(1)) for e in met)
     for robot in res.robots:
         starts, ends = res.events_of("giving_way", robot), res.events_of("giving_way_ended", robot)
         for e in starts:
-            d = float(re.search(r"(\d+\.\d+) m", e.detail).group(1))
-            assert safe - 0.005 <= d <= safe + top + 0.005, (robot, e)
+            d = float(re.search(r"(-?\d+\.\d+) m", e.detail).group(1))
+            assert d <= safe + top + 0.005, (robot, e)
         assert len(starts) - len(ends) in (0, 1)
         for s, e in zip(starts, ends, strict=False):
             assert s.t < e.t and _seconds(e) == pytest.approx(e.t - s.t, abs=0.051)
@@ -486,17 +492,19 @@ def test_a_follower_that_loses_its_radio_does_not_drive_into_a_robot_standing_in
     assert res.commands[deaf, res.robots.index("follower_3"), 0].min() == 0.0   # it waited
 
 # ------------------------------------------------------------------ giving way to an estimate
-def _leader_meets(side: float, yielding_to: int) -> float:
+def _leader_meets(side: float, yielding_to: int, var: float = 1e-6) -> float:
     """The leader's speed after give_way, at 1.5 m/s with follower_3 broadcast 1.5 m ahead, ``side`` m
-    to its left, standing; ``yielding_to`` is whom the leader gave way to last step (-1: nobody)."""
+    to its left, standing, with a variance ``var`` (m^2) on each axis of its position (the leader's own
+    is 1e-6 m^2); ``yielding_to`` is whom the leader gave way to last step (-1: nobody)."""
     sc = load_scenario().with_values({"simulation": {"duration": 1.0}, "followers": {"count": 3},
                                       "sensors": {"comm_drop_probability": 0.0}, "faults": []})
     run = sim.Run(sc, 0, [()], Single())
     leader = run.robots[0]
     poses = [(0.0, 0.0, 0.0), (-3.0, 0.0, 0.0), (-6.0, 0.0, 0.0), (1.5, side, 1.6)]
     for r, pose in zip(run.robots, poses, strict=True):
-        r.message = sim.Message(0.0, pose, pose, 0.0, 0.0, (0.01, 0.0, 0.01))
+        r.message = sim.Message(0.0, pose, pose, 0.0, 0.0, (var, 0.0, var))
         r.v_cmd = 0.0
+    leader.est.P = (1e-6, 0.0, 0.0, 0.0, 1e-6, 0.0, 0.0, 0.0, 1e-6)
     leader.yielding_to = yielding_to
     return sim.give_way(run, leader, 0, 0.0, (0.0, 0.0, 0.0), 1.5)
 
@@ -511,6 +519,29 @@ def test_a_robot_given_way_to_must_clear_a_lane_wider_by_the_yield_clearance():
     assert _leader_meets(just_out, yielding_to=3) < 1.5
     assert _leader_meets(safe + 1.1 * sim.YIELD_CLEARANCE, yielding_to=3) == 1.5
     assert _leader_meets(0.5 * safe, yielding_to=-1) < 1.5          # inside the lane: braked for by all
+
+
+def test_a_robot_whose_position_is_uncertain_is_braked_for_as_far_to_the_side_as_it_may_be():
+    """The lane is wider by what both positions may be off (``GAP_SIGMAS`` sigma, as the distance is
+    shorter by it): a robot broadcast 1 m outside the lane, with a sigma of 0.7 m on each axis (1 m in
+    all), may be in it. ``HELD_WHERE_IT_SEEMED``: a deaf follower held a deaf robot where that one's
+    estimate put it, 2.3 m from the truth (sigma 1.1 m), judged the lane by that point alone and
+    drove into it (0.15 m)."""
+    safe = load_scenario().followers.safe_distance
+    assert _leader_meets(safe + 1.0, yielding_to=-1) == 1.5                  # sure of where it is: let pass
+    assert _leader_meets(safe + 1.0, yielding_to=-1, var=0.5) < 1.5          # it may be in the lane
+
+
+def test_a_deaf_robot_allows_for_how_far_off_a_held_robot_may_be(monkeypatch):
+    """``HELD_WHERE_IT_SEEMED``: follower_2, deaf, gives way to follower_6, held where its last heard
+    broadcast put it, 2.3 m from the truth; it drives on when the held point leaves its lane, and on
+    the old rule (the lane judged by that point alone, ``LANE_SIGMAS = 0``) it came to 0.15 m of
+    follower_6. With the lane widened by the uncertainty it keeps every gap."""
+    sc = _scenario(HELD_WHERE_IT_SEEMED)
+    check_safety(sc, simulate(sc))
+    monkeypatch.setattr(sim, "LANE_SIGMAS", 0.0)
+    with pytest.raises(AssertionError, match="two robots"):
+        check_safety(sc, simulate(sc))
 
 
 def test_a_robot_waits_until_a_follower_whose_estimate_is_off_has_stepped_clear():
@@ -551,8 +582,12 @@ def test_a_follower_blind_from_a_bad_start_keeps_three_sigma_of_its_estimated_ga
 def test_a_follower_steps_out_of_the_way_of_a_deaf_predecessor_coming_at_it(monkeypatch):
     """``PASSED_BY_A_DEAF_PREDECESSOR``: follower_2, deaf, drives past follower_3, which stands; the
     camera puts follower_2 in a lane follower_3 stands in, and follower_3 steps aside. Without
-    stepping aside the gap comes to 1.28 m (safe 1.70 m)."""
+    stepping aside, and with the lanes of giving way as narrow as when the case was found
+    (``LANE_SIGMAS = 0``: the lanes widened later change the whole run), the gap comes to 1.28 m
+    (safe 1.70 m)."""
     sc = _scenario(PASSED_BY_A_DEAF_PREDECESSOR)
+    check_safety(sc, simulate(sc))
+    monkeypatch.setattr(sim, "LANE_SIGMAS", 0.0)
     check_safety(sc, simulate(sc))
     monkeypatch.setattr(sim, "predecessor_coming", _nobody_coming)
     with pytest.raises(AssertionError, match="follower_3"):
@@ -568,8 +603,11 @@ def test_a_deaf_robot_holds_its_own_follower_where_it_last_heard_it(monkeypatch)
     """``DEAF_BACK_AT_ITS_FOLLOWER``: follower_4, deaf, steers after follower_3 where the figure eight
     turns back, at follower_5, which it last heard stepping aside and which has stopped since. Holding
     its follower there, follower_4 waits; taking it to have moved on, it passes it at 1.13 m (safe
-    2.26 m), quicker than follower_5 can step aside."""
+    2.26 m), quicker than follower_5 can step aside. (Shown with the lanes of giving way as narrow as
+    when the case was found, ``LANE_SIGMAS = 0``: widened, they hold this case on their own.)"""
     sc = _scenario(DEAF_BACK_AT_ITS_FOLLOWER)
+    check_safety(sc, simulate(sc))
+    monkeypatch.setattr(sim, "LANE_SIGMAS", 0.0)
     res = simulate(sc)
     check_safety(sc, res)
     assert res.events_of("giving_way", "follower_4")
@@ -583,8 +621,11 @@ def test_a_follower_that_hears_nothing_steps_out_of_the_way_of_a_deaf_predecesso
     follower_3 comes round at the standing follower_4. Two rules keep the gap, each on its own: follower_3
     holds its follower where it last heard it and waits (``stays_put``), and follower_4, its broadcast
     heading stale, steps aside by the camera's own track of follower_3 (``track_predecessor``). Without
-    both, follower_4 stands and follower_3 passes it at 1.68 m (safe 2.33 m, margin 0.32 m)."""
+    both, follower_4 stands and follower_3 passes it at 1.68 m (safe 2.33 m, margin 0.32 m). (Shown
+    with the lanes of giving way as narrow as when the case was found, ``LANE_SIGMAS = 0``.)"""
     sc = _scenario(BOTH_DEAF_AT_THE_TURN)
+    check_safety(sc, simulate(sc))
+    monkeypatch.setattr(sim, "LANE_SIGMAS", 0.0)
     check_safety(sc, simulate(sc))
     with monkeypatch.context() as only_the_track:
         only_the_track.setattr(sim, "stays_put", _only_standing_robots_stay_put)
