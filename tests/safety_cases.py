@@ -272,3 +272,26 @@ HELD_WHERE_IT_SEEMED = {
                {"kind": "comm_loss", "robot": "follower_2", "start": 8.923696512384058,
                 "end": 42.98564252458185}],
 }
+
+#: Found in session 11 by perturbing ``BOTH_DEAF_AT_THE_TURN`` (1 of 50 variants on the final code), not
+#: solved (a strict xfail in tests/test_safety.py): follower_3 loses its radio at 41.2 s, 16 m behind its
+#: predecessor, and waits 17.6 s for follower_5, held where it stood. When follower_5 falls behind its
+#: line (follower_3 turns on the spot, steering by its camera), it drives on at 1.46 m/s to catch up,
+#: across the figure eight's centre, as the leader comes round to it. The leader hears it, brakes and
+#: stops 3.5 m before it; follower_3, deaf, knows nothing of a leader that was moving when it last
+#: heard it, its camera sees only its predecessor, and it drives into the leader (0.12 m).
+LEADER_UNHEARD_AT_THE_CROSSING = {
+    "simulation": {"dt": 0.1, "duration": 62.3, "map_size": 40.0, "seed": 905266064},
+    "leader": {"path": "figure_eight", "speed": 1.4633729232814559, "laps": 1},
+    "followers": {"count": 5, "desired_distance": 4.536420601305685, "max_speed": 1.4633729232814559,
+                  "safe_distance": "auto", "gps": False},
+    "sensors": {"camera_range_std": 0.03581354881787999, "camera_bearing_std": 0.03365867471440691,
+                "gps_noise_std": 0.9992759621427432, "encoder_noise_std": 0.0732951959586323,
+                "comm_drop_probability": 0.0, "gps_outage_probability": 0.0},
+    "faults": [{"kind": "comm_loss", "robot": "follower_3", "start": 41.21615225039124,
+                "end": 66.52019689836155},
+               {"kind": "comm_loss", "robot": "follower_1", "start": 61.4889977291766,
+                "end": 82.43073993275114},
+               {"kind": "comm_loss", "robot": "follower_4", "start": 45.93122959503701,
+                "end": 53.77226858389059}],
+}

@@ -30,6 +30,7 @@ from safety_cases import (
     HALF_A_TURN_OFF,
     HEADING_ASTRAY,
     HELD_WHERE_IT_SEEMED,
+    LEADER_UNHEARD_AT_THE_CROSSING,
     LONG_BLIND_STOP,
     PASSED_BY_A_DEAF_PREDECESSOR,
     RESEEDS_FIGHT,
@@ -635,6 +636,21 @@ def test_a_follower_that_hears_nothing_steps_out_of_the_way_of_a_deaf_predecesso
     monkeypatch.setattr(sim, "stays_put", _only_standing_robots_stay_put)
     with pytest.raises(AssertionError, match="follower_4"):
         check_safety(sc, simulate(sc))
+
+
+# ------------------------------------------------------------------ a known limit (reported, not fixed here)
+@pytest.mark.xfail(strict=True, reason="reported: a follower that hears nothing knows nothing of a robot "
+                   "that was moving when it last heard it and has stopped in its way since; its camera sees "
+                   "only its predecessor")
+def test_a_deaf_follower_does_not_drive_into_a_robot_it_could_not_hear_of():
+    """``LEADER_UNHEARD_AT_THE_CROSSING``: follower_3, deaf and 16 m behind its predecessor, drives on
+    at 1.46 m/s across the figure eight's centre as the leader comes round; the leader hears it and
+    stops, follower_3 cannot know and drives into it (0.12 m). No rule a deaf robot can follow with a
+    camera on its predecessor alone sees the leader; what would: a camera (or a bumper) that senses
+    every robot in view, or a deaf follower that does not drive into space its predecessor has not
+    just crossed."""
+    sc = _scenario(LEADER_UNHEARD_AT_THE_CROSSING)
+    check_safety(sc, simulate(sc))
 
 
 # ------------------------------------------------------------------ the camera's own track
