@@ -295,3 +295,21 @@ LEADER_UNHEARD_AT_THE_CROSSING = {
                {"kind": "comm_loss", "robot": "follower_4", "start": 45.93122959503701,
                 "end": 53.77226858389059}],
 }
+
+#: Found by the long fuzzing run on the final code of session 11 (after 1313 passing examples), not solved
+#: (a strict xfail): the same kind as ``LEADER_UNHEARD_AT_THE_CROSSING``, between two followers, and
+#: failing on the session's first code too (0.12 m). Ten followers with GPS on a 50 m figure eight;
+#: follower_6 is deaf for 59 s and blind for its first 37 s, so it stands while its convoy drives on.
+#: When its camera is back it catches up at 1.23 m/s, steering straight at follower_5 far ahead, and
+#: meets follower_1 coming the other way round the figure eight; follower_1 hears it and stops,
+#: follower_6 cannot know and drives into it (0.057 m).
+CATCHING_UP_DEAF = {
+    "simulation": {"dt": 0.1, "duration": 90.4, "map_size": 50.0, "seed": 0},
+    "leader": {"path": "figure_eight", "speed": 0.9486107405131916, "laps": 1},
+    "followers": {"count": 10, "desired_distance": 1.8309098150556302, "max_speed": 1.2256427073879816,
+                  "safe_distance": "auto", "gps": True},
+    "sensors": {"camera_range_std": 0.01, "camera_bearing_std": 0.017453292519943295, "gps_noise_std": 0.2,
+                "encoder_noise_std": 0.01, "comm_drop_probability": 0.0, "gps_outage_probability": 0.0},
+    "faults": [{"kind": "comm_loss", "robot": "follower_6", "start": 0.0, "end": 59.0},
+               {"kind": "camera_loss", "robot": "follower_6", "start": 0.0, "end": 37.222105339251186}],
+}

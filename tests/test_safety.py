@@ -23,6 +23,7 @@ from hypothesis import strategies as st
 from safety_cases import (
     BLIND_FROM_A_BAD_START,
     BOTH_DEAF_AT_THE_TURN,
+    CATCHING_UP_DEAF,
     CORRECTED_WHILE_BLIND,
     DEAF_AT_THE_CROSSING,
     DEAF_BACK_AT_ITS_FOLLOWER,
@@ -642,14 +643,17 @@ def test_a_follower_that_hears_nothing_steps_out_of_the_way_of_a_deaf_predecesso
 @pytest.mark.xfail(strict=True, reason="reported: a follower that hears nothing knows nothing of a robot "
                    "that was moving when it last heard it and has stopped in its way since; its camera sees "
                    "only its predecessor")
-def test_a_deaf_follower_does_not_drive_into_a_robot_it_could_not_hear_of():
+@pytest.mark.parametrize("case", [LEADER_UNHEARD_AT_THE_CROSSING, CATCHING_UP_DEAF],
+                         ids=["leader-unheard-at-the-crossing", "catching-up-deaf"])
+def test_a_deaf_follower_does_not_drive_into_a_robot_it_could_not_hear_of(case):
     """``LEADER_UNHEARD_AT_THE_CROSSING``: follower_3, deaf and 16 m behind its predecessor, drives on
     at 1.46 m/s across the figure eight's centre as the leader comes round; the leader hears it and
-    stops, follower_3 cannot know and drives into it (0.12 m). No rule a deaf robot can follow with a
-    camera on its predecessor alone sees the leader; what would: a camera (or a bumper) that senses
-    every robot in view, or a deaf follower that does not drive into space its predecessor has not
-    just crossed."""
-    sc = _scenario(LEADER_UNHEARD_AT_THE_CROSSING)
+    stops, follower_3 cannot know and drives into it (0.12 m). ``CATCHING_UP_DEAF``: the same between
+    follower_6, catching up after a blind start, and follower_1 (0.057 m). No rule a deaf robot can
+    follow with a camera on its predecessor alone sees the other robot; what would: a camera (or a
+    bumper) that senses every robot in view, or a deaf follower that does not drive into space its
+    predecessor has not just crossed."""
+    sc = _scenario(case)
     check_safety(sc, simulate(sc))
 
 
