@@ -101,7 +101,8 @@ def test_every_import_is_declared_in_pyproject():
                    "jupyter_client": "nbclient", "traitlets": "nbclient", "zmq": "nbclient"}
     # the repo's own modules
     local = {"lfteach", "conftest", "synthetic", "strategies", "browser_util", "cli_checks", "make_exercises",
-             "nb", "offline_checks", "safety_cases", "figure_labels", "tag_exercises", "exercise_cases"}
+             "nb", "offline_checks", "safety_cases", "figure_labels", "tag_exercises", "exercise_cases",
+             "test_safety", "probe_cases"}
     allowed = set(sys.stdlib_module_names) | local | declared
     for path in [*ROOT.glob("lfteach/**/*.py"), *ROOT.glob("tests/**/*.py"), *ROOT.glob("tools/*.py")]:
         for name in _imported_top_levels(path):
