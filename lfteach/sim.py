@@ -207,9 +207,10 @@ YIELD_CLEARANCE = 0.5
 #: How long (s) the camera's track of the predecessor (:func:`track_predecessor`) averages its velocity
 #: over. Its noise is about the noise of one reading's position divided by this; it lags by about as much.
 TRACK_TIME = 1.0
-#: Standard deviations of the track's noise a speed must exceed for the predecessor to count as moving.
-#: The track's 2-D speed noise is below this with probability ``1 - exp(-TRACK_SIGMAS^2)`` or more
-#: (the bound is the noise of both axes, on each).
+#: Standard deviations of the track's speed noise (both axes together: sqrt(range_std^2 + (d bearing_std)^2)
+#: / TRACK_TIME) a speed must exceed for the predecessor to count as moving. A standing predecessor looks
+#: faster with probability exp(-TRACK_SIGMAS^2) when both axes are as noisy (1e-4 at 3), and at most
+#: 0.3 % when one axis has all the noise.
 TRACK_SIGMAS = 3.0
 
 #: The random streams of each robot, in the order they are spawned (:func:`robot_streams`).
@@ -839,7 +840,7 @@ def track_predecessor(run, r: _Robot) -> None:
     v, w = r.est.velocity()
     r.odometry = ops.drive(r.odometry, v, w, dt)
     ox, oy, oth = ops.split(r.odometry)
-    d, alpha = (ops.where(r.seen, v, 0.0) for v in ops.split(r.z_cam))  # a valid reading only
+    d, alpha = (ops.where(r.seen, z, 0.0) for z in ops.split(r.z_cam))  # a valid reading only
     qx, qy = ox + d * ops.cos(oth + alpha), oy + d * ops.sin(oth + alpha)
     last_x, last_y, vx, vy, n = r.track
     n = ops.where(r.seen, n + 1, 0)
