@@ -823,6 +823,18 @@ def yielded_to(run, r: _Robot, k: int):
     return found
 
 
+def seen_at(run, r: _Robot, pose):
+    """Where this step's camera reading puts the predecessor, seen from ``pose``: ``(x, y)``.
+
+    ``x + d cos(theta + alpha)``, ``y + d sin(theta + alpha)`` for a valid reading
+    ``(d, alpha)``; ``pose`` itself where the camera saw nothing valid.
+    """
+    ops = run.ops
+    x, y, th = ops.split(pose)
+    d, alpha = (ops.where(r.seen, z, 0.0) for z in ops.split(r.z_cam))  # a valid reading only
+    return x + d * ops.cos(th + alpha), y + d * ops.sin(th + alpha)
+
+
 def track_predecessor(run, r: _Robot) -> None:
     """The camera's own track of the predecessor: how it moves, from this follower's readings alone.
 
@@ -839,9 +851,7 @@ def track_predecessor(run, r: _Robot) -> None:
     ops, dt = run.ops, run.dt
     v, w = r.est.velocity()
     r.odometry = ops.drive(r.odometry, v, w, dt)
-    ox, oy, oth = ops.split(r.odometry)
-    d, alpha = (ops.where(r.seen, z, 0.0) for z in ops.split(r.z_cam))  # a valid reading only
-    qx, qy = ox + d * ops.cos(oth + alpha), oy + d * ops.sin(oth + alpha)
+    qx, qy = seen_at(run, r, r.odometry)
     last_x, last_y, vx, vy, n = r.track
     n = ops.where(r.seen, n + 1, 0)
     weight = ops.maximum(dt / TRACK_TIME, 1.0 / ops.maximum(n - 1, 1))
@@ -871,8 +881,8 @@ def predecessor_coming(run, r: _Robot, pose, t: float):
     """
     ops, msg, sen = run.ops, r.last, run.sc.sensors
     x, y, th = ops.split(pose)
-    d, alpha = (ops.where(r.seen, v, 0.0) for v in ops.split(r.z_cam))  # a valid reading only
-    px, py = x + d * ops.cos(th + alpha), y + d * ops.sin(th + alpha)
+    px, py = seen_at(run, r, pose)
+    d = ops.where(r.seen, ops.split(r.z_cam)[0], 0.0)
     told = t - msg.t <= BROADCAST_STALE_AFTER
     _, _, vx, vy, n = r.track
     # the track's speed noise: a reading's position noise (range, and bearing across it) over TRACK_TIME
