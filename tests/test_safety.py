@@ -702,8 +702,8 @@ def test_the_camera_track_measures_the_predecessors_velocity_in_the_followers_ow
 
 
 def test_the_camera_track_starts_afresh_after_a_step_without_a_reading():
-    _, r, _ = _tracked((-0.8, 0.0))
-    run = sim.Run(load_scenario().with_values({"followers": {"count": 1}, "faults": []}), 0, [()], Single())
+    run, r, _ = _tracked((-0.8, 0.0))
+    assert r.track[4] == 40
     r.seen = False
     sim.track_predecessor(run, r)
     assert r.track[4] == 0 and r.track[2:4] == (0.0, 0.0)
