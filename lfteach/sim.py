@@ -214,7 +214,7 @@ TRACK_TIME = 1.0
 TRACK_SIGMAS = 3.0
 
 #: The random streams of each robot, in the order they are spawned (:func:`robot_streams`).
-STREAMS = ("init", "encoders", "gps", "gps_outages", "camera", "link")
+STREAMS = ("init", "encoders", "gps", "gps_outages", "camera", "link", "sightings")
 
 
 @dataclass(frozen=True, slots=True)
@@ -373,6 +373,7 @@ class _Robot:
     violated: object = False  # the true gap is below the safe distance (the referee's)
     violated_since: object = 0.0
     others: dict = field(default_factory=dict)  # robot index -> (t, x, y, standing) last heard
+    sightings: dict = field(default_factory=dict)  # robot index -> (valid, reading): the camera's view
     giving_way: object = False  # braking for a robot in the way (give_way)
     yielding_to: object = -1  # ... the index of the nearest one it brakes for (-1: none)
     giving_way_since: object = 0.0
@@ -522,6 +523,46 @@ def sense_camera(run, r: _Robot, k: int, t: float, prev: _Robot, msg: Message, f
     if ops.any(lockout):
         camera_reseed(run, r, k, t, z, msg, lockout)
     return z, nis
+
+
+def sense_robots(run, r: _Robot, k: int) -> None:
+    """The camera's view of every other robot in its field of view (``"camera"`` policy), for giving way.
+
+    The camera that reads the predecessor (:func:`sense_camera`, Eq. 14) sees the
+    other robots too, as any camera does: each carries a marker of its own, as the
+    predecessor does, so a reading says which robot it is. Each is a reading of
+    the same kind, range and bearing from the follower's true pose to the robot's
+    true position with the camera's noise, valid under the same range and field
+    of view (none while the camera is out). The filter fuses none of them (a
+    follower hears only its predecessor's broadcast, and only that one would tie
+    a reading to a position estimate); :func:`give_way` brakes for a robot seen
+    in the lane ahead, which needs no message: a follower that hears nothing
+    still sees a robot stopped in its way. ``r.sightings`` maps each robot's
+    index (not the follower's own, nor its predecessor's) to ``(valid, reading)``.
+    """
+    ops, sen = run.ops, run.sc.sensors
+    slot = 0
+    for other in run.robots:
+        if other.index in (r.index, r.index - 1):
+            continue
+        z = ops.read_camera(r.truth, ops.position(other.truth), **ops.draws(r, "sightings", k, slot),
+                            range_std=sen.camera_range_std, bearing_std=sen.camera_bearing_std,
+                            available=not r.camera_off[k])
+        slot += 1
+        ok = ops.fill(False, bool) if r.camera_off[k] else ops.camera_reading_valid(
+            z, min_range=sen.camera_min_range, max_range=sen.camera_max_range,
+            field_of_view=sen.camera_field_of_view)
+        r.sightings[other.index] = (ok, z)
+
+
+def reading_std(run, d):
+    """How far off one camera reading at range ``d`` puts a robot, m: both axes together.
+
+    ``sqrt(range_std^2 + (d bearing_std)^2)``: the range noise along the line of
+    sight and the bearing noise across it (as :func:`position_var` for an estimate).
+    """
+    sen = run.sc.sensors
+    return (sen.camera_range_std**2 + (d * sen.camera_bearing_std) ** 2) ** 0.5
 
 
 def camera_reseed(run, r: _Robot, k: int, t: float, z, msg: Message, where):
@@ -720,29 +761,42 @@ def give_way(run, r: _Robot, k: int, t: float, pose, v):
     robot's own follower, are held where they were for as long as this one hears
     nothing (:func:`stays_put`): a follower that loses its radio must not drive,
     steering after its predecessor by camera, into a robot that was waiting in its
-    way and cannot reverse out of it (the camera sees the predecessor only). Any
-    other robot that was moving has moved on; one held may have left since, and
-    then this one waits at a free spot until it hears again, which is the safe side
-    to err on. A robot (not the predecessor: the camera and the
-    distance keeper watch that one) in the lane ahead, less than ``safe_distance``
-    to the side of the heading, caps the speed as the predecessor does in
-    :func:`safety_layer`, at ``(distance - safe_distance) / SAFETY_TIME``, the
-    distance shortened by ``GAP_SIGMAS`` standard deviations of both positions,
-    and the lane widened by ``LANE_SIGMAS`` of them (the broadcast position is an
-    estimate, and its covariance comes with it); one passing farther to the side
-    is let pass.
-    The nearest one it brakes for on a fresh broadcast is kept in ``r.yielding_to`` and broadcast: a
-    follower given way to steps aside (:func:`step_aside`), or the two could wait
-    for each other for ever (a follower turning after its predecessor towards its
-    own follower; the leader at the crossing, the convoy stopped behind it). The
-    robot it gives way to must clear a lane ``YIELD_CLEARANCE`` wider before this
-    one drives on: its broadcast position is an estimate, and a follower stepping
-    aside just past the lane's edge by its own estimate may still stand in it.
+    way and cannot reverse out of it. Any other robot that was moving has moved
+    on; one held may have left since, and then this one waits at a free spot until
+    it hears again, which is the safe side to err on. A robot (not the
+    predecessor: the camera and the distance keeper watch that one) in the lane
+    ahead, less than ``safe_distance`` to the side of the heading, caps the speed
+    as the predecessor does in :func:`safety_layer`, at ``(distance -
+    safe_distance) / SAFETY_TIME``, the distance shortened by ``GAP_SIGMAS``
+    standard deviations of both positions, and the lane widened by ``LANE_SIGMAS``
+    of them (the broadcast position is an estimate, and its covariance comes with
+    it); one passing farther to the side is let pass.
+
+    What a follower's camera sees outranks what it was told (:func:`sense_robots`).
+    A robot seen in the lane ahead is in the way whatever its broadcast says: the
+    lane is along the camera's axis (the true heading), widened by ``LANE_SIGMAS``
+    times the reading's own noise (:func:`reading_std`), and the distance is the
+    measured range less ``GAP_SIGMAS`` range sigmas. A robot seen is not held
+    where it was last heard: the reading says where it is now. Hearing nothing
+    from a robot that was moving when it lost its radio, a follower still brakes
+    for it once it has stopped in the way (``LEADER_UNHEARD_AT_THE_CROSSING`` in
+    tests/safety_cases.py: catching up across the figure eight's centre, a deaf
+    follower drove into the leader, which heard it and stopped).
+
+    The nearest one it brakes for on a fresh broadcast or a sighting is kept in
+    ``r.yielding_to`` and broadcast: a follower given way to steps aside
+    (:func:`step_aside`), or the two could wait for each other for ever (a follower
+    turning after its predecessor towards its own follower; the leader at the
+    crossing, the convoy stopped behind it). The robot it gives way to must clear a
+    lane ``YIELD_CLEARANCE`` wider before this one drives on: its broadcast position
+    is an estimate, and a follower stepping aside just past the lane's edge by its own
+    estimate may still stand in it.
     Returns the speed.
     """
     ops, sc = run.ops, run.sc
     safe = sc.followers.safe_distance
     fastest = max(sc.leader.speed, sc.followers.max_speed)
+    range_margin = GAP_SIGMAS * sc.sensors.camera_range_std
     heard = ops.no(r.link_off[k])
     x, y, th = ops.split(pose)
     c, s = ops.cos(th), ops.sin(th)
@@ -767,14 +821,26 @@ def give_way(run, r: _Robot, k: int, t: float, pose, v):
         # may be that much nearer, and that much farther to the side
         std = (own_var + seen_var) ** 0.5
         reach = lane + LANE_SIGMAS * std
-        in_way = (fresh | was_standing) & (dx * c + dy * s > 0.0) & (side * side < reach * reach)
+        seen, z = r.sightings.get(other.index, (False, None))  # the leader has no camera
+        # a hold is a guess of where the robot is now; a sighting measures it
+        told = fresh | (was_standing & ops.no(seen))
+        in_way = told & (dx * c + dy * s > 0.0) & (side * side < reach * reach)
+        distance = ops.hypot(dx, dy) - fastest * ops.where(in_way & fresh, age, 0.0) - GAP_SIGMAS * std
+        if z is not None:
+            # where the reading puts it, relative to the camera's axis: the robot's true heading
+            d, alpha = (ops.where(seen, zi, 0.0) for zi in ops.split(z))
+            side_seen, reach_seen = d * ops.sin(alpha), lane + LANE_SIGMAS * reading_std(run, d)
+            in_sight = seen & (ops.cos(alpha) > 0.0) & (side_seen * side_seen < reach_seen * reach_seen)
+            nearer = in_sight & (ops.no(in_way) | (d - range_margin < distance))
+            distance = ops.where(nearer, d - range_margin, distance)
+            in_way = in_way | in_sight
         if not ops.any(in_way):
             continue
-        distance = ops.hypot(dx, dy) - fastest * ops.where(in_way & fresh, age, 0.0) - GAP_SIGMAS * std
         limit = ops.safe_speed(v, distance, safe, SAFETY_TIME)
         nearest = in_way & (limit < v) & (distance < closest)
         closest = ops.where(nearest, distance, closest)
-        yielding_to = ops.where(nearest & fresh, other.index, ops.where(nearest, -1, yielding_to))
+        named = fresh | seen
+        yielding_to = ops.where(nearest & named, other.index, ops.where(nearest, -1, yielding_to))
         capped = ops.where(in_way, ops.minimum(capped, limit), capped)
     braking = capped < v
     run.event(k, t, r, GIVING_WAY, braking & ops.no(r.giving_way), closest)
@@ -879,14 +945,14 @@ def predecessor_coming(run, r: _Robot, pose, t: float):
     ``TRACK_SIGMAS`` times its noise), the follower steps aside
     (:func:`step_aside`) as for a robot that gives way to it.
     """
-    ops, msg, sen = run.ops, r.last, run.sc.sensors
+    ops, msg = run.ops, r.last
     x, y, th = ops.split(pose)
     px, py = seen_at(run, r, pose)
     d = ops.where(r.seen, ops.split(r.z_cam)[0], 0.0)
     told = t - msg.t <= BROADCAST_STALE_AFTER
     _, _, vx, vy, n = r.track
     # the track's speed noise: a reading's position noise (range, and bearing across it) over TRACK_TIME
-    noise = TRACK_SIGMAS * (sen.camera_range_std**2 + (d * sen.camera_bearing_std) ** 2) ** 0.5 / TRACK_TIME
+    noise = TRACK_SIGMAS * reading_std(run, d) / TRACK_TIME
     tracked = (n * run.dt >= TRACK_TIME) & (vx * vx + vy * vy > noise * noise)
     moving = ops.where(told, r.heard_cmd > SAME_POINT, tracked)
     # the track's heading is in the dead-reckoned frame: turned into the frame of ``pose``
@@ -961,6 +1027,7 @@ def estimate(run, r: _Robot, k: int, t: float, prev: _Robot | None) -> None:
         fresh, link_mode = listen(run, r, k, t, msg)
         z_cam, cam_nis = sense_camera(run, r, k, t, prev, msg, fresh)
         if run.camera_policy:
+            sense_robots(run, r, k)
             watch_predecessor(run, r, k, t)
             track_predecessor(run, r)
     r.message = broadcast(run, r, t)
@@ -1399,7 +1466,8 @@ class Run:
             r = _Robot(
                 name=name, index=i, has_gps=has_gps, est=ekf, truth=truth, filtered=ops.poses(x0),
                 rngs=rngs[0] if ops.single else None,
-                noise=None if ops.single else ops.predraw(rngs, has_gps, i > 0, self.N),
+                noise=None if ops.single else ops.predraw(rngs, has_gps, i > 0, self.N,
+                                                          R - 2 if i > 0 and self.camera_policy else 0),
                 gps_off=gps_off, link_off=link_off,
                 camera_off=masks.get(("camera_loss", name), none).tolist(),
                 wheels=ops.pair(zero, zero),

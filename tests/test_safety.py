@@ -471,6 +471,15 @@ def test_a_robot_gives_way_within_the_distance_its_braking_rule_needs():
             assert s.t < e.t and _seconds(e) == pytest.approx(e.t - s.t, abs=0.051)
 
 
+def _camera_sees_predecessor_only(monkeypatch):
+    """The camera as it was before ``sim.sense_robots``: it reads the predecessor and no other robot.
+
+    The rules found before the camera saw every robot in view hold what a camera with a
+    narrower view (or a shorter range) misses; their cases are shown without the sightings.
+    """
+    monkeypatch.setattr(sim, "sense_robots", lambda run, r, k: None)
+
+
 def _nobody_coming(run, r, pose, t):
     """``sim.predecessor_coming`` as it was before: no follower steps out of its predecessor's lane."""
     return run.ops.fill(False, bool), r.yielder
@@ -538,8 +547,11 @@ def test_a_deaf_robot_allows_for_how_far_off_a_held_robot_may_be(monkeypatch):
     """``HELD_WHERE_IT_SEEMED``: follower_2, deaf, gives way to follower_6, held where its last heard
     broadcast put it, 2.3 m from the truth; it drives on when the held point leaves its lane, and on
     the old rule (the lane judged by that point alone, ``LANE_SIGMAS = 0``) it came to 0.15 m of
-    follower_6. With the lane widened by the uncertainty it keeps every gap."""
+    follower_6. With the lane widened by the uncertainty it keeps every gap. (Shown with a camera that
+    sees its predecessor only: follower_2's camera sees follower_6 and holds the case on its own.)"""
     sc = _scenario(HELD_WHERE_IT_SEEMED)
+    check_safety(sc, simulate(sc))
+    _camera_sees_predecessor_only(monkeypatch)
     check_safety(sc, simulate(sc))
     monkeypatch.setattr(sim, "LANE_SIGMAS", 0.0)
     with pytest.raises(AssertionError, match="two robots"):
@@ -561,11 +573,14 @@ def test_a_robot_waits_until_a_follower_whose_estimate_is_off_has_stepped_clear(
 def test_giving_way_allows_for_what_both_positions_may_be_off(monkeypatch):
     """``GIVEN_WAY_TO_AN_ESTIMATE``: the leader gives way to a deaf follower whose broadcast position is
     1.5 m off; taking ``GAP_SIGMAS`` sigma of both positions off the distance, it stops in time.
-    Without the margin it creeps on to 0.22 m."""
+    Without the margin it creeps on to 0.22 m. (Shown with a camera that sees its predecessor only:
+    the deaf follower's camera sees the leader and holds the case on its own.)"""
     sc = _scenario(GIVEN_WAY_TO_AN_ESTIMATE)
     res = simulate(sc)
     check_safety(sc, res)
     assert res.events_of("giving_way", "leader")
+    _camera_sees_predecessor_only(monkeypatch)
+    check_safety(sc, simulate(sc))
     monkeypatch.setattr(sim, "GAP_SIGMAS", 0.0)
     with pytest.raises(AssertionError, match="two robots"):
         check_safety(sc, simulate(sc))
@@ -586,9 +601,10 @@ def test_a_follower_steps_out_of_the_way_of_a_deaf_predecessor_coming_at_it(monk
     camera puts follower_2 in a lane follower_3 stands in, and follower_3 steps aside. Without
     stepping aside, and with the lanes of giving way as narrow as when the case was found
     (``LANE_SIGMAS = 0``: the lanes widened later change the whole run), the gap comes to 1.28 m
-    (safe 1.70 m)."""
+    (safe 1.70 m). (And with a camera that sees its predecessor only, as when the case was found.)"""
     sc = _scenario(PASSED_BY_A_DEAF_PREDECESSOR)
     check_safety(sc, simulate(sc))
+    _camera_sees_predecessor_only(monkeypatch)
     monkeypatch.setattr(sim, "LANE_SIGMAS", 0.0)
     check_safety(sc, simulate(sc))
     monkeypatch.setattr(sim, "predecessor_coming", _nobody_coming)
@@ -606,9 +622,11 @@ def test_a_deaf_robot_holds_its_own_follower_where_it_last_heard_it(monkeypatch)
     turns back, at follower_5, which it last heard stepping aside and which has stopped since. Holding
     its follower there, follower_4 waits; taking it to have moved on, it passes it at 1.13 m (safe
     2.26 m), quicker than follower_5 can step aside. (Shown with the lanes of giving way as narrow as
-    when the case was found, ``LANE_SIGMAS = 0``: widened, they hold this case on their own.)"""
+    when the case was found, ``LANE_SIGMAS = 0``, and a camera that sees its predecessor only: the
+    wider lanes and follower_4's view of follower_5 each hold this case on their own.)"""
     sc = _scenario(DEAF_BACK_AT_ITS_FOLLOWER)
     check_safety(sc, simulate(sc))
+    _camera_sees_predecessor_only(monkeypatch)
     monkeypatch.setattr(sim, "LANE_SIGMAS", 0.0)
     res = simulate(sc)
     check_safety(sc, res)
@@ -624,9 +642,11 @@ def test_a_follower_that_hears_nothing_steps_out_of_the_way_of_a_deaf_predecesso
     holds its follower where it last heard it and waits (``stays_put``), and follower_4, its broadcast
     heading stale, steps aside by the camera's own track of follower_3 (``track_predecessor``). Without
     both, follower_4 stands and follower_3 passes it at 1.68 m (safe 2.33 m, margin 0.32 m). (Shown
-    with the lanes of giving way as narrow as when the case was found, ``LANE_SIGMAS = 0``.)"""
+    with the lanes of giving way as narrow as when the case was found, ``LANE_SIGMAS = 0``, and a
+    camera that sees its predecessor only.)"""
     sc = _scenario(BOTH_DEAF_AT_THE_TURN)
     check_safety(sc, simulate(sc))
+    _camera_sees_predecessor_only(monkeypatch)
     monkeypatch.setattr(sim, "LANE_SIGMAS", 0.0)
     check_safety(sc, simulate(sc))
     with monkeypatch.context() as only_the_track:
@@ -639,22 +659,24 @@ def test_a_follower_that_hears_nothing_steps_out_of_the_way_of_a_deaf_predecesso
         check_safety(sc, simulate(sc))
 
 
-# ------------------------------------------------------------------ a known limit (reported, not fixed here)
-@pytest.mark.xfail(strict=True, reason="reported: a follower that hears nothing knows nothing of a robot "
-                   "that was moving when it last heard it and has stopped in its way since; its camera sees "
-                   "only its predecessor")
-@pytest.mark.parametrize("case", [LEADER_UNHEARD_AT_THE_CROSSING, CATCHING_UP_DEAF],
+# ------------------------------------------------------------------ the camera sees every robot in view
+@pytest.mark.parametrize("case, deaf", [(LEADER_UNHEARD_AT_THE_CROSSING, "follower_3"),
+                                        (CATCHING_UP_DEAF, "follower_6")],
                          ids=["leader-unheard-at-the-crossing", "catching-up-deaf"])
-def test_a_deaf_follower_does_not_drive_into_a_robot_it_could_not_hear_of(case):
+def test_a_deaf_follower_brakes_for_a_robot_its_camera_sees_in_its_way(case, deaf, monkeypatch):
     """``LEADER_UNHEARD_AT_THE_CROSSING``: follower_3, deaf and 16 m behind its predecessor, drives on
     at 1.46 m/s across the figure eight's centre as the leader comes round; the leader hears it and
-    stops, follower_3 cannot know and drives into it (0.12 m). ``CATCHING_UP_DEAF``: the same between
-    follower_6, catching up after a blind start, and follower_1 (0.057 m). No rule a deaf robot can
-    follow with a camera on its predecessor alone sees the other robot; what would: a camera (or a
-    bumper) that senses every robot in view, or a deaf follower that does not drive into space its
-    predecessor has not just crossed."""
+    stops. ``CATCHING_UP_DEAF``: the same between follower_6, catching up after a blind start, and
+    follower_1. No message tells the deaf follower of the robot stopped in its way; its camera sees
+    it (``sim.sense_robots``), and it gives way. With a camera that sees its predecessor only it drives
+    into the stopped robot (0.12 m; 0.057 m)."""
     sc = _scenario(case)
-    check_safety(sc, simulate(sc))
+    res = simulate(sc)
+    check_safety(sc, res)
+    assert res.events_of("giving_way", deaf)
+    _camera_sees_predecessor_only(monkeypatch)
+    with pytest.raises(AssertionError, match="two robots"):
+        check_safety(sc, simulate(sc))
 
 
 # ------------------------------------------------------------------ the camera's own track

@@ -246,14 +246,22 @@ class Batch(Textbook):
     def no_transition(ekf):
         return ((ekf.zero,) * 9, (ekf.zero,) * 9)
 
-    def predraw(self, rngs, has_gps: bool, follower: bool, n_steps: int) -> dict:
-        """Every run's sensor noise of one robot, (N, B, 2), drawn in the order and shapes of one run."""
+    def predraw(self, rngs, has_gps: bool, follower: bool, n_steps: int, sightings: int = 0) -> dict:
+        """Every run's sensor noise of one robot, (N, B, 2), drawn in the order and shapes of one run.
+
+        ``sightings`` readings a step of the ``"sightings"`` stream (the camera's view of the other
+        robots) come as (N, B, sightings, 2): one run draws them slot by slot each step.
+        """
         streams = ["encoders", *(["gps"] if has_gps else []), *(["camera"] if follower else [])]
         noise = {}
         for stream in streams:
             noise[stream] = out = zeros((n_steps, self.B, 2))
             for b, g in enumerate(rngs):
                 out[1:, b] = g[stream].standard_normal((n_steps - 1, 2))
+        if sightings:
+            noise["sightings"] = out = zeros((n_steps, self.B, sightings, 2))
+            for b, g in enumerate(rngs):
+                out[1:, b] = g["sightings"].standard_normal((n_steps - 1, sightings, 2))
         return noise
 
     def start_log(self, n_steps, n_robots):
@@ -262,8 +270,9 @@ class Batch(Textbook):
                     for name, tail in SERIES.items()}
 
     @staticmethod
-    def draws(robot, stream, k):
-        return {"noise": robot.noise[stream][k]}
+    def draws(robot, stream, k, slot=None):
+        noise = robot.noise[stream][k]
+        return {"noise": noise if slot is None else noise[:, slot]}
 
     def record(self, k, t, robot, code, mask, value=None):
         if not mask.any():

@@ -245,8 +245,12 @@ class Single:
 
     # ---- noise, events, logs
     @staticmethod
-    def draws(robot, stream, k):
-        """What a sensor reader takes as its source of noise: the robot's Generator of that stream."""
+    def draws(robot, stream, k, slot=None):
+        """What a sensor reader takes as its source of noise: the robot's Generator of that stream.
+
+        ``slot`` numbers the readings of one stream in a step (the camera's sightings of the
+        other robots); one run draws them in that order from the same Generator.
+        """
         return {"rng": robot.rngs[stream]}
 
     def record(self, k, t, robot, code, mask, value=None):
