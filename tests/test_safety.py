@@ -679,6 +679,83 @@ def test_a_deaf_follower_brakes_for_a_robot_its_camera_sees_in_its_way(case, dea
         check_safety(sc, simulate(sc))
 
 
+def _deaf_follower_meets(reading, *, heading_error=0.0, held=None, camera=True, v=1.2):
+    """follower_2's speed after give_way, deaf, at ``v`` m/s, its camera reading follower_3 at
+    ``reading`` (range m, bearing rad; None: not in view). Its estimated heading is ``heading_error``
+    rad off (the truth faces +x); ``held``: the (x, y) where it last heard follower_3 standing."""
+    sc = load_scenario().with_values({"simulation": {"duration": 1.0}, "followers": {"count": 3},
+                                      "sensors": {"comm_drop_probability": 0.0}, "faults": []})
+    run = sim.Run(sc, 0, [()], Single())
+    r, other = run.robots[2], run.robots[3]
+    r.link_off = [True] * run.N                                   # it hears nothing
+    for robot in run.robots:                                      # what it would hear: far away
+        robot.message = sim.Message(0.0, (50.0, 50.0, 0.0), (50.0, 50.0, 0.0), 0.0, 0.0, (1e-6, 0.0, 1e-6))
+    if held is not None:
+        r.others[other.index] = (0.0, *held, True, 1e-6)
+    r.est.P = (1e-6, 0.0, 0.0, 0.0, 1e-6, 0.0, 0.0, 0.0, 1e-6)
+    z = np.array([math.nan, math.nan]) if reading is None else np.array(reading, dtype=float)
+    r.sightings = {0: (False, np.array([math.nan, math.nan])), other.index: (reading is not None, z)}
+    if not camera:
+        r.sightings = {}
+    return sim.give_way(run, r, 1, 10.0, (0.0, 0.0, heading_error), v)
+
+
+def test_a_deaf_follower_brakes_for_a_robot_seen_in_its_lane_at_the_measured_distance():
+    """No message is needed: a robot seen 2.5 m straight ahead caps the speed as the predecessor does,
+    at ``(d - GAP_SIGMAS range_std - safe) / SAFETY_TIME``, whatever the estimated heading says (the
+    lane is the camera's axis, the true heading); one seen 0.3 m outside the lane (the safe distance
+    plus ``LANE_SIGMAS`` reading sigmas to the side) is let pass, and so is one behind."""
+    sc = load_scenario()
+    safe, sen = sc.followers.safe_distance, sc.sensors
+    expected = (2.5 - sim.GAP_SIGMAS * sen.camera_range_std - safe) / sim.SAFETY_TIME
+    assert 0.0 < expected < 1.2
+    assert _deaf_follower_meets((2.5, 0.0)) == pytest.approx(expected)
+    assert _deaf_follower_meets((2.5, 0.0), heading_error=2.0) == pytest.approx(expected)
+    d = safe + 1.0                                                  # near enough to brake for
+    reach = safe + sim.LANE_SIGMAS * math.hypot(sen.camera_range_std, d * sen.camera_bearing_std)
+    assert _deaf_follower_meets((d, math.asin((reach + 0.3) / d))) == 1.2          # to the side
+    assert _deaf_follower_meets((d, math.asin((reach - 0.1) / d))) < 1.2           # just inside
+    assert _deaf_follower_meets((2.5, math.pi)) == 1.2                              # behind
+    assert _deaf_follower_meets(None) == 1.2                                        # out of view
+
+
+def test_what_the_camera_sees_now_outranks_where_a_robot_was_last_heard():
+    """A deaf follower holds a robot it last heard standing 2.5 m ahead; once its camera sees that
+    robot elsewhere (4 m off, well to the side) it drives on. Without a sighting (out of view, or the
+    camera out) the hold stands."""
+    assert _deaf_follower_meets(None, held=(2.5, 0.0)) < 1.2
+    assert _deaf_follower_meets(None, held=(2.5, 0.0), camera=False) < 1.2
+    assert _deaf_follower_meets((4.0, 1.2), held=(2.5, 0.0)) == 1.2
+
+
+def test_the_camera_reads_every_other_robot_where_it_truly_is_within_its_view(monkeypatch):
+    """``sense_robots``, on the default convoy at its start: follower_2 reads the leader (not its
+    predecessor follower_1, nor itself) at the true range and bearing within 4 sigma; a camera
+    that looks ahead only (a 90 degree view) does not see the leader behind it, nor does one that is
+    out (a camera fault)."""
+    sc = load_scenario().with_values({"followers": {"count": 2}, "faults": []})
+    run = sim.Run(sc, 0, [()], Single())
+    f2 = run.robots[2]
+    sim.sense_robots(run, f2, 1)
+    assert sorted(f2.sightings) == [0]
+    ok, (d, alpha) = f2.sightings[0]
+    lx, ly, _ = run.robots[0].truth
+    x, y, th = f2.truth
+    sen = sc.sensors
+    assert ok
+    assert abs(d - math.hypot(lx - x, ly - y)) < 4 * sen.camera_range_std
+    assert abs(wrap_angle(alpha - (math.atan2(ly - y, lx - x) - th))) < 4 * sen.camera_bearing_std
+    ahead_only = {"sensors": {"camera_field_of_view": math.radians(90.0)}, "followers": {"count": 2},
+                  "faults": []}
+    narrow = sim.Run(load_scenario().with_values(ahead_only), 0, [()], Single())
+    f1 = narrow.robots[1]
+    sim.sense_robots(narrow, f1, 1)
+    assert sorted(f1.sightings) == [2] and not f1.sightings[2][0]       # follower_2 is behind it
+    f2.camera_off = [True] * run.N
+    sim.sense_robots(run, f2, 1)
+    assert not f2.sightings[0][0]
+
+
 # ------------------------------------------------------------------ the camera's own track
 def _tracked(velocity, *, steps=40, turn=0.0, heading_error=0.0, jump=False, seed=1):
     """follower_1 stands at the origin (turning on the spot at ``turn`` rad/s) and hears nothing; its
