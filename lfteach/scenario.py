@@ -455,8 +455,8 @@ class SensorConfig:
     camera_range_std, camera_bearing_std : float
         Camera noise, m and rad (> 0).
     camera_min_range, camera_max_range : float
-        The camera sees the predecessor only between these distances, m
-        (0 < min < max).
+        The camera sees a robot (the predecessor, or any other) only between
+        these distances, m (0 < min < max).
     camera_field_of_view : float
         Full viewing angle, rad, in (0, 2 pi].
     gps_outage_probability : float

@@ -84,7 +84,10 @@ What happens in one step ``k`` (time ``t_k = k dt``), robot by robot, leader fir
    of its predecessor's lane when its camera puts it there (a predecessor that
    cannot hear does not know its follower is in the way); the lane's heading
    is the broadcast one, or, when the follower hears nothing either, the
-   heading of its camera's own track of the predecessor.
+   heading of its camera's own track of the predecessor. A follower's camera
+   sees every robot in its view, not only the predecessor (each carries a
+   marker), and a robot it sees in the lane ahead is in its way whatever the
+   broadcasts say: a follower that hears nothing still brakes for it.
    The simulator's referee compares the *true* gaps with ``safe_distance``
    (events ``safe_distance_violated`` and ``safe_distance_restored``); no robot
    sees what it finds.
@@ -777,9 +780,9 @@ def give_way(run, r: _Robot, k: int, t: float, pose, v):
     lane is along the camera's axis (the true heading), widened by ``LANE_SIGMAS``
     times the reading's own noise (:func:`reading_std`), and the distance is the
     measured range less ``GAP_SIGMAS`` range sigmas. A robot seen is not held
-    where it was last heard: the reading says where it is now. Hearing nothing
-    from a robot that was moving when it lost its radio, a follower still brakes
-    for it once it has stopped in the way (``LEADER_UNHEARD_AT_THE_CROSSING`` in
+    where it was last heard: the reading says where it is now. A follower that
+    lost its radio while a robot was moving still brakes for it once it has
+    stopped in the way (``LEADER_UNHEARD_AT_THE_CROSSING`` in
     tests/safety_cases.py: catching up across the figure eight's centre, a deaf
     follower drove into the leader, which heard it and stopped).
 

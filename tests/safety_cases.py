@@ -273,13 +273,14 @@ HELD_WHERE_IT_SEEMED = {
                 "end": 42.98564252458185}],
 }
 
-#: Found in session 11 by perturbing ``BOTH_DEAF_AT_THE_TURN`` (1 of 50 variants on the final code), not
-#: solved (a strict xfail in tests/test_safety.py): follower_3 loses its radio at 41.2 s, 16 m behind its
+#: Found in session 11 by perturbing ``BOTH_DEAF_AT_THE_TURN`` (1 of 50 variants on the final code), held
+#: since session 12 by the camera's view of every robot: follower_3 loses its radio at 41.2 s, 16 m behind its
 #: predecessor, and waits 17.6 s for follower_5, held where it stood. When follower_5 falls behind its
 #: line (follower_3 turns on the spot, steering by its camera), it drives on at 1.46 m/s to catch up,
 #: across the figure eight's centre, as the leader comes round to it. The leader hears it, brakes and
 #: stops 3.5 m before it; follower_3, deaf, knows nothing of a leader that was moving when it last
-#: heard it, its camera sees only its predecessor, and it drives into the leader (0.12 m).
+#: heard it, and a camera that saw only its predecessor let it drive into the leader (0.12 m). Now its
+#: camera sees the leader in its way, and it brakes.
 LEADER_UNHEARD_AT_THE_CROSSING = {
     "simulation": {"dt": 0.1, "duration": 62.3, "map_size": 40.0, "seed": 905266064},
     "leader": {"path": "figure_eight", "speed": 1.4633729232814559, "laps": 1},
@@ -296,13 +297,13 @@ LEADER_UNHEARD_AT_THE_CROSSING = {
                 "end": 53.77226858389059}],
 }
 
-#: Found by the long fuzzing run on the final code of session 11 (after 1313 passing examples), not solved
-#: (a strict xfail): the same kind as ``LEADER_UNHEARD_AT_THE_CROSSING``, between two followers, and
+#: Found by the long fuzzing run on the final code of session 11 (after 1313 passing examples), held since
+#: session 12 as that one: the same kind as ``LEADER_UNHEARD_AT_THE_CROSSING``, between two followers, and
 #: failing on the session's first code too (0.12 m). Ten followers with GPS on a 50 m figure eight;
 #: follower_6 is deaf for 59 s and blind for its first 37 s, so it stands while its convoy drives on.
 #: When its camera is back it catches up at 1.23 m/s, steering straight at follower_5 far ahead, and
 #: meets follower_1 coming the other way round the figure eight; follower_1 hears it and stops,
-#: follower_6 cannot know and drives into it (0.057 m).
+#: follower_6 could not know and drove into it (0.057 m).
 CATCHING_UP_DEAF = {
     "simulation": {"dt": 0.1, "duration": 90.4, "map_size": 50.0, "seed": 0},
     "leader": {"path": "figure_eight", "speed": 0.9486107405131916, "laps": 1},
