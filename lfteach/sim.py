@@ -536,11 +536,12 @@ def sense_robots(run, r: _Robot, k: int) -> None:
     predecessor does, so a reading says which robot it is. Each is a reading of
     the same kind, range and bearing from the follower's true pose to the robot's
     true position with the camera's noise, valid under the same range and field
-    of view (none while the camera is out). The filter fuses none of them (a
-    follower hears only its predecessor's broadcast, and only that one would tie
-    a reading to a position estimate); :func:`give_way` brakes for a robot seen
-    in the lane ahead, which needs no message: a follower that hears nothing
-    still sees a robot stopped in its way. ``r.sightings`` maps each robot's
+    of view (none while the camera is out). The filter fuses none of them: the
+    paper's camera update (Eqs. 15-21) is the predecessor's, the one robot whose
+    error the follower's keeps track of (:mod:`lfteach.crosscov`); fusing the
+    others would be another filter. :func:`give_way` brakes for a robot seen in
+    the lane ahead, which needs no message: a follower that hears nothing still
+    sees a robot stopped in its way. ``r.sightings`` maps each robot's
     index (not the follower's own, nor its predecessor's) to ``(valid, reading)``.
     """
     ops, sen = run.ops, run.sc.sensors
