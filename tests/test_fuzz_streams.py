@@ -207,6 +207,7 @@ class _Injector:
         self.k0 = round(HELL_START / DT)
         self.R = sc.followers.count + 1
         self.calls = {"gps": 0, "encoders": 0, "camera": 0}
+        self.sighting = False       # inside sim.sense_robots: the camera reads the other robots
         self.injected = {}          # (stream, k, robot) -> (kind, value)
         self.history = {}           # robot -> broadcasts of its predecessor, in order
         self.last_used = {}         # robot -> stamps of the message it was using, step by step
@@ -222,7 +223,16 @@ class _Injector:
     def install(self, mp):
         # a single run reads its sensors through its backend (lfteach._engine.single.Single)
         real_gps, real_enc, real_cam = Single.read_gps, Single.read_encoders, Single.read_camera
-        real_estimate = sim_module.estimate
+        real_estimate, real_sense_robots = sim_module.estimate, sim_module.sense_robots
+
+        def sense_robots(run, r, k):
+            # the camera's view of the robots other than the predecessor goes to giving way only, never
+            # into the filter: its readings pass through, and are not counted as the predecessor's
+            self.sighting = True
+            try:
+                real_sense_robots(run, r, k)
+            finally:
+                self.sighting = False
 
         def read_gps(truth, rng, **kw):
             z = real_gps(truth, rng, **kw)
@@ -247,6 +257,8 @@ class _Injector:
 
         def read_camera(truth, lead, rng, **kw):
             z = real_cam(truth, lead, rng, **kw)
+            if self.sighting:
+                return z
             i = self.calls["camera"]
             self.calls["camera"] += 1
             k, j = i // (self.R - 1) + 1, i % (self.R - 1) + 1
@@ -286,6 +298,7 @@ class _Injector:
         mp.setattr(Single, "read_encoders", staticmethod(read_encoders))
         mp.setattr(Single, "read_camera", staticmethod(read_camera))
         mp.setattr(sim_module, "estimate", estimate)
+        mp.setattr(sim_module, "sense_robots", sense_robots)
 
 
 def _rejections_by_step(res) -> dict:
