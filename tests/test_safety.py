@@ -106,6 +106,8 @@ def safety_scenarios(draw):
     * sensor noise from a good to a poor robot (camera range 0.01 to 0.1 m, bearing 0.3 to
       3 degrees, GPS 0.2 to 1 m, encoders 0.01 to 0.1 rad/s), 0 to 20 % of messages dropped,
       random GPS outages, followers with or without GPS;
+    * a camera that sees all round (the default) or only 40 to 360 degrees ahead, as far as 8 to
+      30 m: a narrower camera loses its predecessor in bends and sees fewer of the other robots;
     * safe distance ``"auto"`` or 30 to 70 % of the desired distance; dt 0.05, 0.1 or 0.2 s;
     * 1 to 6 faults, most starting up to 20 s before the leader stops (the predecessor stops
       or slows during the loss): link losses of 0.5 to 60 s, camera losses of 0.5 to
@@ -159,6 +161,9 @@ def safety_scenarios(draw):
             "encoder_noise_std": draw(st.floats(0.01, 0.1)),
             "comm_drop_probability": draw(st.floats(0.0, 0.2)),
             "gps_outage_probability": draw(st.floats(0.0, 0.02)),
+            "camera_field_of_view": draw(st.one_of(st.just(2 * math.pi),
+                                                   st.floats(40.0, 360.0).map(math.radians))),
+            "camera_max_range": draw(st.floats(8.0, 30.0)),
         },
         "faults": faults,
     }
