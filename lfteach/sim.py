@@ -494,17 +494,12 @@ def sense_camera(run, r: _Robot, k: int, t: float, prev: _Robot, msg: Message, f
     camera readings gated in a row the position is re-seeded from the camera
     (:func:`camera_reseed`).
     """
-    ops, sen = run.ops, run.sc.sensors
-    z = ops.read_camera(r.truth, ops.position(prev.truth), **ops.draws(r, "camera", k),
-                        range_std=sen.camera_range_std, bearing_std=sen.camera_bearing_std,
-                        available=not r.camera_off[k])
+    ops = run.ops
+    z, ok = look_at(run, r, k, prev, "camera")
     nis = ops.fill(math.nan)
-    r.z_cam, r.seen = z, ops.fill(False, bool)
+    r.z_cam, r.seen = z, ok
     if r.camera_off[k]:
         return z, nis
-    ok = ops.camera_reading_valid(z, min_range=sen.camera_min_range, max_range=sen.camera_max_range,
-                                  field_of_view=sen.camera_field_of_view)
-    r.seen = ok
     run.event(k, t, r, CAM_INVALID, ops.no(ok))
     fuse = ok & fresh
     if not ops.any(fuse):
@@ -528,6 +523,24 @@ def sense_camera(run, r: _Robot, k: int, t: float, prev: _Robot, msg: Message, f
     return z, nis
 
 
+def look_at(run, r: _Robot, k: int, other: _Robot, stream: str, slot: int | None = None):
+    """One camera reading of ``other`` from ``r`` at step ``k`` (Eq. 14): ``(reading, valid)``.
+
+    Range and bearing from ``r``'s true pose to ``other``'s true position, with the
+    camera's noise from ``stream`` (``slot``: which reading of the step); valid
+    within the camera's range and field of view, and never while it is out (the
+    reading is then NaN, its noise drawn all the same).
+    """
+    ops, sen = run.ops, run.sc.sensors
+    z = ops.read_camera(r.truth, ops.position(other.truth), **ops.draws(r, stream, k, slot),
+                        range_std=sen.camera_range_std, bearing_std=sen.camera_bearing_std,
+                        available=not r.camera_off[k])
+    if r.camera_off[k]:
+        return z, ops.fill(False, bool)
+    return z, ops.camera_reading_valid(z, min_range=sen.camera_min_range, max_range=sen.camera_max_range,
+                                       field_of_view=sen.camera_field_of_view)
+
+
 def sense_robots(run, r: _Robot, k: int) -> None:
     """The camera's view of every other robot in its field of view (``"camera"`` policy), for giving way.
 
@@ -544,18 +557,9 @@ def sense_robots(run, r: _Robot, k: int) -> None:
     sees a robot stopped in its way. ``r.sightings`` maps each robot's
     index (not the follower's own, nor its predecessor's) to ``(valid, reading)``.
     """
-    ops, sen = run.ops, run.sc.sensors
-    slot = 0
-    for other in run.robots:
-        if other.index in (r.index, r.index - 1):
-            continue
-        z = ops.read_camera(r.truth, ops.position(other.truth), **ops.draws(r, "sightings", k, slot),
-                            range_std=sen.camera_range_std, bearing_std=sen.camera_bearing_std,
-                            available=not r.camera_off[k])
-        slot += 1
-        ok = ops.fill(False, bool) if r.camera_off[k] else ops.camera_reading_valid(
-            z, min_range=sen.camera_min_range, max_range=sen.camera_max_range,
-            field_of_view=sen.camera_field_of_view)
+    others = [other for other in run.robots if other.index not in (r.index, r.index - 1)]
+    for slot, other in enumerate(others):
+        z, ok = look_at(run, r, k, other, "sightings", slot)
         r.sightings[other.index] = (ok, z)
 
 

@@ -508,13 +508,18 @@ def test_a_follower_that_loses_its_radio_does_not_drive_into_a_robot_standing_in
     assert res.commands[deaf, res.robots.index("follower_3"), 0].min() == 0.0   # it waited
 
 # ------------------------------------------------------------------ giving way to an estimate
+def _four_robots():
+    """A run of the default scenario with three followers and no faults, set up but not stepped."""
+    sc = load_scenario().with_values({"simulation": {"duration": 1.0}, "followers": {"count": 3},
+                                      "sensors": {"comm_drop_probability": 0.0}, "faults": []})
+    return sim.Run(sc, 0, [()], Single())
+
+
 def _leader_meets(side: float, yielding_to: int, var: float = 1e-6) -> float:
     """The leader's speed after give_way, at 1.5 m/s with follower_3 broadcast 1.5 m ahead, ``side`` m
     to its left, standing, with a variance ``var`` (m^2) on each axis of its position (the leader's own
     is 1e-6 m^2); ``yielding_to`` is whom the leader gave way to last step (-1: nobody)."""
-    sc = load_scenario().with_values({"simulation": {"duration": 1.0}, "followers": {"count": 3},
-                                      "sensors": {"comm_drop_probability": 0.0}, "faults": []})
-    run = sim.Run(sc, 0, [()], Single())
+    run = _four_robots()
     leader = run.robots[0]
     poses = [(0.0, 0.0, 0.0), (-3.0, 0.0, 0.0), (-6.0, 0.0, 0.0), (1.5, side, 1.6)]
     for r, pose in zip(run.robots, poses, strict=True):
@@ -688,9 +693,7 @@ def _deaf_follower_meets(reading, *, heading_error=0.0, held=None, camera=True, 
     """follower_2's speed after give_way, deaf, at ``v`` m/s, its camera reading follower_3 at
     ``reading`` (range m, bearing rad; None: not in view). Its estimated heading is ``heading_error``
     rad off (the truth faces +x); ``held``: the (x, y) where it last heard follower_3 standing."""
-    sc = load_scenario().with_values({"simulation": {"duration": 1.0}, "followers": {"count": 3},
-                                      "sensors": {"comm_drop_probability": 0.0}, "faults": []})
-    run = sim.Run(sc, 0, [()], Single())
+    run = _four_robots()
     r, other = run.robots[2], run.robots[3]
     r.link_off = [True] * run.N                                   # it hears nothing
     for robot in run.robots:                                      # what it would hear: far away
