@@ -546,16 +546,15 @@ def sense_robots(run, r: _Robot, k: int) -> None:
 
     The camera that reads the predecessor (:func:`sense_camera`, Eq. 14) sees the
     other robots too, as any camera does: each carries a marker of its own, as the
-    predecessor does, so a reading says which robot it is. Each is a reading of
-    the same kind, range and bearing from the follower's true pose to the robot's
-    true position with the camera's noise, valid under the same range and field
-    of view (none while the camera is out). The filter fuses none of them: the
-    paper's camera update (Eqs. 15-21) is the predecessor's, the one robot whose
-    error the follower's keeps track of (:mod:`lfteach.crosscov`); fusing the
-    others would be another filter. :func:`give_way` brakes for a robot seen in
-    the lane ahead, which needs no message: a follower that hears nothing still
-    sees a robot stopped in its way. ``r.sightings`` maps each robot's
-    index (not the follower's own, nor its predecessor's) to ``(valid, reading)``.
+    predecessor does, so a reading says which robot it is. Each is a reading of the
+    same kind as the predecessor's (:func:`look_at`), from its own random stream. The
+    filter fuses none of them: the paper's camera update (Eqs. 15-21) is the
+    predecessor's, the one robot whose error the follower's filter tracks
+    (:mod:`lfteach.crosscov`); fusing the others would be another filter.
+    :func:`give_way` brakes for a robot seen in the lane ahead, which needs no
+    message: a follower that hears nothing still sees a robot stopped in its way.
+    ``r.sightings`` maps each robot's index (not the follower's own, nor its
+    predecessor's) to ``(valid, reading)``.
     """
     others = [other for other in run.robots if other.index not in (r.index, r.index - 1)]
     for slot, other in enumerate(others):
