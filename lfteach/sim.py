@@ -548,9 +548,9 @@ def sense_robots(run, r: _Robot, k: int) -> None:
     other robots too, as any camera does: each carries a marker of its own, as the
     predecessor does, so a reading says which robot it is. Each is a reading of the
     same kind as the predecessor's (:func:`look_at`), from its own random stream. The
-    filter fuses none of them: the paper's camera update (Eqs. 15-21) is the
-    predecessor's, the one robot whose error the follower's filter tracks
-    (:mod:`lfteach.crosscov`); fusing the others would be another filter.
+    filter fuses none of them: the paper's camera update (Eqs. 15-21) fuses the
+    predecessor's reading against the predecessor's broadcast; fusing the others
+    would be another filter.
     :func:`give_way` brakes for a robot seen in the lane ahead, which needs no
     message: a follower that hears nothing still sees a robot stopped in its way.
     ``r.sightings`` maps each robot's index (not the follower's own, nor its
